@@ -1,0 +1,133 @@
+"""PyBullet backend. The only module that imports ``pybullet``."""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+
+from robots.nao import JOINT_NAMES
+from robots.nao.collision_pairs import collision_pairs
+from robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
+from robots.nao.urdf import urdf_path
+
+from ._stdio import quiet_stderr
+from .base import Backend
+
+with quiet_stderr():  # pybullet prints its build time on import
+    import pybullet
+
+_CHILD_OF = {j.name: j.child for j in JOINTS}
+_STANDING_HEIGHT = 0.34  # [m] torso origin over the floor with the soles on it (legs straight)
+
+
+class PyBulletBackend(Backend):
+    name = "pybullet"
+    extra = "pybullet"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self._client = pybullet.connect(pybullet.DIRECT)
+        self._p = _Client(self._client)
+        self._p.setTimeStep(self.timestep)
+        self._plane = self._p.createMultiBody(0, self._p.createCollisionShape(pybullet.GEOM_PLANE))
+        # Inertias from the file, not recomputed from the collision primitives. The
+        # self-collision flag is needed for getClosestPoints between the robot's own links;
+        # the contacts themselves are filtered out below, because self-collision is measured
+        # on the shared pair list, not simulated (the fairness protocol).
+        self._robot = self._p.loadURDF(
+            str(urdf_path()),
+            basePosition=(0, 0, _STANDING_HEIGHT),
+            useFixedBase=False,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
+        )
+        self._joint_index: dict[str, int] = {}
+        self._link_index: dict[str, int] = {ROOT_LINK: -1}
+        for i in range(self._p.getNumJoints(self._robot)):
+            info = self._p.getJointInfo(self._robot, i)
+            self._link_index[info[12].decode()] = i
+            if info[2] == pybullet.JOINT_REVOLUTE:
+                self._joint_index[info[1].decode()] = i
+        self._frame_link = {name: self._link_index[_CHILD_OF[name]] for name in JOINT_NAMES}
+        self._pairs = [
+            (a, b, self._link_index[a], self._link_index[b]) for a, b in collision_pairs()
+        ]
+        for a, b in combinations(self._link_index.values(), 2):
+            self._p.setCollisionFilterPair(self._robot, self._robot, a, b, 0)
+        local = self._p.getDynamicsInfo(self._robot, -1)
+        self._com_in_torso = (local[3], local[4])
+
+    @staticmethod
+    def engine_version() -> str:
+        from importlib.metadata import version
+
+        return version("pybullet")
+
+    def _set_joint_positions(self, q: dict[str, float]) -> None:
+        for name, value in q.items():
+            self._p.resetJointState(self._robot, self._joint_index[name], value, 0.0)
+
+    def joint_positions(self) -> dict[str, float]:
+        self._check_open()
+        return {
+            name: float(self._p.getJointState(self._robot, i)[0])
+            for name, i in self._joint_index.items()
+        }
+
+    def _torso_pose(self):
+        """World pose of the torso link frame (PyBullet reports the base's inertial frame)."""
+        com_pos, com_orn = self._p.getBasePositionAndOrientation(self._robot)
+        inv_pos, inv_orn = self._p.invertTransform(*self._com_in_torso)
+        return self._p.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+
+    def _frame_positions(self) -> dict[str, np.ndarray]:
+        to_torso = self._p.invertTransform(*self._torso_pose())
+        links = list(self._frame_link.values())
+        states = self._p.getLinkStates(self._robot, links, computeForwardKinematics=True)
+        world = {link: (state[4], state[5]) for link, state in zip(links, states, strict=True)}
+        out = {
+            name: np.array(self._p.multiplyTransforms(*to_torso, *world[link])[0])
+            for name, link in self._frame_link.items()
+        }
+        for f in FIXED_FRAMES:  # the soles: fixed offsets from the ankle-roll link frames
+            parent = world[self._link_index[f.parent]]
+            sole = self._p.multiplyTransforms(*parent, f.origin, (0, 0, 0, 1))
+            out[f.name] = np.array(self._p.multiplyTransforms(*to_torso, *sole)[0])
+        return out
+
+    def self_collisions(self) -> list[tuple[str, str, float]]:
+        self._check_open()
+        found = []
+        for a, b, ia, ib in self._pairs:
+            points = self._p.getClosestPoints(
+                self._robot, self._robot, 0.0, linkIndexA=ia, linkIndexB=ib
+            )
+            # PyBullet also returns points up to its collision margin apart: keep penetrations.
+            depth = max((-pt[8] for pt in points if pt[8] < 0.0), default=0.0)
+            if depth > 0.0:
+                found.append((a, b, float(depth)))
+        return found
+
+    def total_mass(self) -> float:
+        self._check_open()
+        links = [-1, *range(self._p.getNumJoints(self._robot))]
+        return float(sum(self._p.getDynamicsInfo(self._robot, i)[0] for i in links))
+
+    def _close(self) -> None:
+        if pybullet.isConnected(self._client):
+            pybullet.disconnect(self._client)
+
+
+class _Client:
+    """Binds ``physicsClientId`` so each backend instance talks to its own simulation."""
+
+    def __init__(self, client: int) -> None:
+        self._client = client
+
+    def __getattr__(self, name):
+        function = getattr(pybullet, name)
+
+        def bound(*args, **kwargs):
+            return function(*args, physicsClientId=self._client, **kwargs)
+
+        return bound

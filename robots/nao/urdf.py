@@ -1,0 +1,98 @@
+"""Generate the NAO URDF that PyBullet and DART load (and MuJoCo compiles through MjSpec).
+
+The file is produced from :mod:`robots.nao.description`; it has no meshes, only our own
+primitive collision shapes, which double as visuals.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from functools import cache
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from core.atomic import write_text
+
+from .description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK, Shape
+
+ROBOT_NAME = "nao_h25_v5_dancebench"
+
+
+def _vec(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _shape_xml(shape: Shape) -> str:
+    # URDF cylinders lie along z; an x-axis cylinder is one turned +90 deg about y.
+    rpy = (0.0, math.pi / 2, 0.0) if shape.kind == "cylinder" and shape.axis == "x" else (0, 0, 0)
+    if shape.kind == "box":
+        geometry = f'<box size="{_vec(shape.size)}"/>'
+    elif shape.kind == "cylinder":
+        geometry = f'<cylinder radius="{shape.size[0]!r}" length="{shape.size[1]!r}"/>'
+    elif shape.kind == "sphere":
+        geometry = f'<sphere radius="{shape.size[0]!r}"/>'
+    else:
+        raise ValueError(f"unknown shape kind {shape.kind!r}")
+    origin = f'<origin xyz="{_vec(shape.center)}" rpy="{_vec(rpy)}"/>'
+    return (
+        f"    <visual>{origin}<geometry>{geometry}</geometry></visual>\n"
+        f"    <collision>{origin}<geometry>{geometry}</geometry></collision>\n"
+    )
+
+
+def _link_xml(name: str) -> str:
+    body = ""
+    inertial = INERTIALS.get(name)
+    if inertial is not None:
+        ixx, ixy, ixz, iyy, iyz, izz = inertial.inertia
+        body += (
+            f'    <inertial><origin xyz="{_vec(inertial.com)}" rpy="0 0 0"/>'
+            f'<mass value="{inertial.mass!r}"/>'
+            f'<inertia ixx="{ixx!r}" ixy="{ixy!r}" ixz="{ixz!r}" iyy="{iyy!r}" '
+            f'iyz="{iyz!r}" izz="{izz!r}"/></inertial>\n'
+        )
+    for shape in GEOMETRY.get(name, ()):
+        body += _shape_xml(shape)
+    return f"  <link name={quoteattr(name)}>\n{body}  </link>\n"
+
+
+@cache
+def urdf_string(*, sole_links: bool = False) -> str:
+    """The NAO model as URDF text (root link ``torso``).
+
+    ``sole_links`` adds massless ``LSole``/``RSole`` links on fixed joints, for tools that want
+    the sole frames in the file. The engines load the file without them (PyBullet would give
+    an inertia-less link 1 kg) and compute the soles from the ankle frames instead.
+    """
+    parts = [f'<?xml version="1.0"?>\n<robot name="{ROBOT_NAME}">\n', _link_xml(ROOT_LINK)]
+    for j in JOINTS:
+        parts.append(_link_xml(j.child))
+        mimic = (
+            f'    <mimic joint="{MIMIC[j.name]}" multiplier="1" offset="0"/>\n'
+            if (j.name in MIMIC)
+            else ""
+        )
+        parts.append(
+            f'  <joint name="{j.name}" type="revolute">\n'
+            f'    <parent link="{j.parent}"/><child link="{j.child}"/>\n'
+            f'    <origin xyz="{_vec(j.origin)}" rpy="0 0 0"/><axis xyz="{_vec(j.axis)}"/>\n'
+            f'    <limit lower="{j.lower!r}" upper="{j.upper!r}" velocity="{j.velocity!r}" '
+            f'effort="{j.effort!r}"/>\n{mimic}  </joint>\n'
+        )
+    for f in FIXED_FRAMES if sole_links else ():
+        parts.append(f'  <link name="{f.name}"/>\n')
+        parts.append(
+            f'  <joint name="{f.name}_fixed" type="fixed">\n'
+            f'    <parent link="{f.parent}"/><child link="{f.name}"/>\n'
+            f'    <origin xyz="{_vec(f.origin)}" rpy="0 0 0"/>\n  </joint>\n'
+        )
+    parts.append("</robot>\n")
+    return "".join(parts)
+
+
+@cache
+def urdf_path() -> Path:
+    """Path of a generated URDF file for engines that load from disk (cached per process)."""
+    directory = Path(tempfile.mkdtemp(prefix="dancebench-nao-"))
+    return write_text(directory / "nao.urdf", urdf_string())
