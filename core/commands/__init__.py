@@ -1,0 +1,9 @@
+"""One module per ``dancebench`` subcommand; each defines ``register(subparsers)``.
+
+A module's ``register`` adds its parser and sets ``func`` to a function taking the parsed
+arguments and returning the exit status. User errors are raised as
+:class:`~core.errors.DanceBenchError`; :func:`core.cli.main` prints them as one line.
+"""
+
+# Order here is the order in `dancebench --help`.
+COMMAND_MODULES = ("backends", "export_robot")

@@ -1,0 +1,31 @@
+"""``dancebench export-robot``: write the NAO model as URDF or MJCF for other tools."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("export-robot", help="write the NAO model as URDF or MJCF")
+    parser.add_argument("--format", choices=("urdf", "mjcf"), required=True)
+    parser.add_argument("--out", required=True, metavar="PATH", help="file to write")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from core.atomic import write_text
+
+    if args.format == "urdf":
+        from robots.nao.urdf import urdf_string
+
+        text = urdf_string(sole_links=True)
+    else:
+        import backends
+
+        backends.backend_class("mujoco")  # the clear error if MuJoCo is missing
+        from backends.mujoco_ import mjcf_string
+
+        text = mjcf_string()
+    write_text(args.out, text)
+    print(f"wrote the {args.format.upper()} model of NAO H25 V5 to {args.out}")
+    return 0
