@@ -1,0 +1,114 @@
+"""The human body model of the paper's Fig. 4a and the body-centred frame the TGA uses.
+
+Eighteen labelled points (:data:`LABELS`) stand for the dancer. Which node of a motion-capture
+skeleton gives each point is data: a rig map in ``core/rigs/`` (see :mod:`core.rigs`).
+
+Body-centred frame (:func:`to_body_frame`), per frame:
+
+- origin at CHIP (the centre of the hips);
+- z is the world's up axis, unchanged;
+- y is the horizontal projection of LHIP - RHIP, normalised (the dancer's left);
+- x = y x z, the horizontal direction the pelvis faces (forward).
+
+Only the heading is taken out, so where the dancer stands and which way they face no longer
+matter, but tilt stays: a torso leaning forward keeps CSH ahead of CHIP, and a crouch keeps
+HEAD low. Removing the full pelvis rotation would erase the lean the robot has to reproduce.
+All positions are metres.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import SkeletonMapError
+from core.rigs import Rig, detect_rig, load_rig
+
+LABELS = (
+    "HEAD", "CSH", "LSH", "RSH", "LELB", "RELB", "LHND", "RHND", "MSP",
+    "CHIP", "LHIP", "RHIP", "LKNEE", "RKNEE", "LANK", "RANK", "LFOOT", "RFOOT",
+)  # fmt: skip
+
+
+def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skeleton") -> Rig:
+    """A rig map from a :class:`Rig`, a bundled rig name, a TOML path, or None (detect).
+
+    Raises:
+        SkeletonMapError: unknown rig name, or a map whose nodes the skeleton lacks.
+    """
+    from core.rigs import RIG_DIR, bundled_rigs
+
+    if rig is None:
+        return detect_rig(joint_names, source)
+    if isinstance(rig, str) and not rig.endswith(".toml"):
+        named = {r.name: r for r in bundled_rigs()}
+        if rig not in named:
+            raise SkeletonMapError(
+                f"unknown rig {rig!r}; bundled rigs: {', '.join(named)} (or a path to a "
+                f".toml map like those in {RIG_DIR})"
+            )
+        rig = named[rig]
+    elif not isinstance(rig, Rig):
+        rig = load_rig(rig)
+    missing = rig.missing(joint_names)
+    if missing:
+        raise SkeletonMapError(
+            f"{source}: rig map {rig.name} needs nodes it lacks: {', '.join(missing)}"
+        )
+    return rig
+
+
+def body_points(motion, rig: Rig | str | Path | None = None) -> dict[str, np.ndarray]:
+    """The body model's points for every frame of a motion.
+
+    Args:
+        motion: A :class:`core.mocap.Motion` (anything with ``joint_names`` and
+            ``positions`` of shape (frames, nodes, 3) and ``path``).
+        rig: Rig map, bundled rig name, TOML path, or None to detect it from the joint names.
+
+    Returns:
+        Label -> positions in the motion's frame (metres, z-up world). Shape (frames, 3)
+        each, in :data:`LABELS` order.
+
+    Raises:
+        SkeletonMapError: no rig fits the skeleton.
+    """
+    source = getattr(motion, "path", "skeleton")
+    rig = resolve_rig(motion.joint_names, rig, source)
+    return {label: rig.evaluate(label, motion.joint_names, motion.positions) for label in LABELS}
+
+
+def body_frame(points: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and axes of the body-centred frame (see the module docstring).
+
+    Args:
+        points: Needs CHIP, LHIP and RHIP, each shape (frames, 3), metres, z-up world.
+
+    Returns:
+        origin: CHIP. Shape (frames, 3).
+        rotation: World-from-body rotation, columns x (forward), y (left), z (up).
+            Shape (frames, 3, 3).
+
+    Raises:
+        SkeletonMapError: the hip line is vertical in some frame, so no heading exists.
+    """
+    left = np.asarray(points["LHIP"], dtype=float) - points["RHIP"]
+    left[:, 2] = 0.0
+    norm = np.linalg.norm(left, axis=1)
+    if (bad := np.flatnonzero(norm < 1e-9)).size:
+        raise SkeletonMapError(f"hip line LHIP-RHIP is vertical at frame {bad[0]}: no heading")
+    y = left / norm[:, None]
+    z = np.broadcast_to([0.0, 0.0, 1.0], y.shape)
+    x = np.cross(y, z)
+    return np.asarray(points["CHIP"], dtype=float), np.stack([x, y, z], axis=-1)
+
+
+def to_body_frame(points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Express every point in the body-centred frame. Same keys, each shape (frames, 3), metres."""
+    origin, rotation = body_frame(points)
+    # p_body = R^T (p_world - origin), as a row-vector product for all frames at once
+    return {
+        label: np.einsum("fab,fa->fb", rotation, np.asarray(p, dtype=float) - origin)
+        for label, p in points.items()
+    }
