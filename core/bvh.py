@@ -141,20 +141,17 @@ class _Tokens:
             self.error(line, f"{what} is not finite: {token!r}")
         return value
 
-    def rest_of_line(self, line: int) -> list[str]:
-        """Tokens remaining on ``line``."""
+    def name(self, keyword: str, line: int) -> str:
+        """The joint name after ROOT/JOINT: the rest of ``line`` up to a ``{``.
+
+        Names may contain spaces; a ``{`` on the same line is left for the caller.
+        """
         words = []
         while self.pos < len(self.items) and self.items[self.pos][1] == line:
+            if self.items[self.pos][0] == "{":
+                break
             words.append(self.items[self.pos][0])
             self.pos += 1
-        return words
-
-    def name(self, keyword: str, line: int) -> str:
-        """The joint name after ROOT/JOINT on ``line``; names may contain spaces."""
-        words = self.rest_of_line(line)
-        if words and words[-1] == "{":
-            self.pos -= 1  # leave a same-line '{' for the caller to expect
-            words.pop()
         if not words:
             self.error(line, f"{keyword} without a name")
         return " ".join(words)
@@ -177,18 +174,25 @@ def _parse_channels(tokens: _Tokens) -> tuple[str, ...]:
     keyword, line = tokens.next("CHANNELS")
     if keyword != "CHANNELS":
         tokens.error(line, f"expected 'CHANNELS', found {keyword!r}")
-    words = tokens.rest_of_line(line)
-    if not words or not words[0].isdigit():
-        tokens.error(line, "CHANNELS must be followed by a channel count")
-    count, names = int(words[0]), tuple(words[1:])
-    if count != len(names):
+    count, _ = tokens.next("a channel count")
+    if not count.isdigit():
+        tokens.error(line, f"CHANNELS must be followed by a channel count, found {count!r}")
+    names = []
+    # Channel names follow on the same line; a joint may continue there ("... } JOINT").
+    while tokens.pos < len(tokens.items):
+        word, word_line = tokens.items[tokens.pos]
+        if word_line != line or not word.endswith(("position", "rotation")):
+            break
+        names.append(word)
+        tokens.pos += 1
+    if int(count) != len(names):
         tokens.error(line, f"CHANNELS declares {count} channels but lists {len(names)}")
     for name in names:
         if name not in CHANNEL_NAMES:
             tokens.error(line, f"unknown channel {name!r}; valid: {', '.join(CHANNEL_NAMES)}")
     if len(set(names)) != len(names):
         tokens.error(line, f"duplicate channel in {' '.join(names)}")
-    return names
+    return tuple(names)
 
 
 def _parse_joint(tokens: _Tokens, skeleton: _Skeleton, name: str, line: int, parent: int):
