@@ -19,8 +19,8 @@ LFOOT ...  :data:`FOOT_POINT` in the foot (AnkleRoll) frame: on the sole, 100 mm
 =========  =====================================================================
 
 LFOOT is NAO's "ball of the foot". The ankle->ball line dips ``atan(45.11/100)`` = 24 deg
-below the sole, close to the 25-34 deg the bundled dancers' ankle->ball lines dip on
-average, so a flat human foot gives a flat NAO foot (AnklePitch near 0).
+below the sole, close to the 25-27 deg the bundled salsa dancers' ankle->ball lines dip on
+average over their frames, so a flat human foot gives a flat NAO foot (AnklePitch near 0).
 
 Angles are radians, before any clamping (see :mod:`core.limits`). MSP is ignored (NAO has
 no middle spine joint; :mod:`core.adapt` removes it). Joints the paper does not retarget
@@ -50,6 +50,10 @@ trip on NAO's own poses in ``tests/test_retarget.py``):
   ``R_hyp Rx(HipRoll) Ry(HipPitch [+ KneePitch])``, which is NAO's chain; the printed rotation
   order (yaw after roll) is not. Eq. 15's foot vector is offset by the 24 deg of the ball
   point below the ankle, which is subtracted as the elbow offset is.
+
+Two solutions: a thigh direction is reached by (HipRoll, HipPitch) and by (HipRoll + pi,
+pi - HipPitch). The first, with |HipPitch| <= 90 deg, is taken unless the second is nearer
+NAO's ranges (a thigh raised behind the body), so that clamping starts from the better one.
 
 Singularities and what is done there:
 
@@ -123,6 +127,7 @@ _ELBOW_OFFSET = {
 }
 # Pitch [rad] of the ankle->ball line below the foot's x axis.
 _FOOT_OFFSET = float(np.arctan2(-FOOT_POINT[2], FOOT_POINT[0]))
+_RANGE = {j: (joint(j).lower, joint(j).upper) for j in JOINT_NAMES}
 _HYP_AXIS = {
     s: np.asarray(joint(f"{s}HipYawPitch").axis) / np.linalg.norm(joint(f"{s}HipYawPitch").axis)
     for s in "LR"
@@ -193,6 +198,12 @@ def _undo_axis(v, axis: np.ndarray, c, s) -> Vec:
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _excess(angle: np.ndarray, lower: float, upper: float) -> np.ndarray:
+    """How far [rad] ``angle`` lies outside ``[lower, upper]`` on the circle; 0 inside."""
+    outside = np.minimum(np.mod(lower - angle, 2.0 * np.pi), np.mod(angle - upper, 2.0 * np.pi))
+    return np.where((angle >= lower) & (angle <= upper), 0.0, outside)
 
 
 # --- body frames (eqs. 6 and 10) --------------------------------------------------------------
@@ -286,6 +297,32 @@ def shared_hip_yaw_pitch(normal_left, normal_right) -> np.ndarray:
     return (w_left * h_left + w_right * h_right) / (w_left + w_right + _PLANE_EPS)
 
 
+def _nearer_thigh_branch(roll, pitch, c_roll, s_roll, c_pitch, side: str):
+    """Swap to the other thigh solution where it is nearer NAO's HipRoll/HipPitch ranges.
+
+    ``(roll + pi, pi - pitch)`` points the thigh the same way, with the knee bending forward.
+    It can only be nearer where ``roll`` is out of range: with the roll in range, the other
+    roll is at least 1.97 rad out, more than the 1.09 rad any pitch in [-90, 90] deg can be.
+    A thigh raised behind the dancer is such a case. Returns the (possibly swapped) roll,
+    pitch and the cosines/sines of :func:`leg_angles` (sin of the pitch is unchanged).
+    """
+    roll_range, pitch_range = _RANGE[f"{side}HipRoll"], _RANGE[f"{side}HipPitch"]
+    rows = np.flatnonzero((roll < roll_range[0]) | (roll > roll_range[1]))
+    if rows.size == 0:
+        return roll, pitch, c_roll, s_roll, c_pitch
+    r, q = roll[rows], pitch[rows]
+    r2, q2 = _wrap(r + np.pi), _wrap(np.pi - q)
+    swap = rows[
+        _excess(r2, *roll_range) + _excess(q2, *pitch_range)
+        < _excess(r, *roll_range) + _excess(q, *pitch_range)
+    ]
+    roll, pitch = roll.copy(), pitch.copy()
+    c_roll, s_roll, c_pitch = c_roll.copy(), s_roll.copy(), c_pitch.copy()
+    roll[swap], pitch[swap] = _wrap(roll[swap] + np.pi), _wrap(np.pi - pitch[swap])
+    c_roll[swap], s_roll[swap], c_pitch[swap] = -c_roll[swap], -s_roll[swap], -c_pitch[swap]
+    return roll, pitch, c_roll, s_roll, c_pitch
+
+
 def leg_angles(thigh, shank, ball, hip_yaw_pitch, side: str) -> dict[str, np.ndarray]:
     """HipRoll, HipPitch, KneePitch, AnklePitch [rad] of one leg given HipYawPitch.
 
@@ -307,6 +344,9 @@ def leg_angles(thigh, shank, ball, hip_yaw_pitch, side: str) -> dict[str, np.nda
     across = np.sqrt(t[1] * t[1] + t[2] * t[2])
     pitch = np.arctan2(-t[0], across)
     c_pitch, s_pitch = _cos_sin(across, -t[0])
+    roll, pitch, c_roll, s_roll, c_pitch = _nearer_thigh_branch(
+        roll, pitch, c_roll, s_roll, c_pitch, side
+    )
     s = _undo_y(_undo_x(_undo_axis(shank, axis, c_hyp, s_hyp), c_roll, s_roll), c_pitch, s_pitch)
     knee = np.arctan2(-s[0], -s[2])
     c_knee, s_knee = _cos_sin(-s[2], -s[0])
