@@ -1,29 +1,75 @@
 """The engine-independent interface every physics backend implements.
 
-Conventions: world frame z-up, metres, radians, seconds. Joint names are NAOqi names
-(:data:`robots.nao.JOINT_NAMES`). ``frame_positions`` is expressed in the torso frame (torso
-origin at 0, identity orientation), so it does not depend on where the floating base is.
-Values returned to callers are copies; nobody can mutate an engine's state through them.
+Conventions: world frame z-up with the floor at z = 0; metres, radians, seconds, newtons.
+Joint names are NAOqi names and joint arrays follow :data:`robots.nao.JOINT_NAMES`.
+``frame_positions`` is in the torso frame (torso origin at 0, identity orientation), so it does
+not depend on where the floating base is. Values returned to callers are copies.
+
+Two modes share one instance:
+
+- kinematic: :meth:`Backend.set_joint_positions` teleports the joints, the base stays put;
+- dynamic: :meth:`Backend.reset` stands the robot on the floor, :meth:`Backend.set_targets`
+  sets the servo targets and :meth:`Backend.step` advances the simulation under gravity and
+  ground contact (the fairness protocol of :mod:`backends.fairness`).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from core.errors import RobotModelError
-from robots.nao import FRAME_NAMES, JOINT_NAMES
-from robots.nao.kinematics import resolve_mimic
+from core.errors import EngineError, RobotModelError, SimulationDiverged
+from core.rotations import matrix_to_quaternion
+from robots.nao import FRAME_NAMES, JOINT_NAMES, limits
+from robots.nao.kinematics import resolve_mimic, sole_corners
 
-DEFAULT_TIMESTEP = 1e-3  # [s] the fairness protocol's step for every engine
+from .fairness import DEFAULT_TIMESTEP, DIVERGENCE_SPEED, PROTOCOL
+
+_LIMITS = limits()
+# The one hip yaw-pitch motor: index of the joint that follows and of the one it follows.
+_FOLLOWER, _LEADER = JOINT_NAMES.index("RHipYawPitch"), JOINT_NAMES.index("LHipYawPitch")
+
+
+@dataclass(frozen=True)
+class State:
+    """What an engine reports at one instant (world frame unless said otherwise)."""
+
+    time: float  #: [s] since the last reset
+    q: np.ndarray  #: (26,) joint angles [rad], JOINT_NAMES order
+    dq: np.ndarray  #: (26,) joint velocities [rad/s]
+    base_position: np.ndarray  #: (3,) torso origin [m]
+    base_rotation: np.ndarray  #: (3, 3) torso orientation, columns = torso axes in world
+    com: np.ndarray  #: (3,) whole-body centre of mass [m]
+    contact_links: tuple[str, ...]  #: robot link of each floor contact point
+    contact_points: np.ndarray  #: (K, 3) floor contact points [m]
+    contact_forces: np.ndarray  #: (K,) normal force of each contact point [N], >= 0
+
+
+class Sample(NamedTuple):
+    """The lean per-tick readout of the replay loop (world frame)."""
+
+    q: np.ndarray  #: (26,) joint angles [rad]
+    dq: np.ndarray  #: (26,) joint velocities [rad/s]
+    base_position: np.ndarray  #: (3,) torso origin [m]
+    base_quaternion: np.ndarray  #: (4,) torso orientation (w, x, y, z)
+    contact_points: np.ndarray  #: (K, 3) floor contact points [m]
+    contact_forces: np.ndarray  #: (K,) their normal forces [N]
+    #: (K,) 0 = left foot, 1 = right foot, 2 = another link; None when the engine cannot
+    #: tell cheaply (the replay then assigns contacts to the feet from the reached pose)
+    contact_parts: np.ndarray | None
+
+
+FOOT_LINKS = ("l_ankle", "r_ankle")  # the links whose floor contacts are the feet's
 
 
 class Backend(ABC):
-    """One NAO in one engine, on a ground plane, with a floating base."""
+    """One NAO in one engine, on a floor, with a floating base."""
 
     name: ClassVar[str]
     #: the pip extra that installs this backend's engine
@@ -34,6 +80,7 @@ class Backend(ABC):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
         self.timestep = float(timestep)
         self._closed = False
+        self._time = 0.0
 
     # -- identity ---------------------------------------------------------------------------
     @staticmethod
@@ -41,22 +88,38 @@ class Backend(ABC):
     def engine_version() -> str:
         """Version string of the engine package."""
 
+    def settings(self) -> dict:
+        """The fairness protocol as this engine realises it (plain data, JSON-ready)."""
+        return {
+            "engine": self.name,
+            "engine_version": self.engine_version(),
+            **PROTOCOL,
+            "timestep_s": self.timestep,
+            **self._engine_settings(),
+        }
+
+    @abstractmethod
+    def _engine_settings(self) -> dict: ...
+
     # -- kinematic mode ---------------------------------------------------------------------
-    def set_joint_positions(self, q: Mapping[str, float]) -> None:
+    def set_joint_positions(self, q: Mapping[str, float], *, strict: bool = True) -> None:
         """Teleport the joints to ``q`` [rad] (NAOqi names; missing joints keep their value).
 
-        Velocities are zeroed. RHipYawPitch follows LHipYawPitch (one motor).
+        Velocities are zeroed and the base does not move. RHipYawPitch follows LHipYawPitch;
+        ``strict=False`` accepts the two slightly apart, as an engine may have reached them.
         """
         self._check_open()
-        values = {name: float(v) for name, v in resolve_mimic(_validated(q)).items()}
+        values = {name: float(v) for name, v in resolve_mimic(_validated(q), strict=strict).items()}
         self._set_joint_positions(values)
 
     @abstractmethod
     def _set_joint_positions(self, q: dict[str, float]) -> None: ...
 
-    @abstractmethod
     def joint_positions(self) -> dict[str, float]:
         """Current joint angles [rad], all 26 NAOqi joints."""
+        self._check_open()
+        q, _ = self._joint_arrays()
+        return dict(zip(JOINT_NAMES, map(float, q), strict=True))
 
     def frame_positions(self) -> dict[str, np.ndarray]:
         """``{frame: (3,) [m]}`` for every NAOqi joint frame and ``LSole``/``RSole``, in the
@@ -74,6 +137,132 @@ class Backend(ABC):
     @abstractmethod
     def total_mass(self) -> float:
         """Total mass of the loaded model [kg]."""
+
+    # -- dynamic mode -----------------------------------------------------------------------
+    def reset(self, q: Mapping[str, float] | None = None) -> None:
+        """Stand the robot in pose ``q`` (missing joints at 0 rad, everything clamped into the
+        joint limits) with an upright torso and its lowest sole corner on the floor; zero
+        velocities, time 0, servo targets = that pose."""
+        self._check_open()
+        pose = {name: 0.0 for name in JOINT_NAMES}
+        pose.update(resolve_mimic(_validated(q or {})))
+        pose = {
+            name: min(max(float(v), _LIMITS[name][0]), _LIMITS[name][1]) for name, v in pose.items()
+        }
+        corners = sole_corners(pose)
+        lowest = min(float(c[..., 2].min()) for c in corners.values())
+        targets = np.array([float(pose[name]) for name in JOINT_NAMES])
+        self._reset(targets, np.array([0.0, 0.0, -lowest]))
+        self._time = 0.0
+        self._set_targets(targets)
+
+    def set_targets(self, q: Mapping[str, float] | np.ndarray) -> None:
+        """Servo targets [rad]: a mapping by NAOqi name, or a (26,) array in JOINT_NAMES order
+        (RHipYawPitch is then taken to equal LHipYawPitch)."""
+        self._check_open()
+        if isinstance(q, Mapping):
+            current, _ = self._joint_arrays()
+            values = dict(zip(JOINT_NAMES, current, strict=True))
+            values.update(resolve_mimic(_validated(q)))
+            q = np.array([float(values[name]) for name in JOINT_NAMES])
+        self._set_targets(validated_targets(q))
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` time steps; raises :class:`SimulationDiverged` on NaN/inf or joint
+        speeds over ``DIVERGENCE_SPEED``, and :class:`EngineError` if the engine fails."""
+        self._check_open()
+        self._guarded_step(int(n))
+        _, dq = self._raw_joint_state()
+        self._check_speed(dq)
+
+    def tick(self, targets: np.ndarray, n: int) -> tuple[Sample, float]:
+        """Replay fast path: servo ``targets`` (26,) [rad], already validated (finite, JOINT_
+        NAMES order, hip yaw-pitch equal), then ``n`` steps. Returns the :class:`Sample`
+        after them and the wall time [s] spent in the engine's step. Same errors as
+        :meth:`step`."""
+        self._set_targets(targets)
+        start = time.perf_counter()
+        self._guarded_step(n)
+        seconds = time.perf_counter() - start
+        sample = self._sample()
+        self._check_speed(sample.dq)
+        return sample, seconds
+
+    def _guarded_step(self, n: int) -> None:
+        try:
+            self._step(n)
+        except Exception as error:
+            raise EngineError(
+                f"{self.name}: engine step failed at t={self._time:.3f} s: {error}"
+            ) from error
+        self._time += n * self.timestep
+
+    def _check_speed(self, dq: np.ndarray) -> None:
+        # One reduction catches both: NaN fails every comparison, and finite velocities keep
+        # the positions finite.
+        fastest = float(np.abs(dq).max())
+        if fastest <= DIVERGENCE_SPEED:
+            return
+        q, joint_dq = self._joint_arrays()
+        if not (np.isfinite(q).all() and np.isfinite(joint_dq).all()):
+            raise SimulationDiverged(f"{self.name}: non-finite state at t={self._time:.3f} s")
+        joint = JOINT_NAMES[int(np.abs(joint_dq).argmax())]
+        raise SimulationDiverged(
+            f"{self.name}: {joint} at {np.abs(joint_dq).max():.0f} rad/s, or the base at "
+            f"{fastest:.0f} (> {DIVERGENCE_SPEED:.0f}) at t={self._time:.3f} s"
+        )
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last :meth:`reset` [s]."""
+        return self._time
+
+    def state(self) -> State:
+        """The current :class:`State`."""
+        self._check_open()
+        return self._state()
+
+    def sample(self) -> Sample:
+        """The current :class:`Sample` (cheaper than :meth:`state`; for per-tick recording)."""
+        return self._sample()
+
+    def _sample(self) -> Sample:
+        """Default: derived from :meth:`_state`; engines override it where that is slow."""
+        s = self._state()
+        links = np.asarray(s.contact_links, dtype=object)
+        parts = np.full(len(links), 2)
+        for foot, link in enumerate(FOOT_LINKS):
+            parts[links == link] = foot
+        return Sample(
+            s.q,
+            s.dq,
+            s.base_position,
+            matrix_to_quaternion(s.base_rotation),
+            s.contact_points,
+            s.contact_forces,
+            parts,
+        )
+
+    @abstractmethod
+    def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def _set_targets(self, q: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def _step(self, n: int) -> None: ...
+
+    @abstractmethod
+    def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dq), each (26,) in JOINT_NAMES order."""
+
+    def _raw_joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities for the divergence check; may be engine views that
+        include more coordinates (e.g. the free base)."""
+        return self._joint_arrays()
+
+    @abstractmethod
+    def _state(self) -> State: ...
 
     # -- lifetime ---------------------------------------------------------------------------
     def close(self) -> None:
@@ -102,6 +291,19 @@ class Backend(ABC):
             pass
 
 
+def validated_targets(q: np.ndarray) -> np.ndarray:
+    """A copy of target angles (..., 26) [rad], checked finite, with RHipYawPitch set to
+    LHipYawPitch (one motor)."""
+    q = np.array(q, dtype=float)
+    if q.shape[-1:] != (len(JOINT_NAMES),) or not np.isfinite(q).all():
+        raise RobotModelError(
+            f"targets must be finite angles for the {len(JOINT_NAMES)} NAO joints, got shape "
+            f"{q.shape}" + ("" if np.isfinite(q).all() else " with non-finite values")
+        )
+    q[..., _FOLLOWER] = q[..., _LEADER]
+    return q
+
+
 def _validated(q: Mapping[str, float]) -> Mapping[str, float]:
     unknown = sorted(set(q) - set(JOINT_NAMES))
     if unknown:
@@ -114,4 +316,12 @@ def _validated(q: Mapping[str, float]) -> Mapping[str, float]:
     return q
 
 
-__all__ = ["DEFAULT_TIMESTEP", "FRAME_NAMES", "JOINT_NAMES", "Backend"]
+__all__ = [
+    "DEFAULT_TIMESTEP",
+    "FOOT_LINKS",
+    "FRAME_NAMES",
+    "JOINT_NAMES",
+    "Backend",
+    "Sample",
+    "State",
+]

@@ -9,15 +9,29 @@ from __future__ import annotations
 import dartpy as dart
 import numpy as np
 
-from robots.nao import JOINT_NAMES
+from robots.nao import JOINT_NAMES, limits
 from robots.nao.collision_pairs import collision_pairs
-from robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, ROOT_LINK
+from robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
 from robots.nao.urdf import urdf_path
 
-from .base import Backend
+from .base import Backend, Sample, State
+from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 _CHILD_OF = {j.name: j.child for j in JOINTS}
-_STANDING_HEIGHT = 0.34  # [m] torso origin over the floor with the soles on it (legs straight)
+
+
+def _floor():
+    """A 10 m x 10 m x 0.1 m box welded to the world with its top face at z = 0 (DART's URDF
+    parser has no ground)."""
+    floor = dart.dynamics.Skeleton("floor")
+    joint, body = floor.createWeldJointAndBodyNodePair()
+    node = body.createShapeNode(dart.dynamics.BoxShape([10.0, 10.0, 0.1]))
+    node.createCollisionAspect()
+    node.createDynamicsAspect().setFrictionCoeff(FRICTION)
+    offset = dart.math.Isometry3()
+    offset.set_translation([0.0, 0.0, -0.05])
+    joint.setTransformFromParentBodyNode(offset)
+    return floor
 
 
 class DartBackend(Backend):
@@ -33,10 +47,8 @@ class DartBackend(Backend):
             raise RuntimeError(f"DART could not parse {urdf_path()}")
         self._world.addSkeleton(self._robot)
         # DART's loader starts a joint whose range excludes 0 at mid-range (the elbow rolls);
-        # every backend starts at the zero pose. FreeJoint coordinates: rotation vector, then
-        # translation.
+        # every backend starts at the zero pose.
         self._robot.setPositions(np.zeros(self._robot.getNumDofs()))
-        self._robot.setPosition(5, _STANDING_HEIGHT)
         self._dof = {name: self._robot.getDof(name) for name in JOINT_NAMES}
         self._torso = self._robot.getBodyNode(ROOT_LINK)
         self._frame_body = {name: self._robot.getBodyNode(_CHILD_OF[name]) for name in JOINT_NAMES}
@@ -51,6 +63,29 @@ class DartBackend(Backend):
         self._groups = groups  # kept alive: the pairs below refer to them
         self._pairs = [(a, b, groups[a], groups[b]) for a, b in collision_pairs()]
         self._option = dart.collision.CollisionOption()
+        self._world.setGravity([0.0, 0.0, -GRAVITY])
+        self._world.addSkeleton(_floor())
+        self._dof_index = np.array([self._dof[n].getIndexInSkeleton() for n in JOINT_NAMES])
+        servoed = [n for n in JOINT_NAMES if n not in MIMIC]
+        self._servo_index = np.array([self._dof[n].getIndexInSkeleton() for n in servoed])
+        self._servo_target = np.array([JOINT_NAMES.index(n) for n in servoed])
+        for name in JOINT_NAMES:
+            joint = self._robot.getJoint(name)
+            joint.setLimitEnforcement(True)  # DART ignores position limits unless asked
+            if name not in MIMIC:
+                joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
+                effort = limits()[name][3]
+                joint.setForceLowerLimit(0, -effort)
+                joint.setForceUpperLimit(0, effort)
+        for k in range(self._robot.getNumBodyNodes()):
+            for node in self._robot.getBodyNode(k).getShapeNodes():
+                dynamics = node.getDynamicsAspect()
+                if dynamics is not None:
+                    dynamics.setFrictionCoeff(FRICTION)
+        self._targets = np.zeros(len(JOINT_NAMES))
+        self._robot_name = self._robot.getName()
+        self._commands = np.zeros(self._robot.getNumDofs())
+        self.reset()
 
     @staticmethod
     def engine_version() -> str:
@@ -63,10 +98,6 @@ class DartBackend(Backend):
         for name, value in q.items():
             self._dof[name].setPosition(value)
             self._dof[name].setVelocity(0.0)
-
-    def joint_positions(self) -> dict[str, float]:
-        self._check_open()
-        return {name: float(dof.getPosition()) for name, dof in self._dof.items()}
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         out = {
@@ -90,6 +121,98 @@ class DartBackend(Backend):
                 if depth > 0.0:
                     found.append((a, b, float(depth)))
         return found
+
+    # -- dynamic mode -----------------------------------------------------------------------
+    def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
+        self._world.reset()
+        positions = np.zeros(self._robot.getNumDofs())
+        positions[3:6] = base_position  # FreeJoint: rotation vector, then translation
+        positions[self._dof_index] = q
+        self._robot.setPositions(positions)
+        self._robot.setVelocities(np.zeros(self._robot.getNumDofs()))
+
+    def _set_targets(self, q: np.ndarray) -> None:
+        self._targets = q[self._servo_target]
+
+    def _step(self, n: int) -> None:
+        # World.step() clears the commands, and a velocity servo needs the current angle: the
+        # servo command (qdot_des = (target - q) / tau) is recomputed before every step.
+        robot, world, index, goal = self._robot, self._world, self._servo_index, self._targets
+        commands = self._commands  # free base and mimic joint: never commanded
+        for _ in range(n):
+            commands[index] = (goal - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
+            robot.setCommands(commands)
+            world.step()
+
+    def _sample(self) -> Sample:
+        # Per-tick readout. Asking DART which body each contact is on costs ~6 us a contact
+        # through the bindings, so the parts are left to the replay, which assigns contacts to
+        # the feet from the reached pose after the run. Every contact in this world is
+        # robot-floor (self-collision is off).
+        robot = self._robot
+        transform = self._torso.getWorldTransform()
+        rotation = transform.quaternion()
+        contacts = self._world.getLastCollisionResult().getContacts()
+        return Sample(
+            robot.getPositions()[self._dof_index],
+            robot.getVelocities()[self._dof_index],
+            np.asarray(transform.translation()),
+            np.array([rotation.w(), rotation.x(), rotation.y(), rotation.z()]),
+            np.array([c.point for c in contacts]).reshape(-1, 3),
+            np.abs(np.array([c.force[2] for c in contacts], dtype=float)),
+            None,
+        )
+
+    def _robot_link(self, contact) -> str | None:
+        """The robot link of a robot-floor contact, None for any other contact."""
+        first = contact.collisionObject1.getShapeFrame().getBodyNodePtr()
+        second = contact.collisionObject2.getShapeFrame().getBodyNodePtr()
+        first_is_robot = first.getSkeleton().getName() == self._robot_name
+        second_is_robot = second.getSkeleton().getName() == self._robot_name
+        if first_is_robot == second_is_robot:
+            return None
+        return (first if first_is_robot else second).getName()
+
+    def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return (
+            self._robot.getPositions()[self._dof_index],
+            self._robot.getVelocities()[self._dof_index],
+        )
+
+    def _state(self) -> State:
+        transform = self._torso.getWorldTransform()
+        links, points, forces = [], [], []
+        for contact in self._world.getLastCollisionResult().getContacts():
+            link = self._robot_link(contact)
+            if link is None:
+                continue
+            links.append(link)
+            points.append(np.asarray(contact.point))
+            forces.append(abs(float(np.asarray(contact.force)[2])))
+        q, dq = self._joint_arrays()
+        return State(
+            time=self._time,
+            q=q,
+            dq=dq,
+            base_position=np.asarray(transform.translation()),
+            base_rotation=np.asarray(transform.rotation()),
+            com=np.asarray(self._robot.getCOM()),
+            contact_links=tuple(links),
+            contact_points=np.array(points).reshape(-1, 3),
+            contact_forces=np.array(forces),
+        )
+
+    def _engine_settings(self) -> dict:
+        return {
+            "integrator": "semi-implicit Euler",
+            "solver": "boxed LCP (Dantzig, PGS fallback)",
+            "collision_detector": type(
+                self._world.getConstraintSolver().getCollisionDetector()
+            ).__name__,
+            "servo_realisation": "SERVO actuators commanded qdot_des = (target - q) / tau "
+            "before every step, force limits = effort limit; RHipYawPitch by mimic",
+            "contact": f"rigid, primitives on a box floor, friction {FRICTION}",
+        }
 
     def total_mass(self) -> float:
         self._check_open()

@@ -17,9 +17,9 @@ from robots.nao import JOINT_NAMES
 from robots.nao.collision_pairs import collision_pairs
 from robots.nao.description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK
 
-from .base import Backend
+from .base import FOOT_LINKS, Backend, Sample, State
+from .fairness import FRICTION, GRAVITY, MUJOCO_SERVO_DAMPING, SERVO_TIME_CONSTANT
 
-_STANDING_HEIGHT = 0.34  # [m] torso origin over the floor with the soles on it (legs straight)
 # Robot geoms touch the floor but not each other: self-collision is measured on the shared
 # pair list, not simulated (the fairness protocol). (contype & conaffinity) decides contact.
 _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 2, 1
@@ -33,14 +33,17 @@ def build_spec(timestep: float = 1e-3) -> mujoco.MjSpec:
     spec.modelname = "nao_h25_v5_dancebench"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.compiler.autolimits = True
+    spec.compiler.degree = False  # ranges are radians (MJCF's default unit is degrees)
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
     floor = spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.1]
     )
     floor.contype, floor.conaffinity = _FLOOR_CONTYPE, _FLOOR_CONAFFINITY
+    floor.friction = [FRICTION, 0.005, 0.0001]  # sliding as the protocol; MuJoCo's defaults
 
-    bodies = {ROOT_LINK: spec.worldbody.add_body(name=ROOT_LINK, pos=[0, 0, _STANDING_HEIGHT])}
+    bodies = {ROOT_LINK: spec.worldbody.add_body(name=ROOT_LINK, pos=[0, 0, 0.4])}
     bodies[ROOT_LINK].add_freejoint(name="root")
     for j in JOINTS:
         body = bodies[j.parent].add_body(name=j.child, pos=list(j.origin))
@@ -71,14 +74,30 @@ def build_spec(timestep: float = 1e-3) -> mujoco.MjSpec:
             else:
                 geom.type, geom.size = mujoco.mjtGeom.mjGEOM_SPHERE, [shape.size[0], 0, 0]
             geom.contype, geom.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+            geom.friction = [FRICTION, 0.005, 0.0001]
     for f in FIXED_FRAMES:
         bodies[f.parent].add_site(name=f.name, pos=list(f.origin))
+    for j in JOINTS:
+        if j.name in MIMIC:  # the follower of the shared motor is driven by the equality
+            continue
+        actuator = spec.add_actuator(
+            name=j.name,
+            target=j.name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            forcerange=[-j.effort, j.effort],
+        )
+        actuator.set_to_position(
+            kp=MUJOCO_SERVO_DAMPING / SERVO_TIME_CONSTANT, kv=MUJOCO_SERVO_DAMPING
+        )
     for follower, leader in MIMIC.items():
         spec.add_equality(
             type=mujoco.mjtEq.mjEQ_JOINT,
             name1=follower,
             name2=leader,
             data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7,  # polycoef: q1 = q2
+            # The default time constant (20 ms) lets the loaded hip drift apart by 0.05 rad
+            # and topples the robot; two time steps is MuJoCo's stiffest stable setting.
+            solref=[2 * timestep, 1.0],
         )
     return spec
 
@@ -108,7 +127,21 @@ class MuJoCoBackend(Backend):
         }
         self._pairs = [(a, b, geoms[a], geoms[b]) for a, b in collision_pairs()]
         self._fromto = np.zeros(6)
-        mujoco.mj_forward(m, self._data)
+        self._qpos_index = np.array([self._qpos[n] for n in JOINT_NAMES])
+        self._dof_index = np.array([self._dof[n] for n in JOINT_NAMES])
+        actuated = [n for n in JOINT_NAMES if n not in MIMIC]
+        self._ctrl_index = np.array([m.actuator(n).id for n in actuated])
+        self._target_index = np.array([JOINT_NAMES.index(n) for n in actuated])
+        self._geom_link = np.array([m.body(int(b)).name for b in m.geom_bodyid], dtype=object)
+        self._floor = m.geom("floor").id
+        self._force = np.zeros(6)
+        self._pyramidal = m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+        self._four_edge_contacts = self._pyramidal and bool((m.geom_condim == 3).all())
+        # geom id -> 0 left foot, 1 right foot, 2 anything else
+        self._geom_part = np.array(
+            [FOOT_LINKS.index(n) if n in FOOT_LINKS else 2 for n in self._geom_link]
+        )
+        self.reset()
 
     @staticmethod
     def engine_version() -> str:
@@ -119,10 +152,6 @@ class MuJoCoBackend(Backend):
             self._data.qpos[self._qpos[name]] = value
         self._data.qvel[:] = 0.0
         mujoco.mj_kinematics(self._model, self._data)
-
-    def joint_positions(self) -> dict[str, float]:
-        self._check_open()
-        return {n: float(self._data.qpos[a]) for n, a in self._qpos.items()}
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         d = self._data
@@ -142,6 +171,103 @@ class MuJoCoBackend(Backend):
             if distance < 0.0:
                 found.append((a, b, float(-distance)))
         return found
+
+    # -- dynamic mode -----------------------------------------------------------------------
+    def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
+        d = self._data
+        mujoco.mj_resetData(self._model, d)
+        d.qpos[0:3] = base_position
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._qpos_index] = q
+        mujoco.mj_forward(self._model, d)
+
+    def _set_targets(self, q: np.ndarray) -> None:
+        self._data.ctrl[self._ctrl_index] = q[self._target_index]
+
+    def _step(self, n: int) -> None:
+        mujoco.mj_step(self._model, self._data, nstep=n)
+
+    def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self._data
+        return d.qpos[self._qpos_index].copy(), d.qvel[self._dof_index].copy()
+
+    def _state(self) -> State:
+        m, d = self._model, self._data
+        # After mj_step the position-dependent quantities belong to the step's start:
+        # recompute them for the current qpos.
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        contacts = d.contact
+        geoms = contacts.geom
+        on_floor = (geoms == self._floor).any(axis=1)
+        robot_geoms = np.where(geoms[:, 0] == self._floor, geoms[:, 1], geoms[:, 0])[on_floor]
+        forces = self._normal_forces(contacts)[on_floor]
+        links = tuple(self._geom_link[robot_geoms])
+        points = contacts.pos[on_floor]
+        q, dq = self._joint_arrays()
+        return State(
+            time=self._time,
+            q=q,
+            dq=dq,
+            base_position=d.xpos[self._torso].copy(),
+            base_rotation=d.xmat[self._torso].reshape(3, 3).copy(),
+            com=d.subtree_com[self._torso].copy(),
+            contact_links=links,
+            contact_points=np.array(points).reshape(-1, 3),
+            contact_forces=np.maximum(forces, 0.0),
+        )
+
+    def _raw_joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._data.qpos, self._data.qvel  # views: free base included, no copies
+
+    def _sample(self) -> Sample:
+        # The replay's per-tick readout, in as few numpy calls as possible: MuJoCo steps so
+        # fast that a few microseconds here are percent of its speed. The free joint's qpos
+        # is the torso pose; every floor contact is the robot's (robot-robot is off).
+        d = self._data
+        qpos = d.qpos
+        q, dq, base = qpos[self._qpos_index], d.qvel[self._dof_index], qpos[:7].copy()
+        n = d.ncon
+        if n == 0:
+            return Sample(q, dq, base[:3], base[3:], np.zeros((0, 3)), np.zeros(0), None)
+        contacts = d.contact
+        if self._four_edge_contacts:
+            # condim 3, pyramidal: 4 edge rows per contact, contiguous, contacts last.
+            first = contacts.efc_address[0]
+            forces = d.efc_force[first : first + 4 * n].reshape(n, 4).sum(axis=1)
+        else:
+            forces = self._normal_forces(contacts)
+        geoms = contacts.geom
+        parts = self._geom_part[geoms[:, 0] + geoms[:, 1] - self._floor]
+        return Sample(q, dq, base[:3], base[3:], contacts.pos.copy(), forces, parts)
+
+    def _normal_forces(self, contacts) -> np.ndarray:
+        """Normal force [N] of every active contact."""
+        if not self._pyramidal:
+            return np.array([self._contact_force(i) for i in range(len(contacts.dim))])
+        # A pyramidal cone's normal force is the sum of its 2 (dim - 1) edge forces (what
+        # mj_contactForce computes), here for all contacts at once.
+        rows = np.where(contacts.dim == 1, 1, 2 * (contacts.dim - 1))
+        cumulative = np.concatenate(([0.0], np.cumsum(self._data.efc_force)))
+        start = contacts.efc_address
+        return cumulative[start + rows] - cumulative[start]
+
+    def _contact_force(self, i: int) -> float:
+        mujoco.mj_contactForce(self._model, self._data, i, self._force)
+        return float(self._force[0])
+
+    def _engine_settings(self) -> dict:
+        o = self._model.opt
+        return {
+            "integrator": mujoco.mjtIntegrator(o.integrator).name,
+            "solver": f"{mujoco.mjtSolver(o.solver).name}, {o.iterations} iterations, "
+            f"tolerance {o.tolerance:g}",
+            "cone": mujoco.mjtCone(o.cone).name,
+            "servo_realisation": "position actuators, kp = kv / tau, "
+            f"kv = {MUJOCO_SERVO_DAMPING} N m s/rad, forcerange = effort limit; "
+            "RHipYawPitch by joint equality",
+            "contact": f"soft (solref/solimp defaults), primitives on a plane, friction {FRICTION}",
+        }
 
     def total_mass(self) -> float:
         self._check_open()

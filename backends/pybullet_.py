@@ -6,19 +6,19 @@ from itertools import combinations
 
 import numpy as np
 
-from robots.nao import JOINT_NAMES
+from robots.nao import JOINT_NAMES, limits
 from robots.nao.collision_pairs import collision_pairs
 from robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
 from robots.nao.urdf import urdf_path
 
 from ._stdio import quiet_stderr
-from .base import Backend
+from .base import Backend, State
+from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
     import pybullet
 
 _CHILD_OF = {j.name: j.child for j in JOINTS}
-_STANDING_HEIGHT = 0.34  # [m] torso origin over the floor with the soles on it (legs straight)
 
 
 class PyBulletBackend(Backend):
@@ -37,7 +37,6 @@ class PyBulletBackend(Backend):
         # on the shared pair list, not simulated (the fairness protocol).
         self._robot = self._p.loadURDF(
             str(urdf_path()),
-            basePosition=(0, 0, _STANDING_HEIGHT),
             useFixedBase=False,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
         )
@@ -56,6 +55,23 @@ class PyBulletBackend(Backend):
             self._p.setCollisionFilterPair(self._robot, self._robot, a, b, 0)
         local = self._p.getDynamicsInfo(self._robot, -1)
         self._com_in_torso = (local[3], local[4])
+        self._link_name = {i: name for name, i in self._link_index.items()}
+        self._indices = [self._joint_index[name] for name in JOINT_NAMES]
+        self._zeros = [0.0] * len(JOINT_NAMES)
+        self._position_gains = [self.timestep / SERVO_TIME_CONSTANT] * len(JOINT_NAMES)
+        self._velocity_gains = [1.0] * len(JOINT_NAMES)
+        self._efforts = [limits()[name][3] for name in JOINT_NAMES]
+        self._mass_links = list(range(self._p.getNumJoints(self._robot)))
+        self._link_masses = np.array(
+            [self._p.getDynamicsInfo(self._robot, i)[0] for i in self._mass_links]
+        )
+        self._base_mass = local[0]
+        self._mass = self._base_mass + float(self._link_masses.sum())
+        self._p.setGravity(0, 0, -GRAVITY)
+        for link in (-1, *self._mass_links):
+            self._p.changeDynamics(self._robot, link, lateralFriction=FRICTION)
+        self._p.changeDynamics(self._plane, -1, lateralFriction=FRICTION)
+        self.reset()
 
     @staticmethod
     def engine_version() -> str:
@@ -66,13 +82,6 @@ class PyBulletBackend(Backend):
     def _set_joint_positions(self, q: dict[str, float]) -> None:
         for name, value in q.items():
             self._p.resetJointState(self._robot, self._joint_index[name], value, 0.0)
-
-    def joint_positions(self) -> dict[str, float]:
-        self._check_open()
-        return {
-            name: float(self._p.getJointState(self._robot, i)[0])
-            for name, i in self._joint_index.items()
-        }
 
     def _torso_pose(self):
         """World pose of the torso link frame (PyBullet reports the base's inertial frame)."""
@@ -107,6 +116,67 @@ class PyBulletBackend(Backend):
             if depth > 0.0:
                 found.append((a, b, float(depth)))
         return found
+
+    # -- dynamic mode -----------------------------------------------------------------------
+    def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
+        # PyBullet places the base by its inertial frame, not by the torso link frame.
+        com = self._p.multiplyTransforms(tuple(base_position), (0, 0, 0, 1), *self._com_in_torso)
+        self._p.resetBasePositionAndOrientation(self._robot, *com)
+        self._p.resetBaseVelocity(self._robot, (0, 0, 0), (0, 0, 0))
+        for index, value in zip(self._indices, q, strict=True):
+            self._p.resetJointState(self._robot, index, float(value), 0.0)
+
+    def _set_targets(self, q: np.ndarray) -> None:
+        self._p.setJointMotorControlArray(
+            self._robot,
+            self._indices,
+            pybullet.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=self._zeros,
+            positionGains=self._position_gains,
+            velocityGains=self._velocity_gains,
+            forces=self._efforts,
+        )
+
+    def _step(self, n: int) -> None:
+        for _ in range(n):
+            pybullet.stepSimulation(physicsClientId=self._client)
+
+    def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        states = self._p.getJointStates(self._robot, self._indices)
+        return (np.array([s[0] for s in states]), np.array([s[1] for s in states]))
+
+    def _state(self) -> State:
+        q, dq = self._joint_arrays()
+        position, orientation = self._torso_pose()
+        com_base = self._p.getBasePositionAndOrientation(self._robot)[0]
+        links = self._p.getLinkStates(self._robot, self._mass_links)
+        com = self._base_mass * np.asarray(com_base) + self._link_masses @ np.array(
+            [s[0] for s in links]
+        )
+        contacts = self._p.getContactPoints(self._robot, self._plane)
+        return State(
+            time=self._time,
+            q=q,
+            dq=dq,
+            base_position=np.array(position),
+            base_rotation=np.array(self._p.getMatrixFromQuaternion(orientation)).reshape(3, 3),
+            com=com / self._mass,
+            contact_links=tuple(self._link_name[c[3]] for c in contacts),
+            contact_points=np.array([c[6] for c in contacts]).reshape(-1, 3),
+            contact_forces=np.array([max(c[9], 0.0) for c in contacts]),
+        )
+
+    def _engine_settings(self) -> dict:
+        parameters = self._p.getPhysicsEngineParameters()
+        return {
+            "integrator": "semi-implicit Euler (Featherstone multibody)",
+            "solver": f"sequential impulse, {parameters['numSolverIterations']} iterations",
+            "servo_realisation": "POSITION_CONTROL, positionGain = dt/tau, velocityGain = 1, "
+            "force = effort limit; both hip yaw-pitch joints servoed (no mimic in PyBullet)",
+            "contact": "rigid, plane + primitives, lateral friction "
+            f"{FRICTION}, ERP {parameters.get('erp', 'default')}",
+        }
 
     def total_mass(self) -> float:
         self._check_open()

@@ -135,9 +135,10 @@ def test_sole_frames_are_foot_height_below_ankles():
 
 def test_hip_yaw_pitch_is_one_motor():
     from core.errors import RobotModelError
+    from robots.nao.kinematics import resolve_mimic
 
     with pytest.raises(RobotModelError, match="RHipYawPitch must equal LHipYawPitch"):
-        frame_positions({"LHipYawPitch": 0.1, "RHipYawPitch": -0.1})
+        resolve_mimic({"LHipYawPitch": 0.1, "RHipYawPitch": -0.1})
     only_right = frame_positions({"RHipYawPitch": -0.3})
     both = frame_positions({"LHipYawPitch": -0.3, "RHipYawPitch": -0.3})
     for name in only_right:

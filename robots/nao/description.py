@@ -527,6 +527,14 @@ _FOOT = Shape(
     (_FOOT_LENGTH / 2 - _FOOT_BACK, 0.0, -FOOT_HEIGHT + _FOOT_THICK / 2),
 )
 
+# Corners of each sole (the foot box's bottom face) in the ankle-roll link frame [m]: the
+# support polygon of a foot flat on the floor.
+SOLE_CORNERS = tuple(
+    (x, y, -FOOT_HEIGHT)
+    for x in (-_FOOT_BACK, _FOOT_LENGTH - _FOOT_BACK)
+    for y in (-_FOOT_WIDTH / 2, _FOOT_WIDTH / 2)
+)
+
 # Our own primitives (see module docstring). Arms and legs are mirrored in y.
 GEOMETRY: dict[str, tuple[Shape, ...]] = {
     # Chest and belly: 100 mm deep, 110 mm wide, from 50 mm under to 115 mm over the torso

@@ -11,24 +11,26 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .description import FIXED_FRAMES, JOINTS, MIMIC, ROOT_LINK
+from .description import FIXED_FRAMES, INERTIALS, JOINTS, MIMIC, ROOT_LINK, SOLE_CORNERS
 
 
-def resolve_mimic(q: Mapping[str, object]) -> dict[str, np.ndarray]:
+def resolve_mimic(q: Mapping[str, object], *, strict: bool = True) -> dict[str, np.ndarray]:
     """Joint angles with the hip yaw-pitch motor applied to both legs.
 
-    RHipYawPitch follows LHipYawPitch (one motor). Giving only RHipYawPitch sets both; giving
-    both with different values raises, because no robot can reach that.
+    RHipYawPitch follows LHipYawPitch (one motor): giving only one of them sets both. Giving
+    both with different values raises when ``strict`` (a command no robot can follow); with
+    ``strict=False`` both are kept as given (what an engine reached may differ slightly).
     """
     out = {name: np.asarray(value, dtype=float) for name, value in q.items()}
     for follower, leader in MIMIC.items():
         if leader in out and follower in out:
-            if not np.allclose(out[leader], out[follower], rtol=0.0, atol=1e-9):
+            gap = float(np.max(np.abs(out[leader] - out[follower]), initial=0.0))
+            if strict and not gap <= 1e-9:
                 from core.errors import RobotModelError
 
                 raise RobotModelError(
-                    f"{follower} must equal {leader} (one motor on NAO); "
-                    f"got {follower}={out[follower]!r}, {leader}={out[leader]!r}"
+                    f"{follower} must equal {leader} (one motor on NAO); they differ by up to "
+                    f"{gap:.3g} rad"
                 )
         elif follower in out:
             out[leader] = out[follower]
@@ -50,9 +52,9 @@ def axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 def link_poses(q: Mapping[str, object]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{link: (R (frames,3,3), p (frames,3) [m])}`` of every link, in the torso frame.
 
-    Joints missing from ``q`` are at 0 rad.
+    Joints missing from ``q`` are at 0 rad; a lone LHipYawPitch or RHipYawPitch drives both.
     """
-    q = resolve_mimic(q)
+    q = resolve_mimic(q, strict=False)
     n = max((np.atleast_1d(v).shape[0] for v in q.values()), default=1)
     poses = {ROOT_LINK: (np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))}
     for j in JOINTS:
@@ -75,3 +77,24 @@ def frame_positions(q: Mapping[str, object]) -> dict[str, np.ndarray]:
     out = {j.name: poses[j.child][1] for j in JOINTS}
     out.update({f.name: poses[f.name][1] for f in FIXED_FRAMES})
     return out
+
+
+def com_position(q: Mapping[str, object]) -> np.ndarray:
+    """Whole-body centre of mass (frames, 3) [m] in the torso frame."""
+    poses = link_poses(q)
+    total = sum(i.mass for i in INERTIALS.values())
+    weighted = sum(
+        inertial.mass * (poses[link][1] + poses[link][0] @ np.asarray(inertial.com))
+        for link, inertial in INERTIALS.items()
+    )
+    return weighted / total
+
+
+def sole_corners(q: Mapping[str, object]) -> dict[str, np.ndarray]:
+    """``{"LSole"/"RSole": (frames, 4, 3) [m]}``: the corners of each sole, torso frame."""
+    poses = link_poses(q)
+    corners = np.asarray(SOLE_CORNERS)
+    return {
+        f.name: poses[f.parent][1][:, None, :] + corners @ np.swapaxes(poses[f.parent][0], 1, 2)
+        for f in FIXED_FRAMES
+    }

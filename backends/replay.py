@@ -1,0 +1,283 @@
+"""Play a joint trajectory through a backend and record what the engine did.
+
+Engine-independent: only the :class:`~backends.base.Backend` interface is used. The recording
+is plain arrays; :mod:`core.measures` turns it into the reported measures.
+
+Kinematic mode teleports the joints to each commanded pose and reads the engine's own frames
+and self-collisions. Dynamic mode stands the robot in the first pose, lets it settle, then
+tracks the trajectory with the servos under gravity and contact, sampling the state at every
+trajectory sample. Self-collision is not simulated (fairness protocol), so in dynamic mode it is
+checked afterwards on the reached joint angles with the same engine's collision detector; that
+time is reported apart from the stepping.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.errors import BackendError
+from core.rotations import quaternion_to_matrix
+from robots.nao import FRAME_NAMES, JOINT_NAMES
+from robots.nao.description import GEOMETRY
+from robots.nao.kinematics import com_position, frame_positions, link_poses
+
+from .base import FOOT_LINKS, Backend, validated_targets
+
+SETTLE_S = 0.5  # [s] dynamic mode: hold the first pose this long before the dance starts
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What one backend did with one trajectory in one mode. Arrays have T = ticks recorded
+    (fewer than commanded if the engine failed; ``error`` then says why)."""
+
+    backend: str
+    mode: str  #: "kinematic" or "dynamic"
+    times: np.ndarray  #: (T,) [s] trajectory time of each tick
+    q_commanded: np.ndarray  #: (T, 26) [rad]
+    q: np.ndarray  #: (T, 26) [rad] reached
+    dq: np.ndarray  #: (T, 26) [rad/s] reached (zeros in kinematic mode)
+    frames: np.ndarray  #: (T, 28, 3) [m] FRAME_NAMES in the torso frame (engine's own in
+    #: kinematic mode; NAO forward kinematics of the reached angles in dynamic mode)
+    base_position: np.ndarray  #: (T, 3) [m] torso origin, world
+    base_rotation: np.ndarray  #: (T, 3, 3) torso orientation, world
+    com: np.ndarray  #: (T, 3) [m] centre of mass, world (NAO's inertials at the reached pose)
+    foot_force: np.ndarray  #: (T, 2) [N] normal floor force on the left and right foot
+    other_force: np.ndarray  #: (T,) [N] normal floor force on any other link
+    cop: np.ndarray  #: (T, 3) [m] centre of pressure of all floor contacts (NaN if none)
+    self_collisions: tuple  #: per tick, a tuple of (link_a, link_b, depth [m])
+    step_seconds: float  #: wall time inside the engine's step calls
+    other_seconds: float  #: wall time of everything else but the self-collision checks
+    collision_seconds: float  #: wall time of the self-collision checks
+    n_steps: int  #: engine steps taken (0 in kinematic mode)
+    loop_seconds: float  #: wall time of the tick loop (dynamic: after reset and settling)
+    settings: dict = field(default_factory=dict)  #: the fairness protocol as realised
+    error: str | None = None  #: why the run stopped early, if it did
+
+
+def play(
+    backend: Backend,
+    times: np.ndarray,
+    q: np.ndarray,
+    mode: str,
+    *,
+    settle_s: float = SETTLE_S,
+    progress: Callable[[int, int], None] | None = None,
+) -> Recording:
+    """Play trajectory ``q`` (T, 26) [rad] sampled at ``times`` (T,) [s] in ``mode``.
+
+    Engine failures and divergence end the run early and are recorded in ``error``; they are
+    never raised. ``progress(done, total)`` is called now and then.
+    """
+    times = np.asarray(times, dtype=float)
+    q = np.asarray(q, dtype=float)
+    if q.shape != (len(times), len(JOINT_NAMES)):
+        raise ValueError(f"trajectory must be ({len(times)}, {len(JOINT_NAMES)}), got {q.shape}")
+    if mode == "kinematic":
+        return _play_kinematic(backend, times, q, progress)
+    if mode == "dynamic":
+        return _play_dynamic(backend, times, q, settle_s, progress)
+    raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
+
+
+class _Log:
+    """Preallocated per-tick arrays, filled from :class:`~backends.base.Sample` readouts;
+    contact summaries are computed once the loop is over."""
+
+    def __init__(self, n: int) -> None:
+        self.q = np.zeros((n, len(JOINT_NAMES)))
+        self.dq = np.zeros((n, len(JOINT_NAMES)))
+        self.frames = np.zeros((n, len(FRAME_NAMES), 3))
+        self.base_position = np.zeros((n, 3))
+        self.base_quaternion = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.contacts: list[tuple] = []
+        self.collisions: list[tuple] = []
+
+    def record(self, k: int, sample) -> None:
+        self.q[k], self.dq[k] = sample.q, sample.dq
+        self.base_position[k], self.base_quaternion[k] = (
+            sample.base_position,
+            sample.base_quaternion,
+        )
+        self.contacts.append((sample.contact_points, sample.contact_forces, sample.contact_parts))
+
+    def recording(self, backend, mode, times, q_cmd, n, **extra) -> Recording:
+        rotation = quaternion_to_matrix(self.base_quaternion[:n]).reshape(n, 3, 3)
+        q = dict(zip(JOINT_NAMES, self.q[:n].T, strict=True))
+        poses = link_poses(q) if n else {}
+        # The centre of mass from the reached angles and base pose with NAO's inertials (the
+        # same numbers every engine loaded; tests compare it with each engine's own).
+        com = self.base_position[:n] + np.einsum(
+            "tij,tj->ti", rotation, com_position(q).reshape(n, 3) if n else np.zeros((0, 3))
+        )
+        foot_force, other_force, cop = _contact_summary(
+            self.contacts[:n], rotation, self.base_position[:n], poses
+        )
+        return Recording(
+            backend=backend.name,
+            mode=mode,
+            times=times[:n].copy(),
+            q_commanded=q_cmd[:n].copy(),
+            q=self.q[:n],
+            dq=self.dq[:n],
+            frames=self.frames[:n],
+            base_position=self.base_position[:n],
+            base_rotation=rotation,
+            com=com,
+            foot_force=foot_force,
+            other_force=other_force,
+            cop=cop,
+            self_collisions=tuple(self.collisions[:n]),
+            settings=backend.settings(),
+            **extra,
+        )
+
+
+_FOOT_BOX = GEOMETRY[FOOT_LINKS[0]][0]
+_FOOT_MARGIN = 0.002  # [m] contact points lie on the foot box, give or take the solver
+
+
+def _contact_summary(contacts, rotation, base_position, poses):
+    """Per tick: normal force on each foot (T, 2) [N], on other links (T,) [N], and the centre
+    of pressure of all floor contacts (T, 3) [m] (NaN without contact).
+
+    Contacts whose part the engine did not report are assigned to a foot when they lie inside
+    that foot's box (in the ankle frame of the reached pose), else to "other".
+    """
+    n = len(contacts)
+    foot_force, other_force, cop = np.zeros((n, 2)), np.zeros(n), np.full((n, 3), np.nan)
+    low = np.asarray(_FOOT_BOX.center) - np.asarray(_FOOT_BOX.size) / 2 - _FOOT_MARGIN
+    high = np.asarray(_FOOT_BOX.center) + np.asarray(_FOOT_BOX.size) / 2 + _FOOT_MARGIN
+    for k, (points, forces, parts) in enumerate(contacts):
+        total = float(forces.sum())
+        if total <= 0.0:
+            continue
+        if parts is None:
+            parts = np.full(len(points), 2)
+            for foot, link in enumerate(FOOT_LINKS):
+                ankle_r = rotation[k] @ poses[link][0][k]
+                ankle_p = base_position[k] + rotation[k] @ poses[link][1][k]
+                local = (points - ankle_p) @ ankle_r
+                inside = np.all((local >= low) & (local <= high), axis=1) & (parts == 2)
+                parts[inside] = foot
+        by_part = np.bincount(parts, weights=forces, minlength=3)
+        foot_force[k], other_force[k] = by_part[:2], by_part[2]
+        cop[k] = forces @ points / total
+    return foot_force, other_force, cop
+
+
+def _every(total: int) -> int:
+    return max(1, total // 20)
+
+
+def _play_kinematic(backend, times, q, progress) -> Recording:
+    log, n, error = _Log(len(times)), 0, None
+    start = time.perf_counter()
+    collision_seconds = 0.0
+    backend.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+    try:
+        for k, pose in enumerate(q):
+            backend.set_joint_positions(dict(zip(JOINT_NAMES, pose, strict=True)))
+            frames = backend.frame_positions()
+            log.frames[k] = [frames[name] for name in FRAME_NAMES]
+            sample = backend.sample()  # no physics in this mode: no velocities, no contacts
+            log.record(
+                k,
+                sample._replace(
+                    dq=np.zeros_like(sample.dq),
+                    contact_points=np.zeros((0, 3)),
+                    contact_forces=np.zeros(0),
+                    contact_parts=None,
+                ),
+            )
+            t0 = time.perf_counter()
+            log.collisions.append(tuple(backend.self_collisions()))
+            collision_seconds += time.perf_counter() - t0
+            n = k + 1
+            if progress and (n % _every(len(q)) == 0 or n == len(q)):
+                progress(n, len(q))
+    except BackendError as failure:
+        error = str(failure)
+    total = time.perf_counter() - start
+    return log.recording(
+        backend,
+        "kinematic",
+        times,
+        q,
+        n,
+        step_seconds=0.0,
+        other_seconds=total - collision_seconds,
+        collision_seconds=collision_seconds,
+        n_steps=0,
+        loop_seconds=total,
+        error=error,
+    )
+
+
+def _play_dynamic(backend, times, q, settle_s, progress) -> Recording:
+    log, n, error = _Log(len(times)), 0, None
+    dt = backend.timestep
+    substeps = np.diff(np.round(times / dt).astype(int), prepend=int(round(times[0] / dt)))
+    step_seconds = 0.0
+    n_steps = 0
+    start = time.perf_counter()
+    loop_start = None
+    try:
+        backend.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+        settle = int(round(settle_s / dt))
+        t0 = time.perf_counter()
+        backend.step(settle)
+        step_seconds += time.perf_counter() - t0
+        n_steps += settle
+        every = _every(len(q))
+        targets = validated_targets(q)  # once, so the loop below can take the fast path
+        loop_start = time.perf_counter()
+        for k, count in enumerate(substeps.tolist()):
+            sample, seconds = backend.tick(targets[k], count)
+            step_seconds += seconds
+            n_steps += count
+            log.record(k, sample)
+            n = k + 1
+            if progress and (n % every == 0 or n == len(q)):
+                progress(n, len(q))
+    except BackendError as failure:
+        error = str(failure)
+    end = time.perf_counter()
+    loop_seconds = end - loop_start if loop_start is not None else 0.0
+    harness_seconds = end - start - step_seconds
+    # Reached poses from NAO's kinematics (the engines' own FK equals it to 1e-5 mm, tested).
+    reached = frame_positions(dict(zip(JOINT_NAMES, log.q[:n].T, strict=True)))
+    if n:
+        log.frames[:n] = np.stack([reached[name] for name in FRAME_NAMES], axis=1)
+    t0 = time.perf_counter()
+    log.collisions = _collisions_at(backend, log.q[:n]) if error is None or n else []
+    collision_seconds = time.perf_counter() - t0
+    return log.recording(
+        backend,
+        "dynamic",
+        times,
+        q,
+        n,
+        step_seconds=step_seconds,
+        other_seconds=harness_seconds,
+        collision_seconds=collision_seconds,
+        n_steps=n_steps,
+        loop_seconds=loop_seconds,
+        error=error,
+    )
+
+
+def _collisions_at(backend: Backend, q: np.ndarray) -> list[tuple]:
+    """Self-collisions of the reached poses, with the engine's own detector (kinematic)."""
+    out = []
+    try:
+        for pose in q:
+            backend.set_joint_positions(dict(zip(JOINT_NAMES, pose, strict=True)), strict=False)
+            out.append(tuple(backend.self_collisions()))
+    except BackendError:
+        out.extend(() for _ in range(len(q) - len(out)))
+    return out

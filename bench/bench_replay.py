@@ -1,0 +1,101 @@
+"""Dynamic replay through dancebench's harness against a bare loop of the same engine.
+
+The bare loop steps the same model with the same servo targets at the same ticks, using the
+engine's own API and nothing else; the harness adds target validation, divergence checks and
+state recording. Target: the harness keeps at least 90 % of the bare loop's steps/s.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import backends
+from backends.replay import play
+from bench.swing import swing
+
+AVAILABLE = [n for n, reason in backends.available().items() if reason is None]
+TIMES, Q = swing(3.0)
+ROUNDS = 7  # alternating bare/harness runs; the best of each is compared
+
+
+def _bare_loop(backend) -> tuple[int, float]:
+    """Steps taken and wall seconds of the engine's own loop for TIMES/Q."""
+    substeps = int(round((TIMES[1] - TIMES[0]) / backend.timestep))
+    backend.reset(dict(zip(backends.base.JOINT_NAMES, Q[0], strict=True)))
+    name = backend.name
+    start = time.perf_counter()
+    if name == "mujoco":
+        import mujoco
+
+        m, d = backend._model, backend._data
+        ctrl, target = backend._ctrl_index, backend._target_index
+        for row in Q:
+            d.ctrl[ctrl] = row[target]
+            for _ in range(substeps):
+                mujoco.mj_step(m, d)
+    elif name == "pybullet":
+        import pybullet
+
+        client, robot, indices = backend._client, backend._robot, backend._indices
+        gains, vgains, efforts = backend._position_gains, backend._velocity_gains, backend._efforts
+        for row in Q:
+            pybullet.setJointMotorControlArray(
+                robot,
+                indices,
+                pybullet.POSITION_CONTROL,
+                targetPositions=row.tolist(),
+                positionGains=gains,
+                velocityGains=vgains,
+                forces=efforts,
+                physicsClientId=client,
+            )
+            for _ in range(substeps):
+                pybullet.stepSimulation(physicsClientId=client)
+    elif name == "dart":
+        from backends.fairness import SERVO_TIME_CONSTANT
+
+        robot, world = backend._robot, backend._world
+        index, target = backend._servo_index, backend._servo_target
+        commands = np.zeros(robot.getNumDofs())
+        for row in Q:
+            goal = row[target]
+            for _ in range(substeps):  # DART's servo takes a velocity command every step
+                commands[index] = (goal - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
+                robot.setCommands(commands)
+                world.step()
+    else:  # a new engine needs its bare loop here
+        pytest.fail(f"no bare loop for {name}")
+    return substeps * len(Q), time.perf_counter() - start
+
+
+@pytest.mark.parametrize("name", AVAILABLE)
+def test_harness_keeps_90_percent_of_bare_engine_speed(benchmark, name):
+    with backends.make(name) as backend:
+        # Alternate bare and harness runs and keep each one's best, so that load from other
+        # processes on the machine hits both alike.
+        bare, harness = [], []
+        for _ in range(ROUNDS):
+            steps, seconds = _bare_loop(backend)
+            bare.append(steps / seconds)
+            recording = play(backend, TIMES, Q, "dynamic", settle_s=0.0)
+            assert recording.error is None, recording.error
+            harness.append(recording.n_steps / recording.loop_seconds)
+        benchmark.pedantic(
+            play,
+            args=(backend, TIMES, Q, "dynamic"),
+            kwargs={"settle_s": 0.0},
+            rounds=1,
+            iterations=1,
+        )
+    ratio = max(harness) / max(bare)
+    benchmark.extra_info.update(
+        bare_steps_per_s=max(bare), harness_steps_per_s=max(harness), ratio=ratio
+    )
+    print(
+        f"\n{name}: bare {max(bare):,.0f} steps/s, harness {max(harness):,.0f} steps/s, "
+        f"ratio {ratio:.3f}"
+    )
+    assert ratio >= 0.90, f"{name}: harness at {ratio:.1%} of the bare engine's speed"
