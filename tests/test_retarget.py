@@ -170,3 +170,19 @@ def test_robot_points_match_an_engine(engine):
             offset = ours[f"{side}FOOT"][k] - sole
             worst = max(worst, abs(float(offset @ down)), abs(np.linalg.norm(offset) - 0.1))
     assert worst < 1e-5, f"{engine.name}: {worst * 1e3:.6f} mm"
+
+
+def test_a_thigh_raised_behind_takes_the_solution_nearer_nao_ranges():
+    # Thigh 45 deg behind and above the hip, knee straight: (HipRoll, HipPitch) = (pi, 45 deg)
+    # and (0, 135 deg) both point it there; only the second clamps to a thigh behind the body.
+    points = {k: v.copy() for k, v in robot_points({}).items()}
+    back_up = 0.1 * np.array([-np.sqrt(0.5), 0.0, np.sqrt(0.5)])
+    points["LKNEE"] = points["LHIP"] + back_up
+    points["LANK"] = points["LKNEE"] + 1.029 * back_up
+    points["LFOOT"] = points["LANK"] + [0.0, 0.0, 0.1]  # ahead of the sole, seen from the foot
+    out = nao_angles(points)
+    assert out["LHipRoll"][0] == pytest.approx(0.0, abs=1e-12)
+    assert out["LHipPitch"][0] == pytest.approx(3 * np.pi / 4)
+    again = robot_points(out)  # the extracted angles still reach the thigh exactly
+    np.testing.assert_allclose(again["LKNEE"], points["LKNEE"], atol=1e-12)
+    np.testing.assert_allclose(again["LANK"], points["LANK"], atol=1e-12)
