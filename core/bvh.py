@@ -286,6 +286,31 @@ def _parse_motion(
     path: str, lines: list[str], first: int, frames: int, skeleton: _Skeleton
 ) -> np.ndarray:
     n_channels = sum(len(c) for c in skeleton.channels)
+    try:
+        # numpy's C reader is ~2x faster than float() per token, but on failure it says
+        # nothing this module wants to say; then the careful path below finds the line.
+        motion = np.loadtxt(lines[first:], dtype=np.float64, comments=None, ndmin=2)
+        fast = motion.shape == (frames, n_channels)
+    except ValueError:
+        fast = False
+    if not fast:
+        motion = _parse_motion_carefully(path, lines, first, frames, n_channels)
+    bad = ~np.isfinite(motion)
+    if bad.any():
+        row, column = np.argwhere(bad)[0]
+        number = [i + 1 for i in range(first, len(lines)) if lines[i].strip()][row]
+        node, channel = _column_owner(skeleton, int(column))
+        raise MocapFormatError(
+            f"{path}:{number}: non-finite value {motion[row, column]} "
+            f"in {node} {channel} (value {column + 1})"
+        )
+    return motion
+
+
+def _parse_motion_carefully(
+    path: str, lines: list[str], first: int, frames: int, n_channels: int
+) -> np.ndarray:
+    """Parse motion rows token by token, raising on the first line that is wrong."""
     rows = [(i + 1, line) for i, line in enumerate(lines[first:], start=first) if line.strip()]
     if len(rows) < frames:
         last = rows[-1][0] if rows else first
@@ -304,27 +329,14 @@ def _parse_motion(
                 f"{path}:{number}: expected {n_channels} values (the hierarchy's channel "
                 f"count), found {len(row)}"
             )
-    try:
-        motion = np.array(words, dtype=np.float64)
-    except ValueError:
-        for (number, _), row in zip(rows, words, strict=True):
-            for column, word in enumerate(row):
-                try:
-                    float(word)
-                except ValueError:
-                    raise MocapFormatError(
-                        f"{path}:{number}: value {column + 1} is not a number: {word!r}"
-                    ) from None
-        raise
-    bad = ~np.isfinite(motion)
-    if bad.any():
-        row, column = np.argwhere(bad)[0]
-        node, channel = _column_owner(skeleton, int(column))
-        raise MocapFormatError(
-            f"{path}:{rows[row][0]}: non-finite value {motion[row, column]} "
-            f"in {node} {channel} (value {column + 1})"
-        )
-    return motion
+        for column, word in enumerate(row):
+            try:
+                float(word)
+            except ValueError:
+                raise MocapFormatError(
+                    f"{path}:{number}: value {column + 1} is not a number: {word!r}"
+                ) from None
+    return np.array(words, dtype=np.float64)
 
 
 def _column_owner(skeleton: _Skeleton, column: int) -> tuple[str, str]:

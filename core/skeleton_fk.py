@@ -16,116 +16,157 @@ from core.bvh import POSITION_CHANNELS, BvhFile
 Y_UP_TO_Z_UP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
+# The plane (i, j) each axis turns, ordered so that R[i, j] = -sin and R[j, i] = +sin.
+_PLANE = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}
+
+
 def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
     """Rotation matrices about a coordinate axis.
 
     Args:
         axis: "X", "Y" or "Z".
-        angle: Angles [rad]. Shape (frames,).
+        angle: Angles [rad]. Any shape (...).
 
     Returns:
-        Shape (frames, 3, 3), acting on column vectors.
+        Shape (..., 3, 3), acting on column vectors.
     """
     c, s = np.cos(angle), np.sin(angle)
-    one, zero = np.ones_like(angle), np.zeros_like(angle)
-    rows = {
-        "X": ((one, zero, zero), (zero, c, -s), (zero, s, c)),
-        "Y": ((c, zero, s), (zero, one, zero), (-s, zero, c)),
-        "Z": ((c, -s, zero), (s, c, zero), (zero, zero, one)),
-    }[axis]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    result = np.zeros(np.shape(angle) + (3, 3))
+    i, j = _PLANE[axis]
+    k = 3 - i - j
+    result[..., k, k] = 1.0
+    result[..., i, i] = c
+    result[..., j, j] = c
+    result[..., i, j] = -s
+    result[..., j, i] = s
+    return result
+
+
+def matvec3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a @ v`` for stacks of 3x3 matrices (..., 3, 3) and vectors (..., 3)."""
+    return a[..., 0] * v[..., 0, None] + a[..., 1] * v[..., 1, None] + a[..., 2] * v[..., 2, None]
+
+
+def _turn(a, b, c, s):
+    """``(a c + b s, b c - a s)``, skipping the work where a or b is still a literal 0 or 1."""
+    if isinstance(a, float) and isinstance(b, float):  # an identity row: (1, 0) or (0, 1)
+        return (c, -s) if a else (s, c) if b else (0.0, 0.0)
+    return a * c + b * s, b * c - a * s
 
 
 def euler_to_matrix(angles: np.ndarray, axes: str) -> np.ndarray:
     """Compose intrinsic rotations in the given axis order, ``R = R_a1 @ R_a2 @ ...``.
 
     Args:
-        angles: Angles [rad], one column per axis. Shape (frames, len(axes)).
+        angles: Angles [rad], last axis one entry per letter of ``axes``. Shape (..., k).
         axes: Axis letters in application order, e.g. "ZXY" (the BVH channel order).
 
     Returns:
-        Shape (frames, 3, 3).
+        Shape (..., 3, 3).
     """
-    result = np.broadcast_to(np.eye(3), (angles.shape[0], 3, 3))
+    # One contiguous array per matrix entry, starting from the identity: right-multiplying
+    # by a turn about one axis only mixes two columns, so each step is six multiply-adds
+    # on whole arrays (no 3x3 products, no strided access until the final assembly).
+    per_axis = np.moveaxis(np.asarray(angles, dtype=float), -1, 0)
+    cos, sin = np.cos(per_axis), np.sin(per_axis)
+    m: list[list] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
     for k, axis in enumerate(axes):
-        result = result @ axis_rotation(axis, angles[:, k])
+        i, j = _PLANE[axis]
+        for row in m:
+            row[i], row[j] = _turn(row[i], row[j], cos[k], sin[k])
+    result = np.empty(per_axis.shape[1:] + (3, 3))
+    for r in range(3):
+        for c in range(3):
+            result[..., r, c] = m[r][c]
     return result
+
+
+def tree_levels(parents: tuple[int, ...]) -> list[np.ndarray]:
+    """Node indices grouped by depth (roots first): a level only needs the levels above."""
+    depth = np.zeros(len(parents), dtype=int)
+    for j, parent in enumerate(parents):
+        depth[j] = depth[parent] + 1 if parent >= 0 else 0
+    return [np.flatnonzero(depth == d) for d in range(depth.max() + 1)]
 
 
 def forward_kinematics(
     parents: tuple[int, ...],
     offsets: np.ndarray,
     translations: np.ndarray | None,
-    rotations: list[np.ndarray | None],
+    rotations: np.ndarray,
 ) -> np.ndarray:
     """World positions of every node of a tree, for all frames at once.
 
-    Node ``j`` sits at ``offsets[j] + translations[:, j]`` in its parent's frame, and its own
+    Node ``j`` sits at ``offsets[j] + translations[j]`` in its parent's frame, and its own
     frame is the parent's turned by ``rotations[j]``:
     ``p_j = p_parent + R_parent @ (offset_j + t_j)``, ``R_j = R_parent @ rotations[j]``.
+    The tree is walked one depth level at a time, each step handling every node of that
+    level in every frame. Inputs are node-major so that a level's nodes are whole
+    contiguous blocks (3x faster than frame-major here).
 
     Args:
         parents: Parent index per node, -1 for roots, ``parents[j] < j``.
         offsets: Shape (nodes, 3).
-        translations: Extra per-frame translation. Shape (frames, nodes, 3), or None.
-        rotations: Per node, local rotations of shape (frames, 3, 3), or None for identity
-            (End Sites and channel-less joints; skipping them is most of the speed).
+        translations: Extra per-frame translation. Shape (nodes, frames, 3), or None.
+        rotations: Local rotations. Shape (nodes, frames, 3, 3).
 
     Returns:
         World positions. Shape (frames, nodes, 3).
     """
-    n_nodes = len(parents)
-    n_frames = (
-        translations.shape[0]
-        if translations is not None
-        else next(r.shape[0] for r in rotations if r is not None)
-    )
-    positions = np.empty((n_frames, n_nodes, 3))
-    frames_world: list[np.ndarray | None] = [None] * n_nodes  # None: identity
-    for j, parent in enumerate(parents):
-        local = offsets[j] if translations is None else offsets[j] + translations[:, j]
-        if parent < 0:
-            positions[:, j] = local
-            frames_world[j] = rotations[j]
+    parent_index = np.asarray(parents)
+    local = np.broadcast_to(offsets[:, None, :], rotations.shape[:2] + (3,))
+    if translations is not None:
+        local = local + translations
+    has_children = np.zeros(len(parents), dtype=bool)
+    has_children[parent_index[parent_index >= 0]] = True
+    positions = np.empty(rotations.shape[:2] + (3,))
+    frames_world = np.empty_like(rotations)
+    for level in tree_levels(parents):
+        parent = parent_index[level]
+        if parent[0] < 0:  # a level of roots holds only roots
+            positions[level] = local[level]
+            frames_world[level] = rotations[level]
             continue
-        parent_frame = frames_world[parent]
-        if parent_frame is None:
-            positions[:, j] = positions[:, parent] + local
-        else:
-            positions[:, j] = positions[:, parent] + (parent_frame @ local[..., None])[..., 0]
-        if rotations[j] is None:
-            frames_world[j] = parent_frame
-        elif parent_frame is None:
-            frames_world[j] = rotations[j]
-        else:
-            frames_world[j] = parent_frame @ rotations[j]
-    return positions
+        positions[level] = positions[parent] + matvec3(frames_world[parent], local[level])
+        inner = level[has_children[level]]  # leaves' own frames are never needed
+        if inner.size:
+            frames_world[inner] = frames_world[parent_index[inner]] @ rotations[inner]
+    return positions.transpose(1, 0, 2)
 
 
-def bvh_local_motion(bvh: BvhFile) -> tuple[np.ndarray | None, list[np.ndarray | None]]:
-    """Per-frame local translations and rotations of every BVH node.
+def bvh_local_motion(bvh: BvhFile) -> tuple[np.ndarray | None, np.ndarray]:
+    """Per-frame local translations and rotations of every BVH node, node-major.
 
     Returns:
-        translations: Position-channel values (file units), shape (frames, nodes, 3), or None
+        translations: Position-channel values (file units), shape (nodes, frames, 3), or None
             when no node has position channels.
-        rotations: Per node, shape (frames, 3, 3) composed in the node's channel order, or
-            None for nodes without rotation channels.
+        rotations: Shape (nodes, frames, 3, 3), each node's channels composed in its order;
+            identity for End Sites and joints without rotation channels.
     """
-    motion = bvh.motion
+    n_nodes, n_frames = len(bvh.names), bvh.n_frames
     translations = None
-    rotations: list[np.ndarray | None] = []
+    rotations = np.empty((n_nodes, n_frames, 3, 3))
+    rotations[:] = np.eye(3)
+    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
     for j, channels in enumerate(bvh.channels):
         start = bvh.channel_start[j]
         axes, columns = "", []
         for k, channel in enumerate(channels):
             if channel in POSITION_CHANNELS:
                 if translations is None:
-                    translations = np.zeros((bvh.n_frames, len(bvh.names), 3))
-                translations[:, j, "XYZ".index(channel[0])] = motion[:, start + k]
+                    translations = np.zeros((n_nodes, n_frames, 3))
+                translations[j, :, "XYZ".index(channel[0])] = bvh.motion[:, start + k]
             else:
                 axes += channel[0]
                 columns.append(start + k)
-        rotations.append(euler_to_matrix(np.radians(motion[:, columns]), axes) if axes else None)
+        if axes:
+            nodes, node_columns = by_order.setdefault(axes, ([], []))
+            nodes.append(j)
+            node_columns.append(columns)
+    # Joints sharing a channel order are rotated together: (joints, frames, axes) at once.
+    for axes, (nodes, node_columns) in by_order.items():
+        angles = np.radians(bvh.motion[:, np.array(node_columns)]).transpose(1, 0, 2)
+        rotations[nodes] = euler_to_matrix(angles, axes)
     return translations, rotations
 
 

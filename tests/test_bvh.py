@@ -6,7 +6,13 @@ import pytest
 from core import data
 from core.bvh import read_bvh
 from core.errors import MocapFormatError
-from core.skeleton_fk import Y_UP_TO_Z_UP, bvh_world_positions, euler_to_matrix, y_up_to_z_up
+from core.skeleton_fk import (
+    Y_UP_TO_Z_UP,
+    axis_rotation,
+    bvh_world_positions,
+    euler_to_matrix,
+    y_up_to_z_up,
+)
 
 TWO_BONE = """\
 HIERARCHY
@@ -108,7 +114,7 @@ Frame Time: 0.01
 def test_euler_composition_matches_matrix_products():
     rng = np.random.default_rng(0)
     angles = rng.uniform(-np.pi, np.pi, (5, 3))
-    z, x, y = (euler_to_matrix(angles[:, [k]], axis) for k, axis in enumerate("ZXY"))
+    z, x, y = (axis_rotation(axis, angles[:, k]) for k, axis in enumerate("ZXY"))
     np.testing.assert_allclose(euler_to_matrix(angles, "ZXY"), z @ x @ y, atol=1e-12)
     r = euler_to_matrix(angles, "ZXY")
     np.testing.assert_allclose(
