@@ -24,7 +24,11 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from core.adapt import adapt_to_nao
 from core.errors import RetargetError
+from core.keyposes import DEFAULT_ATTEMPTS, synthesise
+from core.limits import clamp_to_limits
+from core.retarget import nao_angles, robot_points
 
 ARM_LABELS = ("LSH", "LELB", "LHND", "RSH", "RELB", "RHND")
 LEG_LABELS = ("LHIP", "LKNEE", "LANK", "LFOOT", "RHIP", "RKNEE", "RANK", "RFOOT")
@@ -95,7 +99,50 @@ def normalised_similarity(
     return out
 
 
+# --- Table 1 (sec. 4.2) ---------------------------------------------------------------------
+
+#: The three comparisons of sec. 4.2, by their JSON names: the adapted key-pose against NAO
+#: in the angles extracted from it, in the neutral pose, and in the angles extracted from the
+#: key-pose synthesised without adaptation.
+COMPARISONS = ("adapted", "neutral", "non_adapted")
+
+
+def keypose_table(tga, human_lengths, seed: int = 0, *, attempts: int | None = None) -> list[dict]:
+    """The paper's Table 1 as plain data: one row per key-pose, eq. 16 in mm.
+
+    Both key-pose sets come from the same seed, so each joint draws the same random numbers
+    in both (:func:`core.keyposes.label_rng`) and the comparison isolates the adaptation. The
+    robot's poses are NAO's forward kinematics in the extracted angles after clamping to the
+    joint limits, since that is what the robot can show.
+
+    Args:
+        tga: The dancer's :class:`core.tga.TGA`.
+        human_lengths: The dancer's segment lengths [m] (:func:`core.keyposes.segment_lengths`).
+        seed: Seed of the key-pose synthesis.
+        attempts: Directions drawn per joint (default :data:`core.keyposes.DEFAULT_ATTEMPTS`).
+
+    Returns:
+        ``[{"pose": 1, "adapted": {"arms": mm, "legs": mm, "total": mm}, "neutral": {...},
+        "non_adapted": {...}}, ...]`` in metrical-class order; values are Python floats.
+    """
+    attempts = DEFAULT_ATTEMPTS if attempts is None else attempts
+    adapted = adapt_to_nao(tga, human_lengths, seed, attempts=attempts).points
+    normal = synthesise(tga, human_lengths, seed, attempts=attempts).points
+    n = tga.n_classes
+    robots = {
+        "adapted": robot_points(clamp_to_limits(nao_angles(adapted))),
+        "neutral": {k: np.repeat(v, n, axis=0) for k, v in robot_points({}).items()},
+        "non_adapted": robot_points(clamp_to_limits(nao_angles(normal))),
+    }
+    scores = {name: similarity(adapted, robot) for name, robot in robots.items()}
+    return [
+        {"pose": i + 1}
+        | {name: {g: float(scores[name][g][i]) for g in GROUPS} for name in COMPARISONS}
+        for i in range(n)
+    ]
+
+
 __all__ = [
-    "ARM_LABELS", "GROUPS", "LEG_LABELS", "TOTAL_LABELS",
+    "ARM_LABELS", "COMPARISONS", "GROUPS", "LEG_LABELS", "TOTAL_LABELS", "keypose_table",
     "normalised_similarity", "pairwise_distances", "pose_difference", "similarity",
 ]  # fmt: skip
