@@ -23,40 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import SkeletonMapError
-from core.rigs import Rig, detect_rig, load_rig
+from core.rigs import Rig, resolve_rig
 
 LABELS = (
     "HEAD", "CSH", "LSH", "RSH", "LELB", "RELB", "LHND", "RHND", "MSP",
     "CHIP", "LHIP", "RHIP", "LKNEE", "RKNEE", "LANK", "RANK", "LFOOT", "RFOOT",
 )  # fmt: skip
-
-
-def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skeleton") -> Rig:
-    """A rig map from a :class:`Rig`, a bundled rig name, a TOML path, or None (detect).
-
-    Raises:
-        SkeletonMapError: unknown rig name, or a map whose nodes the skeleton lacks.
-    """
-    from core.rigs import RIG_DIR, bundled_rigs
-
-    if rig is None:
-        return detect_rig(joint_names, source)
-    if isinstance(rig, str) and not rig.endswith(".toml"):
-        named = {r.name: r for r in bundled_rigs()}
-        if rig not in named:
-            raise SkeletonMapError(
-                f"unknown rig {rig!r}; bundled rigs: {', '.join(named)} (or a path to a "
-                f".toml map like those in {RIG_DIR})"
-            )
-        rig = named[rig]
-    elif not isinstance(rig, Rig):
-        rig = load_rig(rig)
-    missing = rig.missing(joint_names)
-    if missing:
-        raise SkeletonMapError(
-            f"{source}: rig map {rig.name} needs nodes it lacks: {', '.join(missing)}"
-        )
-    return rig
 
 
 def body_points(motion, rig: Rig | str | Path | None = None) -> dict[str, np.ndarray]:
@@ -65,7 +37,8 @@ def body_points(motion, rig: Rig | str | Path | None = None) -> dict[str, np.nda
     Args:
         motion: A :class:`core.mocap.Motion` (anything with ``joint_names`` and
             ``positions`` of shape (frames, nodes, 3) and ``path``).
-        rig: Rig map, bundled rig name, TOML path, or None to detect it from the joint names.
+        rig: Rig map, bundled rig name or TOML path; None takes the motion's own ``rig``
+            (the one it was loaded with) or else detects one from the joint names.
 
     Returns:
         Label -> positions in the motion's frame (metres, z-up world). Shape (frames, 3)
@@ -75,7 +48,7 @@ def body_points(motion, rig: Rig | str | Path | None = None) -> dict[str, np.nda
         SkeletonMapError: no rig fits the skeleton.
     """
     source = getattr(motion, "path", "skeleton")
-    rig = resolve_rig(motion.joint_names, rig, source)
+    rig = resolve_rig(motion.joint_names, rig or getattr(motion, "rig", None), source)
     return {label: rig.evaluate(label, motion.joint_names, motion.positions) for label in LABELS}
 
 

@@ -114,9 +114,6 @@ class _Tokens:
     def error(self, line: int, problem: str) -> NoReturn:
         raise MocapFormatError(f"{self.path}:{line}: {problem}")
 
-    def line(self) -> int:
-        return self.items[self.pos][1] if self.pos < len(self.items) else self.last_line
-
     def next(self, what: str) -> tuple[str, int]:
         if self.pos >= len(self.items):
             where = "before MOTION" if self.motion_line is not None else "(truncated file?)"
@@ -206,7 +203,7 @@ def _parse_joint(tokens: _Tokens, skeleton: _Skeleton, name: str, line: int, par
     skeleton.channels.append(_parse_channels(tokens))
     n_end_sites = 0
     while True:
-        token, line = tokens.next("JOINT, End Site or '}'")
+        token, line = tokens.next(f"JOINT, End Site or the '}}' closing {name!r}")
         if token == "}":
             return
         if token == "JOINT":

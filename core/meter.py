@@ -53,8 +53,8 @@ class Meter:
 
 
 def _make_meter(beats, positions, beats_per_bar, source, bpm, confidence) -> Meter:
-    beats = np.asarray(beats, dtype=float)
-    positions = np.asarray(positions, dtype=int)
+    beats = np.array(beats, dtype=float)  # copies: the read-only flag must not leak out
+    positions = np.array(positions, dtype=int)
     beats.setflags(write=False)
     positions.setflags(write=False)
     downbeats = beats[positions == 0]

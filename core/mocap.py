@@ -28,7 +28,7 @@ import numpy as np
 
 from core.bvh import read_bvh
 from core.errors import DanceBenchError, SkeletonMapError
-from core.rigs import Rig
+from core.rigs import Rig, resolve_rig
 from core.skeleton_fk import bvh_world_positions, y_up_to_z_up
 
 METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
@@ -55,7 +55,8 @@ class Motion:
         times: Time of each frame [s]. Trimmed frames keep their original times, so
             ``times[0] = trimmed_frames / fps`` and a beat file for the whole clip still fits.
         parents: Parent index of each node, -1 for the root.
-        rig: Name of the rig map used for units/height, or None if none was needed and none fit.
+        rig: The rig map that fits the skeleton (given or detected), or None if the caller
+            gave the unit and no map fits; :func:`core.body_model.body_points` uses it.
         metres_per_unit: Scale applied to the file's numbers.
         trimmed_frames: Leading frames dropped.
     """
@@ -66,7 +67,7 @@ class Motion:
     fps: float
     times: np.ndarray
     parents: tuple[int, ...]
-    rig: str | None
+    rig: Rig | None
     metres_per_unit: float
     trimmed_frames: int
 
@@ -144,8 +145,6 @@ def load_motion(
         SkeletonMapError: units or height are needed from a rig map and none fits.
         DanceBenchError: an option is out of range, or trimming would leave no frames.
     """
-    from core.body_model import resolve_rig
-
     path = str(path)
     _check_options(path, fps, unit, height_m, trim_frames)
     bvh = read_bvh(path)
@@ -168,7 +167,13 @@ def load_motion(
         feet = [
             rig_map.evaluate(label, bvh.names, raw) for label in ("LANK", "RANK", "LFOOT", "RFOOT")
         ]
-        scale = height_m / body_height(rig_map.evaluate("HEAD", bvh.names, raw), feet)
+        measured = body_height(rig_map.evaluate("HEAD", bvh.names, raw), feet)
+        if not measured > 0:
+            raise SkeletonMapError(
+                f"{path}: rig map {rig_map.name} puts HEAD no higher than the feet; "
+                "cannot normalise the height (is the file Y-up?)"
+            )
+        scale = height_m / measured
     else:
         scale = METRES_PER_UNIT[unit]
     positions = raw * scale
@@ -183,7 +188,7 @@ def load_motion(
         fps=rate,
         times=times,
         parents=bvh.parents,
-        rig=rig_map.name if rig_map else None,
+        rig=rig_map,
         metres_per_unit=float(scale),
         trimmed_frames=int(n_trim),
     )

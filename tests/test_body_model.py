@@ -36,7 +36,7 @@ def test_every_bundled_rig_maps_every_label():
 )
 def test_rig_is_detected_from_joint_names(name, rig):
     motion = load_motion(data.DATA_DIR / name)
-    assert motion.rig == rig
+    assert motion.rig.name == rig
     points = body_points(motion)
     assert tuple(points) == LABELS
     assert all(p.shape == (motion.n_frames, 3) and np.isfinite(p).all() for p in points.values())
@@ -102,13 +102,15 @@ def test_a_new_rig_is_a_new_map_file(tmp_path):
     clip.write_text(SEGMENTS)
     rig_file.write_text(MAP)
     motion = load_motion(clip, rig=rig_file)
-    assert motion.rig == "stick" and motion.metres_per_unit == 0.01
+    assert motion.rig.name == "stick" and motion.metres_per_unit == 0.01
     points = body_points(motion, rig=rig_file)
     # file (x, y, z) cm -> z-up (z, x, y) m
     np.testing.assert_allclose(points["HEAD"][0], [0, 0, 1.7])
     np.testing.assert_allclose(points["LELB"][0], [0, 0.45, 1.5])
     np.testing.assert_allclose(points["RKNEE"][0], [0, -0.1, 0.5])
     np.testing.assert_allclose(points["MSP"][0], [0, 0, 1.25])
+    # the motion remembers its map, so later steps need not be told again
+    np.testing.assert_array_equal(body_points(motion)["HEAD"], points["HEAD"])
 
 
 def test_an_unmappable_skeleton_names_missing_joints_and_rigs_tried(tmp_path):

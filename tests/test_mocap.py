@@ -85,13 +85,13 @@ def test_the_left_side_is_left_and_the_toes_point_forward(name):
 
 def test_salsa_is_normalised_to_the_stated_height_and_cc_uses_centimetres():
     salsa = loaded("cmu_60_05_salsa_lead.bvh")
-    assert salsa.rig == "daz_cmu"
+    assert salsa.rig.name == "daz_cmu"
     assert height_of(salsa) == pytest.approx(DEFAULT_HEIGHT_M, rel=1e-12)
     short = loaded("cmu_60_05_salsa_lead.bvh", height_m=1.5)
     assert height_of(short) == pytest.approx(1.5, rel=1e-12)
     np.testing.assert_allclose(short.positions * 1.7, salsa.positions * 1.5, atol=1e-12)
     cc = loaded("cmu_05_03_modern_dance_cc.bvh")
-    assert cc.rig == "cc_base" and cc.metres_per_unit == 0.01
+    assert cc.rig.name == "cc_base" and cc.metres_per_unit == 0.01
     raw_metres = loaded("cmu_05_03_modern_dance_cc.bvh", unit="m")
     np.testing.assert_allclose(raw_metres.positions, cc.positions * 100, rtol=1e-12)
 

@@ -173,3 +173,29 @@ def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | Non
     raise SkeletonMapError(
         f"{source}: skeleton matches no rig map ({'; '.join(reports)}); add a map file to {RIG_DIR}"
     )
+
+
+def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skeleton") -> Rig:
+    """A rig map from a :class:`Rig`, a bundled rig name, a TOML path, or None (detect).
+
+    Raises:
+        SkeletonMapError: unknown rig name, or a map whose nodes the skeleton lacks.
+    """
+    if rig is None:
+        return detect_rig(joint_names, source)
+    if isinstance(rig, str) and not rig.endswith(".toml"):
+        named = {r.name: r for r in bundled_rigs()}
+        if rig not in named:
+            raise SkeletonMapError(
+                f"unknown rig {rig!r}; bundled rigs: {', '.join(named)} (or a path to a "
+                f".toml map like those in {RIG_DIR})"
+            )
+        rig = named[rig]
+    elif not isinstance(rig, Rig):
+        rig = load_rig(rig)
+    missing = rig.missing(joint_names)
+    if missing:
+        raise SkeletonMapError(
+            f"{source}: rig map {rig.name} needs nodes it lacks: {', '.join(missing)}"
+        )
+    return rig
