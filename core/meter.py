@@ -277,8 +277,8 @@ def movement_points(points_or_motion) -> np.ndarray:
 
     A :class:`core.mocap.Motion` or a dict with CHIP, LHIP, RHIP is put in the body frame
     (:func:`core.body_model.to_body_frame`) with CHIP's height added back, so the pelvis
-    bounce counts but walking and spinning do not. An array (frames, 3) or (frames, points, 3)
-    is used as given.
+    bounce counts but walking and spinning do not. A Motion without a rig map gives all its
+    nodes as they are, and so does an array (frames, 3) or (frames, points, 3).
     """
     from core.body_model import body_points, to_body_frame
 
