@@ -14,9 +14,9 @@ must agree to 1e-9 of the body size.
 
 Each path is timed in two stages, load (text to numbers) and FK, and reported as frames/s.
 The issue's target is a 20x speedup for load + FK. On the 2-core machine this was written
-on, load + FK comes out at 19-23x from run to run: the load stage is bound by numpy's C text
+on, load + FK comes out at 18-23x from run to run: the load stage is bound by numpy's C text
 reader (~35 ms of ~50 ms for the salsa clip, only 1.2-1.8x faster than ``float()`` per
-token), while FK alone is 70-85x faster than the loop. So the test asserts the 20x on FK,
+token), while FK alone is 60-85x faster than the loop. So the test asserts the 20x on FK,
 where vectorisation is what decides, and guards load + FK against regressions at 15x; every
 ratio is printed and stored in the benchmark JSON.
 """
