@@ -1,9 +1,10 @@
 """Retargeting (eqs. 6-15): round trips on NAO's own geometry and an engine's kinematics.
 
 Measured on 20000 random in-limit configurations (seed 1), worst |extracted - given|:
-arms 1.5e-14 rad; legs with HipYawPitch = 0 and AnkleRoll = 0 1e-15 rad; legs with
-HipYawPitch anywhere in its range 4e-10 rad (2.5e-9 rad with both knees within 0.01 rad of
-straight). The thresholds below leave margin over those numbers, not slack for a wrong model.
+arms (|ElbowRoll| > 0.1 rad) 4e-15 rad; legs with HipYawPitch = 0 and AnkleRoll = 0
+1.5e-14 rad; legs with HipYawPitch anywhere in its range 3.9e-10 rad (2.1e-9 rad with both
+knees within 0.01 rad of straight, where only the feet fix the legs' planes). The thresholds
+below leave margin over those numbers, not slack for a wrong model.
 """
 
 from __future__ import annotations
