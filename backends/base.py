@@ -115,6 +115,16 @@ class Backend(ABC):
     @abstractmethod
     def _set_joint_positions(self, q: dict[str, float]) -> None: ...
 
+    def set_joint_velocities(self, dq: Mapping[str, float]) -> None:
+        """Set joint velocities [rad/s] (NAOqi names) without moving anything: a kick, e.g.
+        to test what a disturbance does."""
+        self._check_open()
+        values = {name: float(v) for name, v in _validated(dq).items()}
+        self._set_joint_velocities(values)
+
+    @abstractmethod
+    def _set_joint_velocities(self, dq: dict[str, float]) -> None: ...
+
     def joint_positions(self) -> dict[str, float]:
         """Current joint angles [rad], all 26 NAOqi joints."""
         self._check_open()
@@ -191,6 +201,8 @@ class Backend(ABC):
     def _guarded_step(self, n: int) -> None:
         try:
             self._step(n)
+        except SimulationDiverged:
+            raise
         except Exception as error:
             raise EngineError(
                 f"{self.name}: engine step failed at t={self._time:.3f} s: {error}"

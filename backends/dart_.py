@@ -40,6 +40,14 @@ class DartBackend(Backend):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
+        self._build()
+        self.reset()
+
+    def _build(self) -> None:
+        """A new world with the robot and the floor. DART's World.reset() keeps solver and
+        collision caches, so a reset world does not repeat a run exactly: reset builds anew
+        once the world has stepped."""
+        self._stepped = False
         self._world = dart.simulation.World()
         self._world.setTimeStep(self.timestep)
         self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
@@ -85,7 +93,6 @@ class DartBackend(Backend):
         self._targets = np.zeros(len(JOINT_NAMES))
         self._robot_name = self._robot.getName()
         self._commands = np.zeros(self._robot.getNumDofs())
-        self.reset()
 
     @staticmethod
     def engine_version() -> str:
@@ -98,6 +105,10 @@ class DartBackend(Backend):
         for name, value in q.items():
             self._dof[name].setPosition(value)
             self._dof[name].setVelocity(0.0)
+
+    def _set_joint_velocities(self, dq: dict[str, float]) -> None:
+        for name, value in dq.items():
+            self._dof[name].setVelocity(value)
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         out = {
@@ -124,7 +135,9 @@ class DartBackend(Backend):
 
     # -- dynamic mode -----------------------------------------------------------------------
     def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
-        self._world.reset()
+        if self._stepped:
+            self._close()
+            self._build()
         positions = np.zeros(self._robot.getNumDofs())
         positions[3:6] = base_position  # FreeJoint: rotation vector, then translation
         positions[self._dof_index] = q
@@ -139,6 +152,7 @@ class DartBackend(Backend):
         # servo command (qdot_des = (target - q) / tau) is recomputed before every step.
         robot, world, index, goal = self._robot, self._world, self._servo_index, self._targets
         commands = self._commands  # free base and mimic joint: never commanded
+        self._stepped = True
         for _ in range(n):
             commands[index] = (goal - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
             robot.setCommands(commands)

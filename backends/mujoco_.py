@@ -13,6 +13,7 @@ import math
 import mujoco
 import numpy as np
 
+from core.errors import SimulationDiverged
 from robots.nao import JOINT_NAMES
 from robots.nao.collision_pairs import collision_pairs
 from robots.nao.description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK
@@ -153,6 +154,10 @@ class MuJoCoBackend(Backend):
         self._data.qvel[:] = 0.0
         mujoco.mj_kinematics(self._model, self._data)
 
+    def _set_joint_velocities(self, dq: dict[str, float]) -> None:
+        for name, value in dq.items():
+            self._data.qvel[self._dof[name]] = value
+
     def _frame_positions(self) -> dict[str, np.ndarray]:
         d = self._data
         rotation = d.xmat[self._torso].reshape(3, 3)
@@ -185,7 +190,16 @@ class MuJoCoBackend(Backend):
         self._data.ctrl[self._ctrl_index] = q[self._target_index]
 
     def _step(self, n: int) -> None:
+        warning = self._data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        before = warning.number
         mujoco.mj_step(self._model, self._data, nstep=n)
+        if warning.number != before:
+            # MuJoCo met a non-finite acceleration and silently reset the state to the
+            # model's reference pose: that is a diverged simulation, not a result.
+            raise SimulationDiverged(
+                f"mujoco: non-finite acceleration, MuJoCo reset the simulation (t="
+                f"{self._time:.3f} s)"
+            )
 
     def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         d = self._data

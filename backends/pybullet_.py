@@ -13,7 +13,7 @@ from robots.nao.urdf import urdf_path
 
 from ._stdio import quiet_stderr
 from .base import Backend, State
-from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
+from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
     import pybullet
@@ -69,7 +69,11 @@ class PyBulletBackend(Backend):
         self._mass = self._base_mass + float(self._link_masses.sum())
         self._p.setGravity(0, 0, -GRAVITY)
         for link in (-1, *self._mass_links):
-            self._p.changeDynamics(self._robot, link, lateralFriction=FRICTION)
+            # PyBullet silently caps joint speeds at 100 rad/s, which would hide a diverging
+            # simulation from the divergence check; lift the cap well above it.
+            self._p.changeDynamics(
+                self._robot, link, lateralFriction=FRICTION, maxJointVelocity=10 * DIVERGENCE_SPEED
+            )
         self._p.changeDynamics(self._plane, -1, lateralFriction=FRICTION)
         self.reset()
 
@@ -82,6 +86,12 @@ class PyBulletBackend(Backend):
     def _set_joint_positions(self, q: dict[str, float]) -> None:
         for name, value in q.items():
             self._p.resetJointState(self._robot, self._joint_index[name], value, 0.0)
+
+    def _set_joint_velocities(self, dq: dict[str, float]) -> None:
+        for name, value in dq.items():
+            index = self._joint_index[name]
+            position = self._p.getJointState(self._robot, index)[0]
+            self._p.resetJointState(self._robot, index, position, value)
 
     def _torso_pose(self):
         """World pose of the torso link frame (PyBullet reports the base's inertial frame)."""

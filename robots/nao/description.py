@@ -24,11 +24,14 @@ Where the figures come from
 - Dropped from the vendor file: the 16 finger joints (all mimic LHand/RHand, 2 mg links; total
   0.032 g), the 0-kg sensor frames and the massless ``base_link``. Total mass 5.305354 kg
   against the vendor's 5.305402 kg.
-- Collision geometry: our own boxes, cylinders and spheres sized to the links (the vendor
+- Collision geometry: our own boxes and one sphere (the head), sized to the links (the vendor
   meshes are under a licence that forbids copying or adapting them). No capsules, because DART's
-  URDF parser has none. The zero-offset intermediate links (Neck, Pelvis, Hip, Shoulder, Elbow,
-  AnklePitch, gripper) carry no geometry so that no false grandparent contacts appear. Each
-  foot is a box whose bottom face is the sole plane (z = -FootHeight in the ankle frame).
+  URDF parser has none; no cylinders, because the engines disagree on cylinder contacts (on 300
+  random poses, 2 had different colliding pairs and depths differed by up to 30 mm; with boxes
+  the pairs agreed on all 300 and depths within 2.5 mm). The zero-offset intermediate links
+  (Neck, Pelvis, Hip, Shoulder, Elbow, AnklePitch, gripper) carry no geometry so that no false
+  grandparent contacts appear. Each foot is a box whose bottom face is the sole plane
+  (z = -FootHeight in the ankle frame).
 """
 
 from __future__ import annotations
@@ -535,22 +538,23 @@ SOLE_CORNERS = tuple(
     for y in (-_FOOT_WIDTH / 2, _FOOT_WIDTH / 2)
 )
 
-# Our own primitives (see module docstring). Arms and legs are mirrored in y.
+# Our own primitives (see module docstring). Arms and legs are mirrored in y; limbs are boxes
+# along the segment with a square section.
 GEOMETRY: dict[str, tuple[Shape, ...]] = {
     # Chest and belly: 100 mm deep, 110 mm wide, from 50 mm under to 115 mm over the torso
     # origin; narrower than the shoulder offset so a level arm does not touch it.
     "torso": (Shape("box", (0.100, 0.110, 0.165), (-0.005, 0.0, 0.0325)),),
     "Head": (Shape("sphere", (0.060,), (0.0, 0.0, 0.058)),),
-    "LBicep": (Shape("cylinder", (0.024, 0.080), (0.050, 0.008, 0.0), "x"),),
-    "RBicep": (Shape("cylinder", (0.024, 0.080), (0.050, -0.008, 0.0), "x"),),
-    "LForeArm": (Shape("cylinder", (0.022, 0.045), (0.028, 0.0, 0.0), "x"),),
-    "RForeArm": (Shape("cylinder", (0.022, 0.045), (0.028, 0.0, 0.0), "x"),),
+    "LBicep": (Shape("box", (0.08, 0.048, 0.048), (0.050, 0.008, 0.0)),),
+    "RBicep": (Shape("box", (0.08, 0.048, 0.048), (0.050, -0.008, 0.0)),),
+    "LForeArm": (Shape("box", (0.045, 0.044, 0.044), (0.028, 0.0, 0.0)),),
+    "RForeArm": (Shape("box", (0.045, 0.044, 0.044), (0.028, 0.0, 0.0)),),
     "l_wrist": (Shape("box", (0.075, 0.040, 0.040), (0.0375, 0.0, -0.004)),),
     "r_wrist": (Shape("box", (0.075, 0.040, 0.040), (0.0375, 0.0, -0.004)),),
-    "LThigh": (Shape("cylinder", (0.028, 0.070), (0.0, 0.0, -0.050)),),
-    "RThigh": (Shape("cylinder", (0.028, 0.070), (0.0, 0.0, -0.050)),),
-    "LTibia": (Shape("cylinder", (0.026, 0.070), (0.0, 0.0, -0.050)),),
-    "RTibia": (Shape("cylinder", (0.026, 0.070), (0.0, 0.0, -0.050)),),
+    "LThigh": (Shape("box", (0.056, 0.056, 0.07), (0.0, 0.0, -0.050)),),
+    "RThigh": (Shape("box", (0.056, 0.056, 0.07), (0.0, 0.0, -0.050)),),
+    "LTibia": (Shape("box", (0.052, 0.052, 0.07), (0.0, 0.0, -0.050)),),
+    "RTibia": (Shape("box", (0.052, 0.052, 0.07), (0.0, 0.0, -0.050)),),
     "l_ankle": (_FOOT,),
     "r_ankle": (_FOOT,),
 }
