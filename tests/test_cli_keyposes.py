@@ -92,7 +92,7 @@ def test_meter_from_bpm_and_from_a_beat_file(tmp_path, capsys):
         (["--offset", "0.5"], "--bpm"),
         (["--mocap", "/no/such/clip.bvh"], "clip.bvh"),
         (["--bpm", "-3"], "bpm"),
-        (["--beats-per-bar", "0"], "beats_per_bar"),
+        (["--beats-per-bar", "0"], "--beats-per-bar"),
         (["--variability", "-1"], "variability"),
     ],
 )

@@ -1,0 +1,100 @@
+"""The shared core pipeline, from a motion-capture file to a NAO dance trajectory.
+
+mocap -> body model (body frame) -> meter -> metrical classes -> TGA -> key-poses adapted to
+NAO (eqs. 1-5) -> joint angles (eqs. 6-15), limits reported and clamped -> beat-synchronous
+trajectory (sec. 3.3), plus the paper's Table 1 on the way. Every command that needs a dance
+(``keyposes``, ``run``, ``sweep``) goes through :func:`prepare_dance`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from core.errors import MeterError
+from core.meter import Meter
+
+
+@dataclass(frozen=True)
+class MeterOptions:
+    """Where the musical meter comes from: a beat file, a bpm grid, or (neither) the motion."""
+
+    beats: str | None = None  #: beat annotation file
+    bpm: float | None = None  #: tempo [beats/min] of a regular grid
+    offset_s: float | None = None  #: time of a downbeat of the bpm grid [s]
+    beats_per_bar: int = 2
+
+
+@dataclass(frozen=True)
+class DanceInputs:
+    """Everything that decides a dance: the same inputs give the same trajectory."""
+
+    mocap: Path
+    fps: float | None = None
+    meter: MeterOptions = field(default_factory=MeterOptions)
+    seed: int = 0
+    variability: float = 1.0
+
+
+@dataclass(frozen=True)
+class Dance:
+    """The pipeline's products for one :class:`DanceInputs`."""
+
+    inputs: DanceInputs
+    motion: object  #: core.mocap.Motion
+    meter: Meter
+    tga: object  #: core.tga.TGA
+    human_lengths: dict
+    keyposes: object  #: core.keyposes.KeyPoses, adapted to NAO (body frame, metres)
+    table: list  #: Table-1 rows (core.similarity.keypose_table)
+    trajectory: object  #: core.trajectory.DanceTrajectory
+
+
+def meter_for(options: MeterOptions, motion) -> Meter:
+    """The meter ``options`` ask for, over ``motion``'s duration."""
+    from core.meter import estimate_meter, meter_from_beat_file, meter_from_bpm
+
+    if options.offset_s is not None and options.bpm is None:
+        raise MeterError("--offset sets the downbeat of a --bpm grid; give --bpm too")
+    if options.beats is not None and options.bpm is not None:
+        raise MeterError("give either --beats or --bpm, not both")
+    if options.beats is not None:
+        return meter_from_beat_file(options.beats, motion.duration_s, options.beats_per_bar)
+    if options.bpm is not None:
+        offset = 0.0 if options.offset_s is None else options.offset_s
+        return meter_from_bpm(options.bpm, offset, motion.duration_s, options.beats_per_bar)
+    return estimate_meter(motion, beats_per_bar=options.beats_per_bar)
+
+
+def meter_record(meter: Meter) -> dict:
+    """The meter as JSON data (the ``meter`` object of keyposes' and run's JSON)."""
+    return {
+        "source": meter.source,
+        "bpm": meter.bpm,
+        "offset_s": meter.offset_s,
+        "beats_per_bar": meter.beats_per_bar,
+        "confidence": meter.confidence,
+    }
+
+
+def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
+    """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input)."""
+    from core.adapt import adapt_to_nao
+    from core.body_model import body_points, to_body_frame
+    from core.keyposes import segment_lengths
+    from core.meter import metrical_classes
+    from core.mocap import load_motion
+    from core.similarity import keypose_table
+    from core.tga import build_tga
+    from core.trajectory import dance_trajectory
+
+    motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
+    body = to_body_frame(body_points(motion))
+    meter = meter_for(inputs.meter, motion)
+    classes, n_classes = metrical_classes(meter, motion.times)
+    tga = build_tga(body, classes, n_classes, variability=inputs.variability)
+    lengths = segment_lengths(body)
+    keyposes = adapt_to_nao(tga, lengths, inputs.seed)
+    table = keypose_table(tga, lengths, inputs.seed) if with_table else []
+    trajectory = dance_trajectory(keyposes, meter, float(motion.times[-1]))
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory)
