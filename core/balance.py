@@ -56,7 +56,9 @@ def signed_margin(point: np.ndarray, hull: np.ndarray) -> float:
 
 def margins(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
     """Per-frame signed margins (T,) [m] of 2-D ``points`` (T, 2) in ``polygons`` (T hulls)."""
-    return np.array([signed_margin(p, h) for p, h in zip(points, polygons, strict=True)])
+    return np.array(
+        [signed_margin(p, h) for p, h in zip(points, polygons, strict=True)], dtype=float
+    )
 
 
 def support_polygons(sole_corners: np.ndarray, in_contact: np.ndarray) -> list[np.ndarray]:
@@ -87,7 +89,7 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     (tens of milliseconds) shows where the pressure really is.
     """
     values = np.asarray(values, dtype=float)
-    if window <= 1:
+    if window <= 1 or len(values) == 0:
         return values.copy()
     valid = np.isfinite(values)
     filled = np.where(valid, values, 0.0)

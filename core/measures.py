@@ -146,17 +146,18 @@ def _world_soles(recording):
 def dynamic_balance(recording) -> dict:
     """Balance measures of a dynamic-mode recording (see the module docstring)."""
     times = recording.times
-    weight = nao.total_mass() * balance.GRAVITY
     if len(times) == 0:
         return {"frames": 0}
+    weight = nao.total_mass() * balance.GRAVITY
     corners, centres = _world_soles(recording)
     window = 1
     if len(times) > 1:
         window = max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
     in_contact = balance.smooth(recording.foot_force, window) > CONTACT_FRACTION * weight
-    fall = balance.fall_index(
-        recording.base_rotation, recording.base_position[:, 2], recording.base_position[0, 2]
-    )
+    # Standing height: the torso over the floor when the first commanded pose stands on it.
+    first = sole_corners(_angles(recording.q_commanded[:1]))
+    standing = -min(float(c[..., 2].min()) for c in first.values())
+    fall = balance.fall_index(recording.base_rotation, recording.base_position[:, 2], standing)
     upright = slice(0, len(times) if fall is None else fall)
     polygons = balance.support_polygons(corners[upright], in_contact[upright])
     cop = balance.smooth(recording.cop[upright], window)
@@ -203,11 +204,11 @@ def kinematic_balance(times: np.ndarray, q: np.ndarray) -> dict:
 
 
 def _finite_min_mm(values: np.ndarray):
+    """Smallest finite margin [mm]; frames without a support polygon (-inf) are left to the
+    outside fraction. None when no frame has one."""
     values = np.asarray(values, dtype=float)
-    if values.size == 0:
-        return None
-    low = float(values.min())
-    return _mm(low) if np.isfinite(low) else None if low != -np.inf else -1e9
+    values = values[np.isfinite(values)]
+    return _mm(values.min()) if values.size else None
 
 
 def _fraction(mask: np.ndarray) -> float:

@@ -1,0 +1,113 @@
+"""``dancebench run``: the main job. One dance through every backend, measured and reported.
+
+With no arguments: the bundled CMU salsa lead, meter estimated from the motion, seed 0,
+every available backend, kinematic and dynamic mode, results in a new folder under
+./results/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from core.commands.options import add_dance_options, dance_inputs
+from core.errors import DanceBenchError
+
+MODE_CHOICES = {"kinematic": ("kinematic",), "dynamic": ("dynamic",),
+                "both": ("kinematic", "dynamic")}  # fmt: skip
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="retarget a dance and measure it in every engine (the main job)",
+        description=__doc__.split("\n\n", 1)[1],
+    )
+    add_dance_options(parser)
+    add_engine_options(parser)
+    parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one "
+                        "under ./results/)")  # fmt: skip
+    parser.set_defaults(func=run)
+
+
+def add_engine_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--backends", metavar="LIST",
+        help="comma-separated backends (default: pybullet,mujoco,dart)",
+    )  # fmt: skip
+    parser.add_argument("--mode", choices=tuple(MODE_CHOICES), default="both",
+                        help="kinematic, dynamic or both (default both)")  # fmt: skip
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def backend_names(option: str | None) -> list[str]:
+    """The backends ``--backends`` names, checked against the registry (unknown: one line)."""
+    import backends
+
+    if option is None:
+        return list(backends.NAMES)
+    names = [n.strip() for n in option.split(",") if n.strip()]
+    if not names:
+        raise DanceBenchError("--backends is empty; known: " + ", ".join(backends.NAMES))
+    unknown = [n for n in names if n not in backends.NAMES]
+    if unknown:
+        raise DanceBenchError(
+            f"--backends: unknown backend {', '.join(map(repr, unknown))}; known: "
+            + ", ".join(backends.NAMES)
+        )
+    return list(dict.fromkeys(names))
+
+
+def default_out_dir(mocap: Path, seed: int) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    base = Path("results") / f"{mocap.stem}-seed{seed}-{stamp}"
+    out, k = base, 1
+    while out.exists():
+        out, k = Path(f"{base}-{k}"), k + 1
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from core.progress import Progress
+    from core.results import write_results
+    from core.run import run_benchmark
+
+    started = time.perf_counter()
+    inputs = dance_inputs(args)
+    names = backend_names(args.backends)
+    progress = Progress(quiet=args.quiet)
+    result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress)
+    out = Path(args.out) if args.out else default_out_dir(inputs.mocap, inputs.seed)
+    progress.step(f"writing {out}")
+    write_results(result, out, started=started)
+    print(summary(result.metrics, out))
+    return 0
+
+
+def summary(metrics: dict, out: Path) -> str:
+    """A few lines a person reads at the end of a run."""
+    lines = [f"results: {out}"]
+    for name, result in metrics["backends"].items():
+        if result["status"] != "ok":
+            lines.append(f"  {name:<9} {result['status']}: {result['reason']}")
+            continue
+        parts = []
+        for mode in ("kinematic", "dynamic"):
+            block = result.get(mode)
+            if not block:
+                continue
+            pose = block["pose"]
+            text = f"{mode} eq16 total {pose['eq16_mean_mm']['total']:.1f} mm"
+            if mode == "dynamic":
+                balance = block["balance"]
+                text += ", fell at %.2f s" % balance["fall_time_s"] if balance["fell"] else (
+                    ", stood")
+            parts.append(text)
+        lines.append(f"  {name:<9} ok: " + "; ".join(parts))
+    timings = metrics["timings"]
+    if timings.get("wall_over_engine_step"):
+        lines.append(f"  wall {timings['wall_s']:.1f} s = {timings['wall_over_engine_step']:.2f}"
+                     f" x the engines' own step time ({timings['engine_step_s']:.1f} s)")
+    return "\n".join(lines)

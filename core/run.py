@@ -1,0 +1,167 @@
+"""The main job: one dance through every requested backend and mode, measured.
+
+:func:`run_benchmark` returns plain data (the ``metrics.json`` document, with the run-to-run
+varying numbers kept in its ``timings`` block) and the time series the report plots; writing
+them is :mod:`core.results`' job. A backend that is missing, raises or diverges is recorded
+with its status and reason; the other backends' results are complete regardless.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.agreement import compare
+from core.measures import kinematic_balance, measures, timing
+from core.pipeline import DanceInputs, meter_record, prepare_dance
+from core.progress import Progress
+from core.provenance import file_record, versions
+from robots.nao import JOINT_NAMES
+
+MODES = ("kinematic", "dynamic")
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RunResult:
+    metrics: dict  #: the metrics.json document
+    series: dict  #: name -> array, for the report's plots (series.npz)
+    dance: object  #: core.pipeline.Dance
+
+
+def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
+    """The dance's (times (T,) [s], angles (T, 26) [rad]) in JOINT_NAMES order."""
+    angles = dance.trajectory.angles
+    return dance.trajectory.times, np.stack([angles[name] for name in JOINT_NAMES], axis=1)
+
+
+def _violations(items) -> list[dict]:
+    out = []
+    for v in items:
+        record = {k: getattr(v, k) for k in v.__dataclass_fields__}
+        for key in ("frames", "intervals"):
+            if key in record:
+                record[f"n_{key}"] = len(record[key])
+                record[key] = list(record[key])[:50]  # the first ones; the count says how many
+        out.append({k: (round(x, 9) if isinstance(x, float) else x) for k, x in record.items()})
+    return out
+
+
+def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
+    """Run one backend in each mode: (status, reason, {mode: measures}, {mode: timing},
+    {mode: recording})."""
+    import backends
+    from backends.replay import play
+    from core.errors import BackendNotFound
+
+    try:
+        engine = backends.make(name)
+    except BackendNotFound as missing:
+        return "unavailable", str(missing), {}, {}, {}
+    except Exception as error:  # an engine that cannot even load its model
+        return "failed", f"{type(error).__name__}: {error}", {}, {}, {}
+    status, reason, out, timings, recordings = "ok", None, {}, {}, {}
+    with engine:
+        for mode in modes:
+            progress.step(f"{name} {mode}")
+            try:
+                recording = play(engine, times, q, mode, progress=progress.update)
+            except Exception as error:  # an engine crash must not end the whole run
+                status, reason = "failed", f"{mode}: {type(error).__name__}: {error}"
+                continue
+            if recording.error is not None:
+                status, reason = "failed", f"{mode}: {recording.error}"
+            out[mode] = measures(recording)
+            timings[mode] = timing(recording)
+            recordings[mode] = recording
+    return status, reason, out, timings, recordings
+
+
+def run_benchmark(
+    inputs: DanceInputs,
+    backend_names: Sequence[str],
+    modes: Sequence[str] = MODES,
+    *,
+    progress: Progress | None = None,
+) -> RunResult:
+    """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured."""
+    import backends
+
+    progress = progress or Progress(quiet=True)
+    start = time.perf_counter()
+    progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")
+    dance = prepare_dance(inputs)
+    pipeline_s = time.perf_counter() - start
+    times, q = trajectory_array(dance)
+    progress.note(
+        f"{inputs.mocap.name}: meter {dance.meter.source} {dance.meter.bpm:.1f} bpm, "
+        f"{len(times)} samples over {times[-1]:.2f} s"
+    )
+    per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
+    settings = {}
+    for name in backend_names:
+        status, reason, out, run_timings, recordings = _play(name, modes, times, q, progress)
+        per_backend[name] = {"status": status, "reason": reason, **out}
+        timings[name] = run_timings
+        for mode, rec in recordings.items():
+            settings[name] = rec.settings
+            prefix = f"{name}.{mode}."
+            series.update({prefix + "times": rec.times, prefix + "q": rec.q,
+                           prefix + "com": rec.com, prefix + "cop": rec.cop,
+                           prefix + "foot_force": rec.foot_force,
+                           prefix + "base_position": rec.base_position,
+                           prefix + "base_rotation": rec.base_rotation})  # fmt: skip
+        progress.note(f"{name}: {status}" + (f" ({reason})" if reason else ""))
+    agreement = {
+        mode: compare({n: r.get(mode) for n, r in per_backend.items() if mode in r}, mode)
+        for mode in modes
+    }
+    engine_step_s = sum(t[m]["step_s"] for t in timings.values() for m in t)
+    wall_s = time.perf_counter() - start
+    trajectory = dance.trajectory
+    metrics = {
+        "schema": SCHEMA_VERSION,
+        "inputs": {
+            "mocap": file_record(inputs.mocap),
+            "beats": file_record(inputs.meter.beats),
+            "fps": inputs.fps,
+            "bpm": inputs.meter.bpm,
+            "offset_s": inputs.meter.offset_s,
+            "beats_per_bar": inputs.meter.beats_per_bar,
+            "seed": inputs.seed,
+            "variability": inputs.variability,
+            "backends": list(backend_names),
+            "modes": list(modes),
+        },
+        "versions": versions(),
+        "meter": meter_record(dance.meter),
+        "motion": {
+            "frames": dance.motion.n_frames,
+            "fps": dance.motion.fps,
+            "duration_s": round(float(dance.motion.duration_s), 9),
+            "trimmed_frames": dance.motion.trimmed_frames,
+        },
+        "fairness": {"backends": settings},
+        "keyposes": dance.table,
+        "trajectory": {
+            "rate_hz": trajectory.rate_hz,
+            "samples": len(times),
+            "duration_s": round(float(times[-1]), 9),
+            "limit_violations": _violations(trajectory.limit_violations),
+            "velocity_violations": _violations(trajectory.velocity_violations),
+        },
+        "kinematic_balance": kinematic_balance(times, q),
+        "backends": per_backend,
+        "agreement": agreement,
+        "timings": {
+            "pipeline_s": round(pipeline_s, 6),
+            "wall_s": round(wall_s, 6),
+            "engine_step_s": round(engine_step_s, 6),
+            "wall_over_engine_step": round(wall_s / engine_step_s, 6) if engine_step_s else None,
+            "backends": timings,
+        },
+    }
+    return RunResult(metrics, series, dance)
