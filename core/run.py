@@ -88,8 +88,6 @@ def run_benchmark(
     progress: Progress | None = None,
 ) -> RunResult:
     """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured."""
-    import backends
-
     progress = progress or Progress(quiet=True)
     start = time.perf_counter()
     progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")

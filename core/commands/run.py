@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from core.commands.options import add_dance_options, dance_inputs
@@ -61,7 +61,7 @@ def backend_names(option: str | None) -> list[str]:
 
 
 def default_out_dir(mocap: Path, seed: int) -> Path:
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     base = Path("results") / f"{mocap.stem}-seed{seed}-{stamp}"
     out, k = base, 1
     while out.exists():
@@ -102,7 +102,7 @@ def summary(metrics: dict, out: Path) -> str:
             text = f"{mode} eq16 total {pose['eq16_mean_mm']['total']:.1f} mm"
             if mode == "dynamic":
                 balance = block["balance"]
-                text += ", fell at %.2f s" % balance["fall_time_s"] if balance["fell"] else (
+                text += f", fell at {balance['fall_time_s']:.2f} s" if balance["fell"] else (
                     ", stood")
             parts.append(text)
         lines.append(f"  {name:<9} ok: " + "; ".join(parts))
