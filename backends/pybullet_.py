@@ -53,6 +53,12 @@ class PyBulletBackend(Backend):
         ]
         for a, b in combinations(self._link_index.values(), 2):
             self._p.setCollisionFilterPair(self._robot, self._robot, a, b, 0)
+        self._pairs_on = False
+        self._frame_names = [*JOINT_NAMES, *(f.name for f in FIXED_FRAMES)]
+        self._frame_links = list(self._frame_link.values())
+        self._sole_rows = [self._frame_links.index(self._link_index[f.parent])
+                           for f in FIXED_FRAMES]  # fmt: skip
+        self._pair_keys = [(a, b, (min(ia, ib), max(ia, ib))) for a, b, ia, ib in self._pairs]
         local = self._p.getDynamicsInfo(self._robot, -1)
         self._com_in_torso = (local[3], local[4])
         self._link_name = {i: name for name, i in self._link_index.items()}
@@ -100,35 +106,46 @@ class PyBulletBackend(Backend):
         return self._p.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
-        to_torso = self._p.invertTransform(*self._torso_pose())
-        links = list(self._frame_link.values())
-        states = self._p.getLinkStates(self._robot, links, computeForwardKinematics=True)
-        world = {link: (state[4], state[5]) for link, state in zip(links, states, strict=True)}
-        out = {
-            name: np.array(self._p.multiplyTransforms(*to_torso, *world[link])[0])
-            for name, link in self._frame_link.items()
-        }
-        for f in FIXED_FRAMES:  # the soles: fixed offsets from the ankle-roll link frames
-            parent = world[self._link_index[f.parent]]
-            sole = self._p.multiplyTransforms(*parent, f.origin, (0, 0, 0, 1))
-            out[f.name] = np.array(self._p.multiplyTransforms(*to_torso, *sole)[0])
-        return out
+        torso_position, torso_orientation = self._torso_pose()
+        to_torso = np.array(self._p.getMatrixFromQuaternion(torso_orientation)).reshape(3, 3)
+        states = self._p.getLinkStates(self._robot, self._frame_links,
+                                       computeForwardKinematics=True)  # fmt: skip
+        world = np.array([state[4] for state in states])
+        for f, k in zip(FIXED_FRAMES, self._sole_rows, strict=True):
+            # the soles: fixed offsets from the ankle-roll link frames
+            ankle = np.array(self._p.getMatrixFromQuaternion(states[k][5])).reshape(3, 3)
+            world = np.vstack([world, world[k] + ankle @ np.asarray(f.origin)])
+        local = (world - np.asarray(torso_position)) @ to_torso
+        return dict(zip(self._frame_names, local, strict=True))
 
     def self_collisions(self) -> list[tuple[str, str, float]]:
         self._check_open()
-        found = []
-        for a, b, ia, ib in self._pairs:
-            points = self._p.getClosestPoints(
-                self._robot, self._robot, 0.0, linkIndexA=ia, linkIndexB=ib
-            )
+        # One broad-phase pass over the shared pairs (their filters switched on only while
+        # measuring, so the simulation never feels them) instead of one query per pair.
+        self._measure_pairs(True)
+        self._p.performCollisionDetection()
+        deepest: dict[tuple[int, int], float] = {}
+        for point in self._p.getContactPoints(self._robot, self._robot):
             # PyBullet also returns points up to its collision margin apart: keep penetrations.
-            depth = max((-pt[8] for pt in points if pt[8] < 0.0), default=0.0)
-            if depth > 0.0:
-                found.append((a, b, float(depth)))
-        return found
+            if point[8] < 0.0:
+                key = (min(point[3], point[4]), max(point[3], point[4]))
+                deepest[key] = max(deepest.get(key, 0.0), -point[8])
+        return [
+            (a, b, float(deepest[key]))
+            for a, b, key in self._pair_keys
+            if key in deepest
+        ]
+
+    def _measure_pairs(self, on: bool) -> None:
+        """Switch the shared pairs' collision filters on (measuring) or off (simulating)."""
+        if self._pairs_on != on:
+            for _, _, ia, ib in self._pairs:
+                self._p.setCollisionFilterPair(self._robot, self._robot, ia, ib, int(on))
+            self._pairs_on = on
 
     # -- dynamic mode -----------------------------------------------------------------------
     def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
+        self._measure_pairs(False)
         # PyBullet places the base by its inertial frame, not by the torso link frame.
         com = self._p.multiplyTransforms(tuple(base_position), (0, 0, 0, 1), *self._com_in_torso)
         self._p.resetBasePositionAndOrientation(self._robot, *com)
@@ -149,6 +166,8 @@ class PyBulletBackend(Backend):
         )
 
     def _step(self, n: int) -> None:
+        if self._pairs_on:
+            self._measure_pairs(False)
         for _ in range(n):
             pybullet.stepSimulation(physicsClientId=self._client)
 
