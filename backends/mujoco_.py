@@ -8,6 +8,7 @@ every body, gives a free joint, and turns the shared hip motor into a joint equa
 
 from __future__ import annotations
 
+import logging
 import math
 
 import mujoco
@@ -20,6 +21,12 @@ from robots.nao.description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MI
 
 from .base import FOOT_LINKS, Backend, Sample, State
 from .fairness import FRICTION, GRAVITY, MUJOCO_SERVO_DAMPING, SERVO_TIME_CONSTANT
+
+_log = logging.getLogger("dancebench.mujoco")
+if mujoco.get_mju_user_warning() is None:
+    # MuJoCo's default handler prints to stderr and appends to MUJOCO_LOG.TXT in the working
+    # directory; divergence is raised as SimulationDiverged anyway, so log instead.
+    mujoco.set_mju_user_warning(lambda message: _log.warning("%s", message))
 
 # Robot geoms touch the floor but not each other: self-collision is measured on the shared
 # pair list, not simulated (the fairness protocol). (contype & conaffinity) decides contact.
@@ -197,7 +204,7 @@ class MuJoCoBackend(Backend):
             # MuJoCo met a non-finite acceleration and silently reset the state to the
             # model's reference pose: that is a diverged simulation, not a result.
             raise SimulationDiverged(
-                f"mujoco: non-finite acceleration, MuJoCo reset the simulation (t="
+                f"{self.name}: non-finite acceleration, MuJoCo reset the simulation (t="
                 f"{self._time:.3f} s)"
             )
 

@@ -1,0 +1,104 @@
+"""``dancebench check`` and ``dancebench baseline``: CI similarity regression.
+
+``baseline`` writes the similarity and violation measures of a run as a baseline file;
+``check`` compares a run with one and exits 1, printing what regressed and by how much, if
+anything got worse than the tolerance allows (0 otherwise). Both take an existing run's
+folder with ``--run DIR``, or run the job themselves with the same options as ``run``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from core.commands.options import add_dance_options, dance_inputs
+from core.commands.run import MODE_CHOICES, add_engine_options, backend_names
+from core.errors import DanceBenchError
+
+
+def register(subparsers) -> None:
+    description = __doc__.split("\n\n", 1)[1]
+    check = subparsers.add_parser("check", help="compare a run with a stored baseline",
+                                  description=description)  # fmt: skip
+    check.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON")
+    check.add_argument("--tolerance", type=float, default=None, metavar="REL",
+                       help="allowed relative worsening (default 0.05)")  # fmt: skip
+    check.add_argument("--all", action="store_true", help="print every measure, not only "
+                       "the regressions")  # fmt: skip
+    _run_options(check)
+    check.set_defaults(func=run_check)
+
+    baseline = subparsers.add_parser("baseline", help="write a baseline from a run",
+                                     description=description)  # fmt: skip
+    baseline.add_argument("--out", required=True, metavar="FILE", help="baseline to write")
+    _run_options(baseline)
+    baseline.set_defaults(func=run_baseline)
+
+
+def _run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--run", metavar="DIR", help="an existing run's results folder "
+                        "(default: run the job now)")  # fmt: skip
+    add_dance_options(parser)
+    add_engine_options(parser)
+
+
+def _metrics(args: argparse.Namespace) -> dict:
+    """The metrics.json of ``--run DIR``, or of a run made now with the given options."""
+    if args.run:
+        path = Path(args.run) / "metrics.json"
+        if not path.is_file():
+            raise DanceBenchError(f"{path}: no such file (not a complete dancebench run)")
+        try:
+            return json.loads(path.read_text())
+        except json.JSONDecodeError as error:
+            raise DanceBenchError(f"{path}: not valid JSON ({error})") from None
+    from core.progress import Progress
+    from core.run import run_benchmark
+
+    inputs = dance_inputs(args)
+    names = backend_names(args.backends)
+    result = run_benchmark(inputs, names, MODE_CHOICES[args.mode],
+                           progress=Progress(quiet=args.quiet))  # fmt: skip
+    return result.metrics
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from core.baseline import DEFAULT_RELATIVE, check, extract, format_comparisons, load_baseline
+
+    path = Path(args.baseline)
+    try:
+        document = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DanceBenchError(f"{path}: no such baseline file") from None
+    except json.JSONDecodeError as error:
+        raise DanceBenchError(f"{path}: not valid JSON ({error})") from None
+    baseline = load_baseline(document, str(path))
+    relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance
+    if not relative >= 0:
+        raise DanceBenchError(f"--tolerance must be >= 0, got {args.tolerance!r}")
+    started = time.perf_counter()
+    rows = check(baseline, extract(_metrics(args)), relative)
+    regressed = [r for r in rows if r.verdict in ("regressed", "missing")]
+    improved = [r for r in rows if r.verdict == "improved"]
+    table = format_comparisons(rows, everything=args.all)
+    if table:
+        print(table)
+    print(f"{len(rows)} measures against {path}: {len(regressed)} regressed, "
+          f"{len(improved)} improved, tolerance {relative:g} relative "
+          f"({time.perf_counter() - started:.1f} s)")
+    return 1 if regressed else 0
+
+
+def run_baseline(args: argparse.Namespace) -> int:
+    from core.atomic import write_text
+    from core.baseline import make_baseline
+
+    document = make_baseline(_metrics(args))
+    write_text(args.out, json.dumps(document, indent=2) + "\n")
+    print(f"wrote {len(document['measures'])} baseline measures to {args.out}")
+    return 0
+
+
+__all__ = ["register", "run_baseline", "run_check"]
