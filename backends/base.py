@@ -115,6 +115,13 @@ class Backend(ABC):
     @abstractmethod
     def _set_joint_positions(self, q: dict[str, float]) -> None: ...
 
+    def set_pose(self, q: np.ndarray) -> None:
+        """Kinematic fast path: the 26 joints to ``q`` [rad] (JOINT_NAMES order), taken as
+        given: no validation, no hip yaw-pitch coupling. The replay validates whole
+        trajectories once (:func:`validated_targets`) and replays reached angles as they are.
+        """
+        self._set_joint_positions(dict(zip(JOINT_NAMES, q.tolist(), strict=True)))
+
     def set_joint_velocities(self, dq: Mapping[str, float]) -> None:
         """Set joint velocities [rad/s] (NAOqi names) without moving anything: a kick, e.g.
         to test what a disturbance does."""

@@ -6,6 +6,8 @@ detectors miss some cylinder pairs), one collision group per link of the shared 
 
 from __future__ import annotations
 
+from itertools import combinations
+
 import dartpy as dart
 import numpy as np
 
@@ -64,13 +66,21 @@ class DartBackend(Backend):
         self._detector.setPrimitiveShapeType(
             dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE
         )
-        groups = {}
+        # One group of every link with geometry, and a filter that lets only the shared pairs
+        # through: a single collide() call per query.
+        self._group = self._detector.createCollisionGroup()
+        checked = {frozenset(pair) for pair in collision_pairs()}
+        self._filter = dart.collision.BodyNodeCollisionFilter()
         for link in GEOMETRY:
-            groups[link] = self._detector.createCollisionGroup()
-            groups[link].addShapeFramesOf(self._robot.getBodyNode(link))
-        self._groups = groups  # kept alive: the pairs below refer to them
-        self._pairs = [(a, b, groups[a], groups[b]) for a, b in collision_pairs()]
+            self._group.addShapeFramesOf(self._robot.getBodyNode(link))
+        for a, b in combinations(sorted(GEOMETRY), 2):
+            if frozenset((a, b)) not in checked:
+                self._filter.addBodyNodePairToBlackList(
+                    self._robot.getBodyNode(a), self._robot.getBodyNode(b)
+                )
         self._option = dart.collision.CollisionOption()
+        self._option.collisionFilter = self._filter
+        self._pair_order = {pair: k for k, pair in enumerate(collision_pairs())}
         self._world.setGravity([0.0, 0.0, -GRAVITY])
         self._world.addSkeleton(_floor())
         self._dof_index = np.array([self._dof[n].getIndexInSkeleton() for n in JOINT_NAMES])
@@ -124,14 +134,26 @@ class DartBackend(Backend):
 
     def self_collisions(self) -> list[tuple[str, str, float]]:
         self._check_open()
-        found = []
-        for a, b, group_a, group_b in self._pairs:
-            result = dart.collision.CollisionResult()
-            if group_a.collide(group_b, self._option, result):
-                depth = max(c.penetrationDepth for c in result.getContacts())
-                if depth > 0.0:
-                    found.append((a, b, float(depth)))
-        return found
+        result = dart.collision.CollisionResult()
+        deepest: dict[tuple[str, str], float] = {}
+        # The filter passes a skeleton's own pairs only while its self-collision check is on;
+        # it is on just for this query, so the simulation never collides the robot with itself.
+        self._robot.enableSelfCollisionCheck()
+        try:
+            hit = self._group.collide(self._option, result)
+        finally:
+            self._robot.disableSelfCollisionCheck()
+        if hit:
+            for contact in result.getContacts():
+                names = sorted((
+                    contact.collisionObject1.getShapeFrame().getBodyNodePtr().getName(),
+                    contact.collisionObject2.getShapeFrame().getBodyNodePtr().getName(),
+                ))  # fmt: skip
+                pair = (names[0], names[1])
+                if contact.penetrationDepth > 0.0 and pair in self._pair_order:
+                    deepest[pair] = max(deepest.get(pair, 0.0), float(contact.penetrationDepth))
+        return sorted(((a, b, d) for (a, b), d in deepest.items()),
+                      key=lambda hit: self._pair_order[hit[:2]])  # fmt: skip
 
     # -- dynamic mode -----------------------------------------------------------------------
     def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
@@ -233,6 +255,6 @@ class DartBackend(Backend):
         return float(self._robot.getMass())
 
     def _close(self) -> None:
-        self._pairs = self._groups = None
+        self._group = self._filter = self._option = None
         self._world.removeAllSkeletons()
         self._world = self._robot = None

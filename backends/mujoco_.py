@@ -110,6 +110,18 @@ def build_spec(timestep: float = 1e-3) -> mujoco.MjSpec:
     return spec
 
 
+def _pair_spec(timestep: float) -> mujoco.MjSpec:
+    """The robot with no contacts but the shared self-collision pairs (for measuring)."""
+    spec = build_spec(timestep)
+    for geom in spec.geoms:
+        geom.contype = geom.conaffinity = 0
+    for a, b in collision_pairs():
+        for ka in range(len(GEOMETRY[a])):
+            for kb in range(len(GEOMETRY[b])):
+                spec.add_pair(geomname1=f"{a}_{ka}", geomname2=f"{b}_{kb}", margin=0.0)
+    return spec
+
+
 def mjcf_string() -> str:
     """The MuJoCo model as MJCF XML text (for ``dancebench export-robot --format mjcf``)."""
     spec = build_spec()
@@ -133,8 +145,15 @@ class MuJoCoBackend(Backend):
         geoms = {
             link: [m.geom(f"{link}_{k}").id for k in range(len(s))] for link, s in GEOMETRY.items()
         }
-        self._pairs = [(a, b, geoms[a], geoms[b]) for a, b in collision_pairs()]
-        self._fromto = np.zeros(6)
+        self._pair_model = _pair_spec(self.timestep).compile()
+        self._pair_data = mujoco.MjData(self._pair_model)
+        pm = self._pair_model
+        self._pair_of = {}
+        for a, b in collision_pairs():
+            for ga in geoms[a]:
+                for gb in geoms[b]:
+                    key = (pm.geom(m.geom(ga).name).id, pm.geom(m.geom(gb).name).id)
+                    self._pair_of[key] = self._pair_of[key[::-1]] = (a, b)
         self._qpos_index = np.array([self._qpos[n] for n in JOINT_NAMES])
         self._dof_index = np.array([self._dof[n] for n in JOINT_NAMES])
         actuated = [n for n in JOINT_NAMES if n not in MIMIC]
@@ -173,16 +192,20 @@ class MuJoCoBackend(Backend):
 
     def self_collisions(self) -> list[tuple[str, str, float]]:
         self._check_open()
-        found = []
-        for a, b, geoms_a, geoms_b in self._pairs:
-            distance = min(
-                mujoco.mj_geomDistance(self._model, self._data, ga, gb, 0.0, self._fromto)
-                for ga in geoms_a
-                for gb in geoms_b
-            )
+        # A second model of the same robot whose only collisions are the shared pairs (as
+        # explicit MuJoCo contact pairs), so one mj_collision call finds every penetration
+        # with MuJoCo's exact primitive distances; the simulated model never sees them.
+        m, d = self._pair_model, self._pair_data
+        d.qpos[:] = self._data.qpos
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        deepest: dict[tuple[str, str], float] = {}
+        for geom1, geom2, distance in zip(d.contact.geom1, d.contact.geom2, d.contact.dist,
+                                          strict=True):  # fmt: skip
             if distance < 0.0:
-                found.append((a, b, float(-distance)))
-        return found
+                pair = self._pair_of[(int(geom1), int(geom2))]
+                deepest[pair] = max(deepest.get(pair, 0.0), -float(distance))
+        return [(a, b, deepest[(a, b)]) for a, b in collision_pairs() if (a, b) in deepest]
 
     # -- dynamic mode -----------------------------------------------------------------------
     def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:

@@ -12,7 +12,7 @@ from robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
 from robots.nao.urdf import urdf_path
 
 from ._stdio import quiet_stderr
-from .base import Backend, State
+from .base import FOOT_LINKS, Backend, Sample, State
 from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
@@ -62,6 +62,7 @@ class PyBulletBackend(Backend):
         local = self._p.getDynamicsInfo(self._robot, -1)
         self._com_in_torso = (local[3], local[4])
         self._link_name = {i: name for name, i in self._link_index.items()}
+        self._link_part = {self._link_index[link]: k for k, link in enumerate(FOOT_LINKS)}
         self._indices = [self._joint_index[name] for name in JOINT_NAMES]
         self._zeros = [0.0] * len(JOINT_NAMES)
         self._position_gains = [self.timestep / SERVO_TIME_CONSTANT] * len(JOINT_NAMES)
@@ -90,8 +91,12 @@ class PyBulletBackend(Backend):
         return version("pybullet")
 
     def _set_joint_positions(self, q: dict[str, float]) -> None:
-        for name, value in q.items():
-            self._p.resetJointState(self._robot, self._joint_index[name], value, 0.0)
+        self._p.resetJointStatesMultiDof(
+            self._robot,
+            [self._joint_index[name] for name in q],
+            [[value] for value in q.values()],
+            [[0.0]] * len(q),
+        )
 
     def _set_joint_velocities(self, dq: dict[str, float]) -> None:
         for name, value in dq.items():
@@ -194,6 +199,22 @@ class PyBulletBackend(Backend):
             contact_links=tuple(self._link_name[c[3]] for c in contacts),
             contact_points=np.array([c[6] for c in contacts]).reshape(-1, 3),
             contact_forces=np.array([max(c[9], 0.0) for c in contacts]),
+        )
+
+    def _sample(self) -> Sample:
+        # The per-tick readout: three calls; the CoM is derived afterwards from the pose.
+        states = self._p.getJointStates(self._robot, self._indices)
+        position, orientation = self._torso_pose()
+        contacts = self._p.getContactPoints(self._robot, self._plane)
+        x, y, z, w = orientation
+        return Sample(
+            np.array([s[0] for s in states]),
+            np.array([s[1] for s in states]),
+            np.array(position),
+            np.array([w, x, y, z]),
+            np.array([c[6] for c in contacts]).reshape(-1, 3),
+            np.array([max(c[9], 0.0) for c in contacts]),
+            np.array([self._link_part.get(c[3], 2) for c in contacts], dtype=int),
         )
 
     def _engine_settings(self) -> dict:

@@ -179,9 +179,10 @@ def _play_kinematic(backend, times, q, progress) -> Recording:
     start = time.perf_counter()
     collision_seconds = 0.0
     backend.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+    poses = validated_targets(q)  # once, so the loop below can take the fast path
     try:
-        for k, pose in enumerate(q):
-            backend.set_joint_positions(dict(zip(JOINT_NAMES, pose, strict=True)))
+        for k, pose in enumerate(poses):
+            backend.set_pose(pose)
             frames = backend.frame_positions()
             log.frames[k] = [frames[name] for name in FRAME_NAMES]
             sample = backend.sample()  # no physics in this mode: no velocities, no contacts
@@ -276,7 +277,7 @@ def _collisions_at(backend: Backend, q: np.ndarray) -> list[tuple]:
     out = []
     try:
         for pose in q:
-            backend.set_joint_positions(dict(zip(JOINT_NAMES, pose, strict=True)), strict=False)
+            backend.set_pose(pose)
             out.append(tuple(backend.self_collisions()))
     except BackendError:
         out.extend(() for _ in range(len(q) - len(out)))
