@@ -21,8 +21,13 @@ def file_record(path: str | Path | None) -> dict | None:
     """``{"path", "name", "sha256", "bytes"}`` of an input file (None for no file)."""
     if path is None:
         return None
+    from core.data import DATA_DIR
+
     path = Path(path)
-    return {"path": str(path), "name": path.name, "sha256": sha256(path),
+    # A bundled clip is named as such, so results do not depend on where dancebench lives.
+    shown = f"bundled:{path.name}" if path.resolve().parent == Path(DATA_DIR).resolve() else (
+        str(path))
+    return {"path": shown, "name": path.name, "sha256": sha256(path),
             "bytes": path.stat().st_size}  # fmt: skip
 
 
