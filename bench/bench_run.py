@@ -1,0 +1,97 @@
+"""The whole default run, and the pipeline's stages one by one.
+
+Run: ``python -m pytest bench -o python_files='bench_*.py' --benchmark-json
+results/benchmarks/bench.json`` (results/benchmarks/ is git-ignored).
+
+The default run's target is relative, measured in the same run: its wall time at most 1.5x
+the time the engines spend in their own step functions.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from core.cli import main
+from core.data import default_clip
+from core.pipeline import DanceInputs, MeterOptions
+
+WALL_OVER_STEP_TARGET = 1.5
+
+
+def test_default_run_wall_time_within_1_5x_engine_step_time(benchmark, tmp_path):
+    out = tmp_path / "default"
+
+    def run():
+        assert main(["run", "--out", str(out), "--quiet"]) == 0
+
+    started = time.perf_counter()
+    benchmark.pedantic(run, rounds=1, iterations=1)
+    wall = time.perf_counter() - started
+    timings = json.loads((out / "metrics.json").read_text())["timings"]
+    ratio = timings["wall_over_engine_step"]
+    benchmark.extra_info.update(wall_s=wall, engine_step_s=timings["engine_step_s"],
+                                wall_over_engine_step=ratio)  # fmt: skip
+    print(f"\ndefault run: wall {timings['wall_s']:.2f} s, engines' step "
+          f"{timings['engine_step_s']:.2f} s, ratio {ratio:.2f}")
+    assert ratio <= WALL_OVER_STEP_TARGET
+
+
+@pytest.fixture(scope="module")
+def stages():
+    """Inputs of each stage, computed once."""
+    from core.adapt import adapt_to_nao
+    from core.body_model import body_points, to_body_frame
+    from core.keyposes import segment_lengths
+    from core.meter import estimate_meter, metrical_classes
+    from core.mocap import load_motion
+    from core.tga import build_tga
+
+    motion = load_motion(default_clip(), trim_frames="auto")
+    body = to_body_frame(body_points(motion))
+    meter = estimate_meter(motion)
+    classes, n = metrical_classes(meter, motion.times)
+    tga = build_tga(body, classes, n)
+    lengths = segment_lengths(body)
+    keyposes = adapt_to_nao(tga, lengths, 0)
+    return dict(motion=motion, body=body, meter=meter, classes=classes, n=n, tga=tga,
+                lengths=lengths, keyposes=keyposes)  # fmt: skip
+
+
+def test_stage_load_and_fk(benchmark):
+    from core.mocap import load_motion
+
+    benchmark(load_motion, default_clip(), trim_frames="auto")
+
+
+def test_stage_meter_estimation(benchmark, stages):
+    from core.meter import estimate_meter
+
+    benchmark(estimate_meter, stages["motion"])
+
+
+def test_stage_tga(benchmark, stages):
+    from core.tga import build_tga
+
+    benchmark(build_tga, stages["body"], stages["classes"], stages["n"])
+
+
+def test_stage_keypose_synthesis_and_adaptation(benchmark, stages):
+    from core.adapt import adapt_to_nao
+
+    benchmark(adapt_to_nao, stages["tga"], stages["lengths"], 0)
+
+
+def test_stage_retarget_and_trajectory(benchmark, stages):
+    from core.trajectory import dance_trajectory
+
+    duration = float(stages["motion"].times[-1])
+    benchmark(dance_trajectory, stages["keyposes"], stages["meter"], duration)
+
+
+def test_stage_whole_pipeline(benchmark):
+    from core.pipeline import prepare_dance
+
+    benchmark(prepare_dance, DanceInputs(default_clip(), meter=MeterOptions()))
