@@ -19,6 +19,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dancebench",
         description="Retarget human dance motion capture onto NAO and measure it per engine.",
     )
+    from core.provenance import package_version
+
+    version = package_version("dancebench") or "unknown"
+    parser.add_argument("--version", action="version", version=f"dancebench {version}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(f"core.commands.{name}").register(subparsers)
