@@ -6,4 +6,4 @@ arguments and returning the exit status. User errors are raised as
 """
 
 # Order here is the order in `dancebench --help`.
-COMMAND_MODULES = ("run", "keyposes", "check", "backends", "export_robot")
+COMMAND_MODULES = ("run", "sweep", "keyposes", "check", "backends", "export_robot")

@@ -1,0 +1,113 @@
+"""One case in its worker: run it, write its folder; and what a case folder says on resume.
+
+A case folder is a ``dancebench run`` results folder (:func:`core.results.write_results`,
+``metrics.json`` last). A case that raises leaves ``error.json`` instead (its key, identity,
+error and traceback), and no ``metrics.json``. States, as resume sees them:
+
+- ``finished``: ``metrics.json`` is there and its inputs give this case's key: skipped;
+- ``failed``: ``error.json`` for this key: run again (a failure may be transient, such as a
+  worker killed for memory, or fixed since; a deterministic one just fails again);
+- ``incomplete``: a folder without either (a killed run, or results of other inputs): run;
+- ``new``: no folder: run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+import traceback
+from pathlib import Path
+
+from core.atomic import write_text
+from core.errors import DanceBenchError
+from core.sweep.definition import Case, identity_from_record, identity_key
+
+ERROR_FILE = "error.json"
+METRICS_FILE = "metrics.json"
+
+
+def read_json(path: Path) -> dict | None:
+    """The JSON document at ``path``, or None if it is missing or unreadable."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def finished_key(folder: Path) -> str | None:
+    """The key of the finished case in ``folder`` (from its metrics.json), if any."""
+    metrics = read_json(folder / METRICS_FILE)
+    try:
+        return identity_key(identity_from_record(metrics["inputs"]))
+    except (TypeError, KeyError):  # no metrics.json, or one of another schema
+        return None
+
+
+def case_state(out_dir: Path, case: Case) -> str:
+    """``finished``, ``failed``, ``incomplete`` or ``new`` (see the module docstring)."""
+    folder = Path(out_dir) / case.folder
+    if finished_key(folder) == case.key:
+        return "finished"
+    error = read_json(folder / ERROR_FILE)
+    if error is not None and error.get("key") == case.key:
+        return "failed"
+    return "incomplete" if folder.exists() else "new"
+
+
+def record_failure(
+    folder: Path,
+    case: Case,
+    error: str,
+    trace: str | None = None,
+    wall_s: float | None = None,
+    where: dict | None = None,
+) -> None:
+    """Write ``error.json`` for ``case`` (atomically; the worker's, or the driver's for a
+    worker that died)."""
+    document = {"key": case.key, "folder": case.folder, "identity": case.identity,
+                "error": error, "traceback": trace, "wall_s": wall_s, **(where or {})}  # fmt: skip
+    write_text(Path(folder) / ERROR_FILE, json.dumps(document, indent=2) + "\n")
+
+
+def _check_inputs(case: Case) -> None:
+    """The files must be the ones the sweep was planned with (they may have changed since, or
+    differ on another machine of a cluster)."""
+    from core.provenance import sha256
+
+    for name, path in (("mocap", case.inputs.mocap), ("beats", case.inputs.meter.beats)):
+        expected = case.identity[name]
+        if path is not None and sha256(path) != expected["sha256"]:
+            raise DanceBenchError(
+                f"{path}: the file changed since the sweep was planned (sha256 "
+                f"{expected['sha256'][:12]}...); run the sweep again"
+            )
+
+
+def run_case(case: Case, out_dir: str) -> dict:
+    """Run ``case`` and write its folder under ``out_dir``; never raises for the case's own
+    errors (they go to error.json). Returns ``{"folder", "status", "error", "wall_s",
+    "host", "pid"}``, status ``ok`` or ``failed``."""
+    from core.results import write_results
+    from core.run import run_benchmark
+
+    started = time.perf_counter()
+    folder = Path(out_dir) / case.folder
+    where = {"host": socket.gethostname(), "pid": os.getpid()}
+    folder.mkdir(parents=True, exist_ok=True)
+    # Whatever was there is about to be replaced: it must not look finished or failed meanwhile.
+    (folder / METRICS_FILE).unlink(missing_ok=True)
+    (folder / ERROR_FILE).unlink(missing_ok=True)
+    try:
+        _check_inputs(case)
+        result = run_benchmark(case.inputs, case.backends, case.modes)
+        write_results(result, folder, started=started)
+    except Exception as error:  # a case's failure is recorded, and the sweep goes on
+        wall_s = round(time.perf_counter() - started, 6)
+        message = f"{type(error).__name__}: {error}"
+        record_failure(folder, case, message, traceback.format_exc(), wall_s, where)
+        return {"folder": case.folder, "status": "failed", "error": message, "wall_s": wall_s,
+                **where}  # fmt: skip
+    wall_s = round(time.perf_counter() - started, 6)
+    return {"folder": case.folder, "status": "ok", "error": None, "wall_s": wall_s, **where}

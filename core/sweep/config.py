@@ -1,0 +1,317 @@
+"""A :class:`~core.sweep.definition.SweepDefinition` from the command line and/or a TOML file.
+
+TOML (every key optional; paths relative to the TOML file's folder; a bare name such as
+``cmu_05_03_modern_dance_cc`` is a bundled clip)::
+
+    clips = ["cmu_05_03_modern_dance_cc.bvh",                  # default: every bundled clip
+             {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3}]
+    seeds = [0, 1, 2]                                          # default [0]
+    variability = [0.5, 1.0]                                   # default [1.0]
+    backends = ["pybullet", "mujoco", "dart"]                  # default: all three
+    mode = "kinematic"                                         # kinematic | dynamic | both
+    fps = 120.0                    # these five apply to every clip that does not set its own
+    bpm = 110.0
+    offset = 0.25
+    beats = "one.beats"
+    beats_per_bar = 2
+
+Options given on the command line replace the TOML's top-level values; a clip's own values
+replace both. A clip that names its own meter source (``beats`` or ``bpm``) drops the one it
+would inherit. Errors name the file and the field, before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+
+from core.errors import DanceBenchError
+from core.sweep.definition import SweepDefinition, check_unique_folders
+
+TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
+            "beats", "beats_per_bar")  # fmt: skip
+CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
+METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
+DEFAULT_MODE = "both"  # as `dancebench run`
+
+
+def bundled_clip(name: str) -> Path | None:
+    """The bundled clip called ``name`` (file name or stem), if there is one."""
+    from core.data import clips
+
+    for path in clips():
+        if name in (path.name, path.stem):
+            return path
+    return None
+
+
+def resolve_clip(text: str, base: Path | None, field: str) -> Path:
+    """A clip path: relative to ``base`` (a TOML file's folder) or the current folder, else a
+    bundled clip's name. Absolute, so every worker records the same path."""
+    from core.data import clips
+
+    candidates = [Path(text)] if base is None or Path(text).is_absolute() else [base / text]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate.resolve()
+    bundled = bundled_clip(text)
+    if bundled is not None:
+        return bundled.resolve()
+    names = ", ".join(p.stem for p in clips())
+    raise DanceBenchError(f"{field}: {text}: no such motion-capture file, nor a bundled clip "
+                          f"({names})")  # fmt: skip
+
+
+def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
+    """``"0,1,5-7"`` -> ``[0, 1, 5, 6, 7]`` (ranges inclusive; seeds are >= 0)."""
+    seeds: list[int] = []
+    for word in (w.strip() for w in text.split(",")):
+        if not word:
+            continue
+        match = re.fullmatch(r"(-?\d+)(?:-(\d+))?", word)
+        if match is None:
+            raise DanceBenchError(f"{field}: {word!r} is not a seed; give whole numbers >= 0, "
+                                  "e.g. 0,1,2 or 0-9")  # fmt: skip
+        low = int(match[1])
+        high = low if match[2] is None else int(match[2])
+        if high < low:
+            raise DanceBenchError(f"{field}: empty range {word!r}")
+        seeds.extend(range(low, high + 1))
+    return check_seeds(seeds, field)
+
+
+def check_seeds(seeds: list, field: str) -> list[int]:
+    if not seeds:
+        raise DanceBenchError(f"{field} is empty")
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            # The key-pose streams are numpy default_rng([seed, joint]): no negative seeds.
+            raise DanceBenchError(f"{field}: seeds are whole numbers >= 0, got {seed!r}")
+    return list(dict.fromkeys(seeds))
+
+
+def parse_numbers(text: str, field: str = "--variability") -> list[float]:
+    """``"0.5,1"`` -> ``[0.5, 1.0]``."""
+    values = []
+    for word in (w.strip() for w in text.split(",")):
+        if word:
+            try:
+                values.append(float(word))
+            except ValueError:
+                raise DanceBenchError(f"{field}: {word!r} is not a number") from None
+    return check_variabilities(values, field)
+
+
+def check_variabilities(values: list, field: str) -> list[float]:
+    if not values:
+        raise DanceBenchError(f"{field} is empty")
+    for value in values:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                math.isfinite(value) and value >= 0):  # fmt: skip
+            raise DanceBenchError(f"{field}: variability must be a number >= 0, got {value!r}")
+    return list(dict.fromkeys(float(v) for v in values))
+
+
+def _number(source: str, field: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise DanceBenchError(f"{source}: {field}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _toml_meter(source: str, prefix: str, table: dict, base: Path) -> dict:
+    """The meter/fps keys of a TOML table, typed; ``beats`` resolved against ``base``."""
+    out = {}
+    for key in METER_KEYS:
+        if key not in table:
+            continue
+        value, field = table[key], prefix + key
+        if key == "beats":
+            if not isinstance(value, str):
+                raise DanceBenchError(f"{source}: {field}: expected a file path, got {value!r}")
+            out[key] = str((base / value).resolve())
+        elif key == "beats_per_bar":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise DanceBenchError(f"{source}: {field}: expected a whole number, got {value!r}")
+            out[key] = value
+        else:
+            out[key] = _number(source, field, value)
+    return out
+
+
+def _listed(value) -> list:
+    return value if isinstance(value, list) else [value]
+
+
+def read_toml(path: str | Path) -> dict:
+    """The settings of a sweep TOML file, typed and with paths resolved (see module doc)."""
+    import backends
+
+    path = Path(path)
+    source = str(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        raise DanceBenchError(
+            f"--config: {source}: cannot read the sweep file: {reason}"
+        ) from error
+    except tomllib.TOMLDecodeError as error:
+        raise DanceBenchError(f"--config: {source}: not valid TOML: {error}") from error
+    unknown = [key for key in data if key not in TOP_KEYS]
+    if unknown:
+        raise DanceBenchError(f"{source}: unknown key {unknown[0]!r}; known: {', '.join(TOP_KEYS)}")
+    base = path.parent
+    settings = _toml_meter(source, "", data, base)
+    if "clips" in data:
+        settings["clips"] = [_toml_clip(source, k, entry, base)
+                             for k, entry in enumerate(_listed(data["clips"]))]  # fmt: skip
+        if not settings["clips"]:
+            raise DanceBenchError(f"{source}: clips is empty")
+    if "seeds" in data:
+        settings["seeds"] = check_seeds(_listed(data["seeds"]), f"{source}: seeds")
+    if "variability" in data:
+        settings["variability"] = check_variabilities(_listed(data["variability"]),
+                                                      f"{source}: variability")  # fmt: skip
+    if "backends" in data:
+        names = _listed(data["backends"])
+        if not all(isinstance(n, str) for n in names):
+            raise DanceBenchError(f"{source}: backends: expected names, got {names!r}")
+        known = "known: " + ", ".join(backends.NAMES)
+        if not names:
+            raise DanceBenchError(f"{source}: backends is empty; {known}")
+        unknown = [n for n in names if n not in backends.NAMES]
+        if unknown:
+            raise DanceBenchError(f"{source}: backends: unknown backend {unknown[0]!r}; {known}")
+        settings["backends"] = list(dict.fromkeys(names))
+    if "mode" in data:
+        from core.commands.run import MODE_CHOICES
+
+        if data["mode"] not in MODE_CHOICES:
+            raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
+                                  f"got {data['mode']!r}")  # fmt: skip
+        settings["mode"] = data["mode"]
+    return settings
+
+
+def _toml_clip(source: str, index: int, entry, base: Path) -> dict:
+    field = f"clips[{index}]"
+    if isinstance(entry, str):
+        return {"path": resolve_clip(entry, base, f"{source}: {field}")}
+    if not isinstance(entry, dict):
+        raise DanceBenchError(f"{source}: {field}: expected a path or a table, got {entry!r}")
+    unknown = [key for key in entry if key not in CLIP_KEYS]
+    if unknown:
+        raise DanceBenchError(f"{source}: {field}: unknown key {unknown[0]!r}; known: "
+                              + ", ".join(CLIP_KEYS))  # fmt: skip
+    if not isinstance(entry.get("path"), str):
+        raise DanceBenchError(f"{source}: {field}.path: a clip table needs a path")
+    return {"path": resolve_clip(entry["path"], base, f"{source}: {field}.path"),
+            **_toml_meter(source, f"{field}.", entry, base)}  # fmt: skip
+
+
+def _overlay(base: dict, top: dict) -> dict:
+    """``top``'s meter keys over ``base``'s; a meter source in ``top`` replaces ``base``'s."""
+    out = dict(base)
+    if "beats" in top:
+        out.pop("bpm", None)
+        out.pop("offset", None)
+    if "bpm" in top:
+        out.pop("beats", None)
+    out.update({k: v for k, v in top.items() if k in METER_KEYS})
+    return out
+
+
+def command_line_settings(args: argparse.Namespace) -> dict:
+    """The sweep settings given on the command line (None-valued options were not given)."""
+    from core.commands.run import backend_names
+
+    settings: dict = {}
+    if args.clips is not None:
+        names = [w.strip() for w in args.clips.split(",") if w.strip()]
+        if not names:
+            raise DanceBenchError("--clips is empty")
+        settings["clips"] = [{"path": resolve_clip(n, None, "--clips")} for n in names]
+    if args.seeds is not None:
+        settings["seeds"] = parse_seeds(args.seeds)
+    if args.variabilities is not None:
+        settings["variability"] = parse_numbers(args.variabilities)
+    if args.backends is not None:
+        settings["backends"] = backend_names(args.backends)
+    if args.mode is not None:
+        settings["mode"] = args.mode
+    for key in METER_KEYS:
+        value = getattr(args, key)
+        if value is not None:
+            settings[key] = str(Path(value).resolve()) if key == "beats" else value
+    return settings
+
+
+def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
+    """The sweep the parsed ``dancebench sweep`` options ask for, checked before any work."""
+    import backends
+    from core.commands.options import dance_inputs
+    from core.commands.run import MODE_CHOICES
+    from core.data import clips
+
+    toml = read_toml(args.config) if args.config else {}
+    cli = command_line_settings(args)
+    settings = {**{k: v for k, v in toml.items() if k not in METER_KEYS},
+                **{k: v for k, v in cli.items() if k not in METER_KEYS}}  # fmt: skip
+    shared = _overlay({k: v for k, v in toml.items() if k in METER_KEYS}, cli)
+    entries = settings.get("clips") or [{"path": p.resolve()} for p in clips()]
+    templates = []
+    for entry in entries:
+        meter = _overlay(shared, entry)
+        options = argparse.Namespace(
+            fps=_float(meter.get("fps")), beats=meter.get("beats"), bpm=_float(meter.get("bpm")),
+            offset=_float(meter.get("offset")), beats_per_bar=meter.get("beats_per_bar", 2),
+            seed=0, variability=1.0,
+        )  # fmt: skip
+        try:
+            templates.append(dance_inputs(options, mocap=str(entry["path"])))
+        except DanceBenchError as error:
+            raise DanceBenchError(f"clip {Path(entry['path']).name}: {error}") from error
+    _check_beat_files(templates)
+    definition = SweepDefinition(
+        clips=tuple(templates),
+        seeds=tuple(settings.get("seeds", [0])),
+        variabilities=tuple(settings.get("variability", [1.0])),
+        backends=tuple(settings.get("backends", backends.NAMES)),
+        modes=MODE_CHOICES[settings.get("mode", DEFAULT_MODE)],
+        source=str(Path(args.config).resolve()) if args.config else None,
+    )
+    paths = [c.mocap for c in definition.clips]
+    twice = next((p for k, p in enumerate(paths) if p in paths[:k]), None)
+    if twice is not None:
+        raise DanceBenchError(f"clips: {twice} is given twice; give each clip once")
+    check_unique_folders(definition.cases())
+    return definition
+
+
+def _float(value):
+    # TOML and argparse may give 120 or 120.0: one type, so a case's identity is one text.
+    return None if value is None else float(value)
+
+
+def _check_beat_files(templates) -> None:
+    """Read every beat file now, so a bad one is a one-line error before any case runs (the
+    end-of-motion check waits for the clip's duration, in the case)."""
+    from core.meter import meter_from_beat_file
+
+    for beats, per_bar in {(t.meter.beats, t.meter.beats_per_bar) for t in templates}:
+        if beats is not None:
+            meter_from_beat_file(beats, math.inf, per_bar)
+
+
+def default_out_dir(definition: SweepDefinition) -> Path:
+    """``results/<toml stem>``, or ``results/sweep-<8 hex of the definition>``: the same
+    sweep run again lands in the same folder and resumes there."""
+    if definition.source is not None:
+        return Path("results") / Path(definition.source).stem
+    text = json.dumps(definition.record(), sort_keys=True)
+    return Path("results") / f"sweep-{hashlib.sha256(text.encode()).hexdigest()[:8]}"

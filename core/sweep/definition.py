@@ -1,0 +1,152 @@
+"""A sweep's definition: clips x seeds x variabilities, every case through the same backends
+and modes; and the cases it expands to, each with a readable folder and an identity.
+
+A *case* is one dance (a clip with its meter options, one seed, one variability) run through
+all of the sweep's backends in all of its modes, in one worker process: exactly what
+``dancebench run`` does, so a case folder is a ``run`` results folder. Backends are not split
+into separate cases because they share the dance (trajectory, NAOqi export) and the
+cross-engine agreement is measured between them.
+
+A case's *identity* is everything that decides its result, with input files by name and
+SHA-256 (not by path, so a moved clip or sweep folder still matches); its *key* is the SHA-256
+of that identity. Resume compares the key against the one derived from a finished case's
+``metrics.json``, so a changed clip, beat file or option is never mistaken for finished.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from core.errors import DanceBenchError
+from core.pipeline import DanceInputs
+from core.provenance import sha256
+
+
+@dataclass(frozen=True)
+class Case:
+    """One dance through the sweep's backends and modes, and where its results go."""
+
+    inputs: DanceInputs  #: mocap path absolute, so metrics.json is the same on every worker
+    backends: tuple[str, ...]
+    modes: tuple[str, ...]
+    folder: str  #: relative to the sweep folder: ``<clip stem>/seed<N>-var<V>``
+    identity: dict = field(compare=False)  #: see :func:`case_identity`
+    key: str = ""  #: SHA-256 of ``identity``
+
+
+@dataclass(frozen=True)
+class SweepDefinition:
+    """The sweep's axes. ``clips`` are :class:`DanceInputs` templates (clip + meter + fps);
+    each case takes one and sets its seed and variability."""
+
+    clips: tuple[DanceInputs, ...]
+    seeds: tuple[int, ...]
+    variabilities: tuple[float, ...]
+    backends: tuple[str, ...]
+    modes: tuple[str, ...]  #: of core.run.MODES
+    source: str | None = None  #: the TOML file it was read from, if any
+
+    def cases(self) -> list[Case]:
+        """Every case, clip-major then seed then variability (the summary's order)."""
+        digests: dict[str, dict | None] = {}
+        out = []
+        for clip in self.clips:
+            for seed in self.seeds:
+                for variability in self.variabilities:
+                    inputs = dataclasses.replace(clip, seed=seed, variability=variability)
+                    identity = case_identity(inputs, self.backends, self.modes, digests)
+                    out.append(Case(inputs, self.backends, self.modes, case_folder(inputs),
+                                    identity, identity_key(identity)))  # fmt: skip
+        return out
+
+    def record(self) -> dict:
+        """The definition as JSON data (``sweep.json``)."""
+        return {
+            "source": self.source,
+            "clips": [
+                {
+                    "mocap": str(c.mocap),
+                    "fps": c.fps,
+                    "beats": c.meter.beats,
+                    "bpm": c.meter.bpm,
+                    "offset_s": c.meter.offset_s,
+                    "beats_per_bar": c.meter.beats_per_bar,
+                }
+                for c in self.clips
+            ],  # fmt: skip
+            "seeds": list(self.seeds),
+            "variability": list(self.variabilities),
+            "backends": list(self.backends),
+            "modes": list(self.modes),
+        }
+
+
+def number_text(value: float) -> str:
+    """Shortest text that reads back as ``value``: 1.0 -> "1", 0.5 -> "0.5" (folder names)."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def case_folder(inputs: DanceInputs) -> str:
+    """``<clip stem>/seed<N>-var<V>``: stable, readable, and unique within a sweep."""
+    return f"{Path(inputs.mocap).stem}/seed{inputs.seed}-var{number_text(inputs.variability)}"
+
+
+def _file_identity(path, digests: dict) -> dict | None:
+    if path is None:
+        return None
+    key = str(path)
+    if key not in digests:
+        digests[key] = {"name": Path(path).name, "sha256": sha256(path)}
+    return digests[key]
+
+
+def case_identity(inputs: DanceInputs, backends, modes, digests: dict | None = None) -> dict:
+    """What decides a case's result (files by name + SHA-256; ``digests`` caches hashes)."""
+    digests = {} if digests is None else digests
+    return {
+        "mocap": _file_identity(inputs.mocap, digests),
+        "beats": _file_identity(inputs.meter.beats, digests),
+        "fps": inputs.fps,
+        "bpm": inputs.meter.bpm,
+        "offset_s": inputs.meter.offset_s,
+        "beats_per_bar": inputs.meter.beats_per_bar,
+        "seed": inputs.seed,
+        "variability": inputs.variability,
+        "backends": list(backends),
+        "modes": list(modes),
+    }
+
+
+def identity_from_record(inputs_record: dict) -> dict:
+    """The identity of a finished case, from the ``inputs`` block of its metrics.json."""
+
+    def file(record):
+        return None if record is None else {"name": record["name"], "sha256": record["sha256"]}
+
+    options = ("fps", "bpm", "offset_s", "beats_per_bar", "seed", "variability", "backends",
+               "modes")  # fmt: skip
+    return {"mocap": file(inputs_record["mocap"]), "beats": file(inputs_record["beats"]),
+            **{key: inputs_record[key] for key in options}}  # fmt: skip
+
+
+def identity_key(identity: dict) -> str:
+    """SHA-256 (hex) of the identity's canonical JSON."""
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def check_unique_folders(cases: list[Case]) -> None:
+    """Two different clips with one file stem would share a folder: refuse, naming both."""
+    seen: dict[str, Case] = {}
+    for case in cases:
+        other = seen.setdefault(case.folder, case)
+        if other is not case:
+            raise DanceBenchError(
+                f"clips: {other.inputs.mocap} and {case.inputs.mocap} would share the case "
+                f"folder {case.folder!r}; give each clip once, with a distinct file name"
+            )

@@ -1,0 +1,150 @@
+"""Running a sweep: skip the finished cases, run the others on an executor, then summarise.
+
+Both executors run the same task, :func:`core.sweep.case.run_case`, which writes its own case
+folder; the driver only reports progress, records the failures of workers that died, and
+writes ``sweep.json`` (the definition and its cases, at the start) and the summary (at the
+end, also after Ctrl-C; a sweep killed outright gets it on its next run).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from core.atomic import write_text
+from core.errors import DanceBenchError
+from core.progress import Progress
+from core.sweep.case import case_state, record_failure, run_case
+from core.sweep.definition import SweepDefinition
+
+SCHEMA_VERSION = 1
+EXECUTORS = ("local", "ray")
+
+
+@dataclass
+class SweepOutcome:
+    """What one ``run_sweep`` call did, per case folder."""
+
+    out_dir: Path
+    #: folder -> "skipped" (finished before), "ok", "failed" or "not run" (interrupted)
+    states: dict[str, str] = field(default_factory=dict)
+    interrupted: bool = False
+
+    def count(self, state: str) -> int:
+        return sum(1 for s in self.states.values() if s == state)
+
+
+def make_pool(executor: str, workers: int | None = None, address: str | None = None):
+    """The executor's pool (Ray is imported here, so a missing Ray fails before any work)."""
+    if workers is not None and workers < 1:
+        raise DanceBenchError(f"--workers must be at least 1, got {workers}")
+    if executor == "local":
+        if address is not None:
+            raise DanceBenchError("--address is for --executor ray")
+        from core.sweep.local import LocalPool
+
+        return LocalPool(workers)
+    if executor == "ray":
+        from core.sweep.ray_ import RayPool
+
+        return RayPool(address, workers)
+    raise DanceBenchError(f"--executor: unknown {executor!r}; known: {', '.join(EXECUTORS)}")
+
+
+def time_left(done: int, total: int, elapsed_s: float) -> float | None:
+    """Estimated seconds until ``total`` cases are done, from the rate so far (which already
+    counts the parallel workers); None before the first case is done."""
+    if done <= 0:
+        return None
+    return elapsed_s / done * (total - done)
+
+
+def duration_text(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def sweep_record(definition: SweepDefinition, cases) -> dict:
+    return {"schema": SCHEMA_VERSION, "definition": definition.record(),
+            "cases": [{"folder": c.folder, "key": c.key, "identity": c.identity}
+                      for c in cases]}  # fmt: skip
+
+
+def run_sweep(
+    definition: SweepDefinition,
+    out_dir: str | Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: Progress | None = None,
+    summary: bool = True,
+) -> SweepOutcome:
+    """Run the cases of ``definition`` that ``out_dir`` does not hold finished, on
+    ``executor`` (``local`` or ``ray``), then write the summary (``summary=False``: not)."""
+    progress = progress or Progress(quiet=True)
+    out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise DanceBenchError(f"--out: {out} is a file, not a folder")
+    cases = definition.cases()
+    before = {case.folder: case_state(out, case) for case in cases}
+    todo = [case for case in cases if before[case.folder] != "finished"]
+    outcome = SweepOutcome(out, {case.folder: "skipped" if before[case.folder] == "finished"
+                                 else "not run" for case in cases})  # fmt: skip
+    pool = make_pool(executor, workers, address)
+    record = json.dumps(sweep_record(definition, cases), indent=2) + "\n"
+    try:
+        if not todo:  # no pool to start (a local Ray takes seconds)
+            write_text(out / "sweep.json", record)
+            progress.note(_plan_text(len(cases), before, None, out))
+        else:
+            with pool:  # Ray starts, or joins its cluster, here: before anything is written
+                write_text(out / "sweep.json", record)
+                progress.note(_plan_text(len(cases), before, pool.describe(), out))
+                _run(pool, todo, out, outcome, progress)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        progress.note(f"interrupted: {outcome.count('not run')} cases not run; the same command "
+                      "again runs them")  # fmt: skip
+    if summary:
+        from core.sweep.summary import write_summary
+
+        write_summary(out, cases)
+    return outcome
+
+
+def _run(pool, todo, out: Path, outcome: SweepOutcome, progress: Progress) -> None:
+    started = time.perf_counter()
+    tasks = [(case, str(out)) for case in todo]
+    for done, (index, value, error) in enumerate(pool.map_unordered(run_case, tasks), start=1):
+        case = todo[index]
+        if error is not None:  # the worker itself died or could not run the task
+            record_failure(out / case.folder, case, error)
+            value = {"status": "failed", "error": error, "wall_s": None}
+        outcome.states[case.folder] = value["status"]
+        text = f"{done}/{len(todo)} {case.folder}: {value['status']}"
+        if value["wall_s"] is not None:
+            text += f" in {value['wall_s']:.1f} s"
+        if value["error"]:
+            text += f" ({value['error']})"
+        left = time_left(done, len(todo), time.perf_counter() - started)
+        if done < len(todo) and left is not None:
+            text += f"; about {duration_text(left)} left"
+        progress.note(text)
+
+
+def _plan_text(total: int, before: dict, where: str | None, out: Path) -> str:
+    counts = {s: sum(1 for v in before.values() if v == s) for s in
+              ("finished", "failed", "incomplete", "new")}  # fmt: skip
+    todo = total - counts["finished"]
+    text = f"sweep {out}: {total} cases, {counts['finished']} finished before (skipped)"
+    if counts["failed"]:
+        text += f", {counts['failed']} failed before (retried)"
+    if counts["incomplete"]:
+        text += f", {counts['incomplete']} incomplete"
+    return text + (f"; running {todo} on {where}" if todo else "; nothing to run")
