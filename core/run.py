@@ -38,6 +38,19 @@ def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
     return dance.trajectory.times, np.stack([angles[name] for name in JOINT_NAMES], axis=1)
 
 
+def keypose_series(dance) -> dict[str, np.ndarray]:
+    """The key-poses for the report's stick figures, each (n_poses, 3) [m]:
+    ``keyposes.human.<LABEL>`` (adapted to NAO, body frame, CHIP at the origin) and
+    ``keyposes.nao.<LABEL>`` (NAO's forward kinematics in the clamped key-pose angles the
+    trajectory dances, torso frame)."""
+    from core.retarget import robot_points
+
+    out = {f"keyposes.human.{k}": v for k, v in dance.keyposes.points.items()}
+    nao = robot_points(dance.trajectory.keypose_angles)
+    out.update({f"keyposes.nao.{k}": v for k, v in nao.items()})
+    return out
+
+
 def _violations(items) -> list[dict]:
     out = []
     for v in items:
@@ -99,6 +112,7 @@ def run_benchmark(
         f"{len(times)} samples over {times[-1]:.2f} s"
     )
     per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
+    series.update(keypose_series(dance))
     settings = {}
     for name in backend_names:
         status, reason, out, run_timings, recordings = _play(name, modes, times, q, progress)

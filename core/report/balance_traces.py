@@ -1,0 +1,151 @@
+"""Balance traces for the report: CoM and CoP against the support polygon, frame by frame.
+
+The measures (:mod:`core.measures`) keep only minima and fractions; the report draws the whole
+story, rebuilt from the run's series with the measures' own rules (contact = foot force
+averaged over ``COP_WINDOW_S`` above ``CONTACT_FRACTION`` of the weight, CoP smoothed over the
+same window). Positions in metres, world frame (z up) for a dynamic run; for the commanded
+trajectory, the torso frame with the torso held upright and the lowest sole on the floor, as
+:func:`core.measures.kinematic_balance` does. Pure functions on arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from core import balance
+from core.measures import CONTACT_FRACTION, COP_WINDOW_S, FEET, SUPPORT_HEIGHT
+from robots import nao
+from robots.nao.kinematics import com_position, sole_corners
+
+# The margin plot needs no more points than it has pixels, and convex hulls are a Python loop
+# per frame: the traces are computed on every k-th frame to stay within the report's budget.
+MAX_MARGIN_FRAMES = 400
+
+
+@dataclass(frozen=True)
+class BalanceTrace:
+    """One run's balance over time, on frames ``times`` (T,) [s]."""
+
+    label: str  #: e.g. "mujoco dynamic", "commanded"
+    times: np.ndarray  #: (T,) [s]
+    com_xy: np.ndarray  #: (T, 2) [m] ground projection of the centre of mass
+    pressure_xy: np.ndarray  #: (T, 2) [m] smoothed CoP (dynamic) or cart-table ZMP (commanded)
+    pressure_name: str  #: "CoP" or "ZMP"
+    polygons: list  #: T convex hulls (H, 2) [m]; empty (0, 2) when no foot is on the floor
+    com_margin: np.ndarray  #: (T,) [m] signed, positive inside; -inf without a polygon
+    pressure_margin: np.ndarray  #: (T,) [m] the same for the CoP / ZMP
+    fall_time_s: float | None  #: when the robot fell (dynamic), None if it did not
+
+
+def margins_batch(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
+    """:func:`core.balance.margins` vectorised over frames: signed distances (T,) [m] of
+    ``points`` (T, 2) to convex ``polygons`` (T hulls (H, 2), counter-clockwise), positive
+    inside, -inf without a polygon or a finite point.
+
+    Hulls are padded to a common size by repeating their last vertex: the zero-length edges
+    this adds pass the inside test and are never nearer than the vertex they sit on.
+    """
+    points = np.asarray(points, dtype=float)
+    out = np.full(len(points), -np.inf)
+    size = max((len(h) for h in polygons), default=0)
+    if size == 0:
+        return out
+    a = np.zeros((len(polygons), size, 2))
+    count = np.array([len(h) for h in polygons])
+    for k, hull in enumerate(polygons):
+        if len(hull):
+            a[k, : len(hull)], a[k, len(hull) :] = hull, hull[-1]
+    b = np.concatenate([a[:, 1:], a[:, :1]], axis=1)
+    # the wrap-around edge of a padded hull runs from the repeated last vertex to the first
+    last = np.maximum(count - 1, 0)
+    rows = np.arange(len(polygons))
+    b[rows, last] = a[rows, 0]
+    edge, rel = b - a, points[:, None, :] - a
+    t = np.clip(np.einsum("tij,tij->ti", rel, edge) / np.maximum(
+        np.einsum("tij,tij->ti", edge, edge), 1e-300), 0.0, 1.0)  # fmt: skip
+    distance = np.linalg.norm(rel - t[..., None] * edge, axis=2).min(axis=1)
+    inside = np.all(edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0, axis=1)
+    signed = np.where(inside & (count >= 3), distance, -distance)
+    valid = (count > 0) & np.isfinite(points).all(axis=1)
+    out[valid] = signed[valid]
+    return out
+
+
+def _angles(q: np.ndarray) -> dict[str, np.ndarray]:
+    return dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
+
+
+def _stride(n: int) -> int:
+    return max(1, -(-n // MAX_MARGIN_FRAMES))
+
+
+def _window(times: np.ndarray) -> int:
+    if len(times) < 2:
+        return 1
+    return max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
+
+
+def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> BalanceTrace | None:
+    """The trace of backend ``name``'s dynamic run from the run's ``series``; None without one."""
+    prefix = f"{name}.dynamic."
+    if prefix + "times" not in series or len(series[prefix + "times"]) == 0:
+        return None
+    times = np.asarray(series[prefix + "times"])
+    window = _window(times)
+    weight = nao.total_mass() * balance.GRAVITY
+    in_contact = balance.smooth(series[prefix + "foot_force"], window) > CONTACT_FRACTION * weight
+    cop = balance.smooth(series[prefix + "cop"], window)[:, :2]
+    keep = slice(None, None, _stride(len(times)))
+    times, in_contact, cop = times[keep], in_contact[keep], cop[keep]
+    com = np.asarray(series[prefix + "com"])[keep, :2]
+    # Support and margins only while upright: a fallen robot's "support" is its back.
+    upright = len(times) if fall_time_s is None else int(np.searchsorted(times, fall_time_s))
+    polygons = []
+    if upright:
+        torso = sole_corners(_angles(np.asarray(series[prefix + "q"])[keep][:upright]))
+        rotation = np.asarray(series[prefix + "base_rotation"])[keep][:upright]
+        position = np.asarray(series[prefix + "base_position"])[keep][:upright]
+        corners = np.stack(
+            [position[:, None] + np.einsum("tij,tkj->tki", rotation, torso[f]) for f in FEET],
+            axis=1,
+        )  # (T, feet, 4, 3), world
+        polygons = balance.support_polygons(corners, in_contact[:upright])
+    polygons += [np.empty((0, 2))] * (len(times) - upright)
+    return BalanceTrace(
+        label=f"{name} dynamic",
+        times=times,
+        com_xy=com,
+        pressure_xy=cop,
+        pressure_name="CoP",
+        polygons=polygons,
+        com_margin=margins_batch(com, polygons),
+        pressure_margin=margins_batch(cop, polygons),
+        fall_time_s=fall_time_s,
+    )
+
+
+def commanded_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
+    """The commanded trajectory's CoM and cart-table ZMP (torso upright, lowest sole on the
+    floor): what any engine would face before physics has a say."""
+    times, q = np.asarray(times), np.asarray(q)
+    angles = _angles(q)
+    corners = np.stack([sole_corners(angles)[f] for f in FEET], axis=1)  # (T, 2, 4, 3)
+    floor = corners[..., 2].min(axis=(1, 2))
+    on_floor = corners[..., 2].min(axis=2) <= floor[:, None] + SUPPORT_HEIGHT
+    com = com_position(angles).reshape(len(times), 3)
+    zmp = balance.cart_table_zmp(com, times, floor)  # needs every frame (finite differences)
+    keep = slice(None, None, _stride(len(times)))
+    polygons = balance.support_polygons(corners[keep], on_floor[keep])
+    return BalanceTrace(
+        label="commanded",
+        times=times[keep],
+        com_xy=com[keep, :2],
+        pressure_xy=zmp[keep],
+        pressure_name="ZMP",
+        polygons=polygons,
+        com_margin=margins_batch(com[keep, :2], polygons),
+        pressure_margin=margins_batch(zmp[keep], polygons),
+        fall_time_s=None,
+    )

@@ -1,0 +1,95 @@
+"""The report's closing sections: where the time went, and what the run was made from."""
+
+from __future__ import annotations
+
+from core.report.document import Heading, Paragraph, Table, table
+from core.report.headline import fmt
+
+WALL_TARGET = 1.5  # issue 6: the default run's wall time over the engines' own step time
+
+
+def timing_blocks(metrics: dict, render_s: float | None) -> list:
+    """Wall time against the engines' step time, and each backend's timings."""
+    timings = metrics.get("timings") or {}
+    wall, step = timings.get("wall_s"), timings.get("engine_step_s")
+    ratio = timings.get("wall_over_engine_step")
+    # write_results patches the wall time after the report is written, so from a run the
+    # numbers here stop at the end of the simulations; said, not hidden.
+    text = (f"As `metrics.json`'s timings stood when this report was drawn (from `dancebench "
+            f"run`: at the end of the simulations, before the results folder and this report "
+            f"were written): wall time {fmt(wall, 's')}, of which the engines' own step "
+            f"functions {fmt(step, 's')} (pipeline {fmt(timings.get('pipeline_s'), 's')}); "
+            f"ratio **{fmt(ratio)}** (target at most {WALL_TARGET}).")  # fmt: skip
+    if render_s is not None and wall is not None and step:
+        text += (
+            f" Drawing this report's figures took {render_s:.2f} s, which these numbers do "
+            f"not include: with it the ratio is at least {(wall + render_s) / step:.2f}. "
+            "The final metrics.json holds the wall time of the whole command, report included."
+        )
+    if not step:
+        text += " No engine stepped (kinematic mode only), so there is no ratio."
+    rows = []
+    for name, modes in (timings.get("backends") or {}).items():
+        for mode, t in modes.items():
+            rows.append((name, mode, fmt(t.get("step_s")), fmt(t.get("harness_s")),
+                         fmt(t.get("collision_check_s")), fmt(t.get("loop_s")),
+                         t.get("steps", ""), fmt(t.get("steps_per_s")),
+                         fmt(t.get("real_time_factor"))))  # fmt: skip
+    blocks = [Heading(2, "Timings"), Paragraph(text)]
+    if rows:
+        blocks.append(table(("backend", "mode", "step [s]", "harness [s]", "self-collision "
+                             "check [s]", "loop [s]", "steps", "steps/s", "real-time factor"),
+                            rows, "ll" + "r" * 7))  # fmt: skip
+    return blocks
+
+
+def _setting_table(fairness: dict) -> Table | None:
+    settings = fairness.get("backends") or {}
+    if not settings:
+        return None
+    names = list(settings)
+    keys = list(dict.fromkeys(k for s in settings.values() for k in s))
+    rows = [(k, *[str(settings[n].get(k, "")) for n in names]) for k in keys]
+    return table(("setting", *names), rows, "l" * (len(names) + 1))
+
+
+def input_blocks(metrics: dict) -> list:
+    """Inputs, meter, motion, versions and the fairness protocol as realised per engine."""
+    inputs = metrics.get("inputs") or {}
+    meter = metrics.get("meter") or {}
+    motion = metrics.get("motion") or {}
+    trajectory = metrics.get("trajectory") or {}
+    mocap = inputs.get("mocap") or {}
+    beats = inputs.get("beats")
+    rows = [
+        ("motion capture", f"{mocap.get('path', '?')} (sha256 {str(mocap.get('sha256'))[:12]}…, "
+                           f"{mocap.get('bytes', '?')} bytes)"),
+        ("motion", f"{motion.get('frames')} frames at {fmt(motion.get('fps'))} fps, "
+                   f"{fmt(motion.get('duration_s'), 's')} ({motion.get('trimmed_frames')} "
+                   "trimmed)"),
+        ("meter", f"{meter.get('source')}: {fmt(meter.get('bpm'))} bpm, downbeat at "
+                  f"{fmt(meter.get('offset_s'), 's')}, {meter.get('beats_per_bar')} beats a bar, "
+                  f"confidence {fmt(meter.get('confidence'))}"),
+        ("beat file", "none" if not beats else f"{beats.get('path')} (sha256 "
+                                               f"{str(beats.get('sha256'))[:12]}…)"),
+        ("seed, variability", f"{inputs.get('seed')}, {inputs.get('variability')}"),
+        ("trajectory", f"{trajectory.get('samples')} samples at "
+                       f"{fmt(trajectory.get('rate_hz'))} Hz, "
+                       f"{fmt(trajectory.get('duration_s'), 's')}"),
+        ("backends, modes", f"{', '.join(inputs.get('backends', []))}; "
+                            f"{', '.join(inputs.get('modes', []))}"),
+    ]  # fmt: skip
+    blocks = [Heading(2, "Inputs and versions"), table(("input", "value"), rows, "ll")]
+    versions = metrics.get("versions") or {}
+    if versions:
+        blocks.append(
+            table(
+                ("package", "version"),
+                [(k, v or "not installed") for k, v in versions.items()],
+                "ll",
+            )
+        )
+    settings = _setting_table(metrics.get("fairness") or {})
+    if settings is not None:
+        blocks += [Heading(3, "Fairness protocol, as each engine realised it"), settings]
+    return blocks

@@ -1,0 +1,280 @@
+"""The report's content: every section as document blocks, from the metrics and the plots.
+
+Sections, in order: the verdict, the measures per backend, balance, joint limits, Table 1,
+key-poses, cross-engine agreement, timings, inputs. A section whose data the run lacks (one
+backend, one mode, a failed engine) says so instead of disappearing.
+"""
+
+from __future__ import annotations
+
+from core.report import agreement_words, verdict
+from core.report.document import Bullets, Heading, Image, Paragraph, table
+from core.report.headline import HEADLINE, fmt, percent, value
+from core.report.plots import Plots, measured_backends
+from core.report.run_info import input_blocks, timing_blocks
+
+DYNAMIC_INTRO = (
+    "Nothing forces the engines to agree in dynamic mode: each one's contact model, solver and "
+    "servo realisation decide what NAO does with the same commands (see the fairness protocol "
+    "under Inputs). Where they differ, most different first:"
+)
+GROUPS = ("arms", "legs", "total")  # Table 1's columns per comparison
+MAX_VELOCITY_ROWS = 10  # velocity violations listed (the worst); the count says how many
+
+
+def _image(plots: Plots, name: str) -> list:
+    if name in plots.plots:
+        plot = plots.plots[name]
+        return [Image(plot.name, plot.title, plot.caption)]
+    return [Paragraph(f"*No figure: {plots.missing.get(name, 'not drawn')}.*")]
+
+
+def _not_measured(metrics: dict) -> list:
+    rows = [f"**{n}** ({r['status']}): {r['reason']}" for n, r in metrics["backends"].items()
+            if r["status"] != "ok"]  # fmt: skip
+    return [Paragraph("Not (fully) measured:"), Bullets(tuple(rows))] if rows else []
+
+
+def overview(metrics: dict) -> list:
+    inputs, meter = metrics.get("inputs") or {}, metrics.get("meter") or {}
+    mocap = (inputs.get("mocap") or {}).get("name", "?")
+    duration = (metrics.get("trajectory") or {}).get("duration_s")
+    backends = list(metrics["backends"])
+    modes = list(inputs.get("modes", []))
+    intro = (f"`{mocap}`, seed {inputs.get('seed')}, meter {meter.get('source')} at "
+             f"{fmt(meter.get('bpm'))} bpm: {fmt(duration, 's')} of dance at "
+             f"{fmt((metrics.get('trajectory') or {}).get('rate_hz'))} Hz, played by NAO in "
+             f"{', '.join(backends) or 'no backend'}, {' and '.join(modes)} mode"
+             f"{'s' if len(modes) > 1 else ''}.")  # fmt: skip
+    if len(modes) == 1:
+        intro += " Only this mode was run; the other's sections say so."
+    if len(backends) == 1:
+        intro += " Only one backend was run: the cross-engine comparison needs two."
+    blocks = [Heading(1, f"dancebench report: {mocap}"), Paragraph(intro),
+              Heading(2, "Can NAO dance it?"), Paragraph(verdict.overall(metrics))]  # fmt: skip
+    blocks.append(Bullets(tuple(verdict.backend_sentence(n, r, duration)
+                                for n, r in metrics["backends"].items())))  # fmt: skip
+    blocks.append(Paragraph(verdict.commanded_sentence(metrics)))
+    kinematic = (metrics.get("agreement") or {}).get("kinematic") or {}
+    if kinematic.get("agree") is False:
+        blocks.append(
+            Paragraph(
+                "**Warning: the engines disagree in kinematic mode, where they "
+                "must agree** (see Cross-engine agreement)."
+            )
+        )
+    return blocks
+
+
+def measures_section(metrics: dict, plots: Plots) -> list:
+    blocks = [Heading(2, "Measures per backend"), *_image(plots, "measures")]
+    blocks += _not_measured(metrics)
+    names = measured_backends(metrics)
+    duration = (metrics.get("trajectory") or {}).get("duration_s")
+    for mode in metrics["inputs"]["modes"]:
+        rows = [
+            (
+                h.label,
+                h.unit,
+                *[fmt(value(metrics["backends"][n].get(mode), h.key, duration)) for n in names],
+            )
+            for h in HEADLINE
+            if mode in h.modes
+        ]
+        if names:
+            blocks += [
+                Heading(3, f"{mode.capitalize()} mode"),
+                table(("measure", "unit", *names), rows, "ll" + "r" * len(names)),
+            ]
+    if "dynamic" not in metrics["inputs"]["modes"]:
+        blocks.append(Paragraph("Dynamic mode was not run: no balance, tracking or fall measures."))
+    return blocks
+
+
+def balance_section(metrics: dict, plots: Plots) -> list:
+    blocks = [
+        Heading(2, "Balance: CoM and CoP over the support polygon"),
+        *_image(plots, "balance"),
+    ]
+    kb = metrics.get("kinematic_balance") or {}
+    blocks.append(table(
+        ("commanded trajectory (no engine)", "value"),
+        [("ZMP margin, min", fmt(kb.get("zmp_margin_min_mm"), "mm")),
+         ("ZMP outside the support polygon", fmt(100 * (kb.get("zmp_outside_fraction") or 0), "%")),
+         ("CoM margin, min", fmt(kb.get("com_margin_min_mm"), "mm")),
+         ("CoM outside the support polygon", fmt(100 * (kb.get("com_outside_fraction") or 0), "%")),
+         ("single support", fmt(100 * (kb.get("single_support_fraction") or 0), "%"))],
+    ))  # fmt: skip
+    rows = []
+    for name, result in metrics["backends"].items():
+        dynamic = result.get("dynamic")
+        b = dynamic.get("balance") if isinstance(dynamic, dict) else None
+        if not b:
+            continue
+        down = b.get("fell") and b.get("fall_time_s") == 0  # no upright frame to measure over
+
+        def over_upright(number, scale=1.0, down=down):
+            return "n/a" if down or number is None else fmt(scale * number)
+
+        slip = b.get("foot_slip_max_mm") or {}
+        rows.append((name, f"{b['fall_time_s']:.2f}" if b.get("fell") else "no",
+                     over_upright(b.get("com_margin_min_mm")),
+                     over_upright(b.get("com_outside_fraction"), 100),
+                     over_upright(b.get("cop_margin_min_mm")),
+                     over_upright(b.get("cop_outside_fraction"), 100),
+                     over_upright(b.get("double_support_fraction"), 100),
+                     f"{over_upright(slip.get('left'))} / {over_upright(slip.get('right'))}",
+                     f"{fmt(b.get('floor_force_mean_N'))} / {fmt(b.get('weight_N'))}",
+                     fmt(b.get("torso_tilt_max_rad"))))  # fmt: skip
+    if rows:
+        blocks += [Paragraph("Dynamic mode; margins, slip and support are taken over the frames "
+                             "before a fall (n/a: the robot was down from the first frame)."),
+                   table(("backend", "fell at [s]", "CoM margin min [mm]", "CoM outside [%]",
+                          "CoP margin min [mm]", "CoP outside [%]", "double support [%]",
+                          "slip L / R [mm]", "floor force / weight [N]", "tilt max [rad]"),
+                         rows)]  # fmt: skip
+    else:
+        blocks.append(Paragraph("No dynamic run: only the commanded trajectory's balance."))
+    return blocks
+
+
+def joints_section(metrics: dict, plots: Plots) -> list:
+    blocks = [Heading(2, "Joint angles against their limits"), *_image(plots, "joints")]
+    trajectory = metrics.get("trajectory") or {}
+    clamped = trajectory.get("limit_violations") or []
+    if clamped:
+        blocks += [Paragraph("Key-pose angles the retargeting asked for beyond NAO's limits, "
+                             "clamped before the trajectory was built:"),
+                   table(("joint", "bound", "limit [rad]", "worst excess [rad]", "key-poses"),
+                         [(v["joint"], v["bound"], fmt(v["limit"]), fmt(v["worst"]),
+                           ", ".join(str(k + 1) for k in v.get("frames", [])))
+                          for v in clamped], "llrrl")]  # fmt: skip
+    else:
+        blocks.append(Paragraph("No key-pose angle was beyond NAO's limits."))
+    fast = sorted(trajectory.get("velocity_violations") or [],
+                  key=lambda v: v["peak"] - v["limit"], reverse=True)  # fmt: skip
+    if fast:
+        shown = fast[:MAX_VELOCITY_ROWS]
+        more = f" (the {len(shown)} worst of {len(fast)})" if len(fast) > len(shown) else ""
+        blocks += [Paragraph(f"Commanded joint speeds beyond NAO's velocity limits{more}; the "
+                             "servos cannot follow these:"),
+                   table(("joint", "limit [rad/s]", "peak [rad/s]", "samples beyond"),
+                         [(v["joint"], fmt(v["limit"]), fmt(v["peak"]),
+                           v.get("n_intervals", len(v.get("intervals", []))))
+                          for v in shown])]  # fmt: skip
+    return blocks
+
+
+def keypose_section(metrics: dict, plots: Plots) -> list:
+    rows = metrics.get("keyposes") or []
+    blocks = [Heading(2, "Similarity per key-pose (the paper's Table 1)")]
+    if not rows:
+        return blocks + [Paragraph("The run has no key-pose table.")]
+    comparisons = [k for k in rows[0] if k != "pose"]
+    columns = [(c, g) for c in comparisons for g in GROUPS]
+    header = ["pose"] + [f"{c.replace('_', '-')} {g}" for c, g in columns]
+    body = [[str(r["pose"])] + [fmt(r[c][g]) for c, g in columns] for r in rows]
+    mean = {c: {g: sum(r[c][g] for r in rows) / len(rows) for g in GROUPS} for c in comparisons}
+    body.append(["mean"] + [fmt(mean[c][g]) for c, g in columns])
+    text = (
+        "eq. 16 in mm between each adapted key-pose and NAO's pose: from the angles "
+        "extracted from it (adapted), NAO's neutral pose (neutral), and the angles extracted "
+        "from the key-pose synthesised without adaptation (non-adapted). Lower is closer."
+    )
+    if "optimised" in comparisons:
+        text += (
+            " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
+            "velocity limits (`core.optimise`), beyond the paper."
+        )
+    if "adapted" in mean and "neutral" in mean and mean["adapted"]["total"] > 0:
+        gain = mean["neutral"]["total"] / mean["adapted"]["total"] - 1
+        text += (
+            f" The neutral pose is {percent(gain)} further away than the adapted one on "
+            "average (the paper, on its Samba data: about 135 %)."
+        )
+    if "non_adapted" in mean:
+        better = sum(r["adapted"]["total"] < r["non_adapted"]["total"] for r in rows)
+        text += f" Adapted beats non-adapted on {better} of {len(rows)} key-poses (total)."
+    return blocks + [
+        Paragraph(text),
+        table(header, body),
+        *_image(plots, "keypose_similarity"),
+        Heading(2, "Key-poses"),
+        *_image(plots, "keyposes"),
+    ]
+
+
+def _agreement_table(result: dict):
+    names = result.get("backends", [])
+    rows = []
+    for key, entry in result.get("measures", {}).items():
+        values = entry["values"]
+        cells = []
+        for b in names:
+            v = values.get(b)
+            if isinstance(v, dict):
+                cells.append(f"{len(v)} pairs")
+            elif isinstance(v, list):
+                cells.append(", ".join(map(str, v)) or "none")
+            elif isinstance(v, bool):
+                cells.append("yes" if v else "no")
+            elif v is None:
+                cells.append("none")
+            else:
+                cells.append(fmt(v) if agreement_words.is_number(v) else str(v))
+        spread = entry.get("spread")
+        agrees = {True: "yes", False: "**no**", None: ""}[entry.get("agree")]
+        if entry.get("agree") is None:
+            relative = agreement_words.relative_spread(values)
+            agrees = "" if relative is None else percent(relative)
+        rows.append((f"`{key}`", *cells, "" if spread is None else fmt(spread), agrees))
+    return rows
+
+
+def agreement_section(metrics: dict) -> list:
+    blocks = [Heading(2, "Cross-engine agreement")]
+    agreement = metrics.get("agreement") or {}
+    if not agreement:
+        return blocks + [Paragraph("No agreement data in this run.")]
+    for mode, result in agreement.items():
+        words = (agreement_words.kinematic_sentences(result) if mode == "kinematic"
+                 else agreement_words.dynamic_sentences(result))  # fmt: skip
+        blocks.append(Heading(3, f"{mode.capitalize()} mode"))
+        if mode == "kinematic" or len(words) == 1:
+            blocks.append(Paragraph(words[0]))
+            words = words[1:]
+        else:
+            blocks.append(Paragraph(DYNAMIC_INTRO))
+        if words:
+            blocks.append(Bullets(tuple(words)))
+        names = result.get("backends", [])
+        if len(names) >= 2:
+            last = "agrees" if mode == "kinematic" else "relative spread"
+            blocks.append(table(("measure", *names, "spread", last), _agreement_table(result),
+                                "l" + "r" * (len(names) + 2)))  # fmt: skip
+    return blocks
+
+
+def report_blocks(metrics: dict, plots: Plots, render_s: float | None) -> list:
+    """Every block of the report, in order."""
+    return [
+        *overview(metrics),
+        *measures_section(metrics, plots),
+        *balance_section(metrics, plots),
+        *joints_section(metrics, plots),
+        *keypose_section(metrics, plots),
+        *agreement_section(metrics),
+        *timing_blocks(metrics, render_s),
+        *input_blocks(metrics),
+        Heading(2, "Files in this folder"),
+        Bullets(
+            (
+                "`metrics.json`: every measure (timings in their own block); `metrics.csv`: "
+                "the same, flat",
+                "`series.npz`: the time series these figures are drawn from",
+                "`trajectory.csv`: time and the 26 commanded NAOqi joint angles",
+                "`naoqi.json` + `play_on_nao.py`: the dance for a real NAO",
+                "`plots/*.png`: the figures of report.md; report.html embeds them",
+            )
+        ),
+    ]

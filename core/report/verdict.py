@@ -1,0 +1,102 @@
+"""The report's opening answer: can NAO dance it, engine by engine, and why not.
+
+A backend "dances it" when, in dynamic mode, NAO stays upright for the whole dance without a
+self-collision; everything else the measures show (tracking error, limits, margins) is said
+but does not decide. The commanded trajectory's own balance (no engine involved) comes with
+it, since a trajectory whose ZMP leaves the feet cannot be danced by any engine.
+"""
+
+from __future__ import annotations
+
+from core.report.headline import fmt, percent
+
+
+def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
+    """One line about one backend: its status, then what its dynamic run shows."""
+    status, reason = result.get("status"), result.get("reason")
+    if status == "unavailable":
+        return f"**{name}**: not run, unavailable: {reason}"
+    head = f"**{name}**: " + (f"failed ({reason}); " if status == "failed" else "")
+    dynamic = result.get("dynamic")
+    if not isinstance(dynamic, dict):
+        kinematic = result.get("kinematic")
+        if isinstance(kinematic, dict) and kinematic.get("pose"):
+            pose = kinematic["pose"]["eq16_mean_mm"]["total"]
+            return head + (
+                f"kinematic mode only: reaches the commanded poses within eq. 16 "
+                f"{fmt(pose, 'mm')}; no dynamic run, so balance is not known."
+            )
+        return head + "no measures."
+    parts = []
+    balance = dynamic.get("balance") or {}
+    if balance.get("fell"):
+        when = balance.get("fall_time_s")
+        parts.append("falls at the very first frame of the dance (it went down while settling "
+                     "into the first pose)" if when == 0 else f"falls at {fmt(when, 's')}"
+                     + (f" of {fmt(duration_s, 's')}" if duration_s else ""))  # fmt: skip
+    elif balance:
+        parts.append(
+            f"stays upright for the whole dance; CoM margin at least "
+            f"{fmt(balance.get('com_margin_min_mm'), 'mm')}"
+        )
+    collisions = dynamic.get("self_collisions") or {}
+    if collisions.get("frames"):
+        parts.append(
+            f"self-collides in {percent(collisions.get('fraction'))} of frames "
+            f"(deepest {fmt(collisions.get('max_depth_mm'), 'mm')})"
+        )
+    limits = dynamic.get("limits_reached") or {}
+    frames = dynamic.get("frames") or 0
+    if limits.get("position_frames"):
+        parts.append(f"beyond a position limit in {percent(limits['position_frames'] / frames)} "
+                     f"of frames (worst {limits['position_worst_joint']} by "
+                     f"{fmt(limits['position_worst_rad'], 'rad')})")  # fmt: skip
+    pose = (dynamic.get("pose") or {}).get("eq16_mean_mm", {})
+    if pose:
+        parts.append(
+            f"tracks the commanded poses within eq. 16 {fmt(pose.get('total'), 'mm')} (total, mean)"
+        )
+    danced = balance and not balance.get("fell") and not collisions.get("frames")
+    verdict = "dances it: " if danced else "does not dance it: "
+    return head + verdict + "; ".join(parts) + "."
+
+
+def overall(metrics: dict) -> str:
+    """One sentence over every backend with a dynamic run."""
+    dynamic = {n: r["dynamic"] for n, r in metrics["backends"].items()
+               if isinstance(r.get("dynamic"), dict)}  # fmt: skip
+    if not dynamic:
+        return (
+            "No backend ran in dynamic mode, so this run cannot say whether NAO keeps its "
+            "balance; the kinematic results say whether it can reach the poses."
+        )
+    upright = [n for n, d in dynamic.items() if not (d.get("balance") or {}).get("fell")]
+    clean = [n for n in upright if not (dynamic[n].get("self_collisions") or {}).get("frames")]
+    if clean:
+        return f"NAO dances it upright and without self-collision in {', '.join(clean)}."
+    if upright:
+        return (
+            f"NAO stays upright in {', '.join(upright)} but collides with itself; in no "
+            "engine does it dance cleanly."
+        )
+    return "**No engine keeps NAO upright through this dance.**"
+
+
+def commanded_sentence(metrics: dict) -> str:
+    """The commanded trajectory's balance and limits, before any engine."""
+    kb = metrics.get("kinematic_balance") or {}
+    trajectory = metrics.get("trajectory") or {}
+    clamped = trajectory.get("limit_violations") or []
+    fast = trajectory.get("velocity_violations") or []
+    text = (f"The commanded trajectory itself (torso held upright, lowest sole on the floor, no "
+            f"engine): its cart-table ZMP is outside the support polygon "
+            f"{percent(kb.get('zmp_outside_fraction'))} of the time (at worst "
+            f"{fmt(kb.get('zmp_margin_min_mm'), 'mm')}), the CoM projection "
+            f"{percent(kb.get('com_outside_fraction'))}; it stands on one foot "
+            f"{percent(kb.get('single_support_fraction'))} of the time.")  # fmt: skip
+    if clamped:
+        text += f" {len(clamped)} key-pose angle bounds were exceeded and clamped to NAO's limits"
+        text += f"; {len(fast)} joints exceed their velocity limit." if fast else "."
+    elif fast:
+        text += f" {len(fast)} joints exceed their velocity limit."
+    return text
