@@ -55,10 +55,38 @@ def signed_margin(point: np.ndarray, hull: np.ndarray) -> float:
 
 
 def margins(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
-    """Per-frame signed margins (T,) [m] of 2-D ``points`` (T, 2) in ``polygons`` (T hulls)."""
-    return np.array(
-        [signed_margin(p, h) for p, h in zip(points, polygons, strict=True)], dtype=float
-    )
+    """Signed margins (T,) [m] of 2-D ``points`` (T, 2) in ``polygons`` (T hulls),
+    vectorised over frames (:func:`signed_margin` is the one-point reference): distances of
+    ``points`` (T, 2) to convex ``polygons`` (T hulls (H, 2), counter-clockwise), positive
+    inside, -inf without a polygon or a finite point.
+
+    Hulls are padded to a common size by repeating their last vertex: the zero-length edges
+    this adds pass the inside test and are never nearer than the vertex they sit on.
+    """
+    points = np.asarray(points, dtype=float)
+    out = np.full(len(points), -np.inf)
+    size = max((len(h) for h in polygons), default=0)
+    if size == 0:
+        return out
+    a = np.zeros((len(polygons), size, 2))
+    count = np.array([len(h) for h in polygons])
+    for k, hull in enumerate(polygons):
+        if len(hull):
+            a[k, : len(hull)], a[k, len(hull) :] = hull, hull[-1]
+    b = np.concatenate([a[:, 1:], a[:, :1]], axis=1)
+    # the wrap-around edge of a padded hull runs from the repeated last vertex to the first
+    last = np.maximum(count - 1, 0)
+    rows = np.arange(len(polygons))
+    b[rows, last] = a[rows, 0]
+    edge, rel = b - a, points[:, None, :] - a
+    t = np.clip(np.einsum("tij,tij->ti", rel, edge) / np.maximum(
+        np.einsum("tij,tij->ti", edge, edge), 1e-300), 0.0, 1.0)  # fmt: skip
+    distance = np.linalg.norm(rel - t[..., None] * edge, axis=2).min(axis=1)
+    inside = np.all(edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0, axis=1)
+    signed = np.where(inside & (count >= 3), distance, -distance)
+    valid = (count > 0) & np.isfinite(points).all(axis=1)
+    out[valid] = signed[valid]
+    return out
 
 
 def support_polygons(sole_corners: np.ndarray, in_contact: np.ndarray) -> list[np.ndarray]:

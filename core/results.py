@@ -124,9 +124,10 @@ def write_results(result, out_dir: str | Path, *, started: float | None = None) 
         from core.report import write_report
     except ImportError:  # the report module is optional for a run
         write_report = None
-    if write_report is not None:
-        write_report(result.metrics, result.series, out)
     metrics = result.metrics
+    if write_report is not None:
+        written = write_report(metrics, result.series, out)
+        metrics["timings"]["report_s"] = round(float(written["render_s"]), 6)
     if started is not None:
         metrics["timings"]["wall_s"] = round(time.perf_counter() - started, 6)
         step = metrics["timings"]["engine_step_s"]

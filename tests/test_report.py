@@ -13,13 +13,13 @@ import pytest
 import backends
 from backends.mujoco_ import MuJoCoBackend
 from core.agreement import compare
-from core.balance import margins, support_polygons
+from core.balance import margins, signed_margin, support_polygons
 from core.cli import main
 from core.data import clips
 from core.pipeline import DanceInputs
 from core.report import write_report
 from core.report.agreement_words import label, unit
-from core.report.balance_traces import commanded_trace, margins_batch
+from core.report.balance_traces import commanded_trace
 from core.report.headline import fmt
 from core.report.plots import render_plots
 from core.results import write_results
@@ -210,10 +210,10 @@ def test_vectorised_margins_match_core_balance(full):
     polygons[::7] = [np.empty((0, 2))] * len(polygons[::7])  # frames with no foot down
     polygons[1::11] = [p[:1] for p in polygons[1::11]]  # a point, as a lone corner would be
     polygons[2::13] = [p[:2] for p in polygons[2::13]]  # a segment
-    np.testing.assert_allclose(margins_batch(points, polygons), margins(points, polygons),
-                               rtol=0, atol=1e-12)  # fmt: skip
+    reference = [signed_margin(p, h) for p, h in zip(points, polygons, strict=True)]
+    np.testing.assert_allclose(margins(points, polygons), reference, rtol=0, atol=1e-12)
     hulls = support_polygons(np.zeros((3, 2, 4, 3)), np.zeros((3, 2), dtype=bool))
-    assert np.all(margins_batch(np.zeros((3, 2)), hulls) == -np.inf)
+    assert np.all(margins(np.zeros((3, 2)), hulls) == -np.inf)
 
 
 def test_rendering_stays_cheap(full):

@@ -39,40 +39,6 @@ class BalanceTrace:
     fall_time_s: float | None  #: when the robot fell (dynamic), None if it did not
 
 
-def margins_batch(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
-    """:func:`core.balance.margins` vectorised over frames: signed distances (T,) [m] of
-    ``points`` (T, 2) to convex ``polygons`` (T hulls (H, 2), counter-clockwise), positive
-    inside, -inf without a polygon or a finite point.
-
-    Hulls are padded to a common size by repeating their last vertex: the zero-length edges
-    this adds pass the inside test and are never nearer than the vertex they sit on.
-    """
-    points = np.asarray(points, dtype=float)
-    out = np.full(len(points), -np.inf)
-    size = max((len(h) for h in polygons), default=0)
-    if size == 0:
-        return out
-    a = np.zeros((len(polygons), size, 2))
-    count = np.array([len(h) for h in polygons])
-    for k, hull in enumerate(polygons):
-        if len(hull):
-            a[k, : len(hull)], a[k, len(hull) :] = hull, hull[-1]
-    b = np.concatenate([a[:, 1:], a[:, :1]], axis=1)
-    # the wrap-around edge of a padded hull runs from the repeated last vertex to the first
-    last = np.maximum(count - 1, 0)
-    rows = np.arange(len(polygons))
-    b[rows, last] = a[rows, 0]
-    edge, rel = b - a, points[:, None, :] - a
-    t = np.clip(np.einsum("tij,tij->ti", rel, edge) / np.maximum(
-        np.einsum("tij,tij->ti", edge, edge), 1e-300), 0.0, 1.0)  # fmt: skip
-    distance = np.linalg.norm(rel - t[..., None] * edge, axis=2).min(axis=1)
-    inside = np.all(edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0, axis=1)
-    signed = np.where(inside & (count >= 3), distance, -distance)
-    valid = (count > 0) & np.isfinite(points).all(axis=1)
-    out[valid] = signed[valid]
-    return out
-
-
 def _angles(q: np.ndarray) -> dict[str, np.ndarray]:
     return dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
 
@@ -120,8 +86,8 @@ def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> Balance
         pressure_xy=cop,
         pressure_name="CoP",
         polygons=polygons,
-        com_margin=margins_batch(com, polygons),
-        pressure_margin=margins_batch(cop, polygons),
+        com_margin=balance.margins(com, polygons),
+        pressure_margin=balance.margins(cop, polygons),
         fall_time_s=fall_time_s,
     )
 
@@ -145,7 +111,7 @@ def commanded_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
         pressure_xy=zmp[keep],
         pressure_name="ZMP",
         polygons=polygons,
-        com_margin=margins_batch(com[keep, :2], polygons),
-        pressure_margin=margins_batch(zmp[keep], polygons),
+        com_margin=balance.margins(com[keep, :2], polygons),
+        pressure_margin=balance.margins(zmp[keep], polygons),
         fall_time_s=None,
     )
