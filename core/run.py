@@ -93,14 +93,105 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
     return status, reason, out, timings, recordings
 
 
+_SERIES_FIELDS = ("times", "q", "com", "cop", "foot_force", "base_position", "base_rotation")
+# Heaviest first, so that with two workers the slowest engine starts at once.
+_COST_ORDER = ("pybullet", "dart", "mujoco")
+
+
+def _engine_job(name: str, modes: Sequence[str], times, q, progress) -> tuple:
+    """One backend in every mode, reduced to picklable results: (status, reason, measures,
+    timings, {mode: (settings, series)})."""
+    status, reason, out, timings, recordings = _play(name, modes, times, q, progress)
+    reduced = {
+        mode: (rec.settings, {f: getattr(rec, f) for f in _SERIES_FIELDS})
+        for mode, rec in recordings.items()
+    }
+    return status, reason, out, timings, reduced
+
+
+_QUEUE = None  # a worker process's channel back to the parent's progress display
+
+
+def _worker_init(queue) -> None:
+    global _QUEUE
+    _QUEUE = queue
+
+
+class _QueueProgress:
+    """Progress events of a worker, sent to the parent."""
+
+    def __init__(self, name: str) -> None:
+        self.name, self.label = name, ""
+
+    def step(self, label: str) -> None:
+        self.label = label
+        _QUEUE.put((self.name, label, 0, 1))
+
+    def update(self, done: int, total: int) -> None:
+        _QUEUE.put((self.name, self.label, done, total))
+
+
+def _worker_job(name, modes, times, q):
+    return _engine_job(name, modes, times, q, _QueueProgress(name))
+
+
+def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) -> dict:
+    """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
+    backend, so an engine that kills its process fails only itself."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    from queue import Empty
+
+    context = multiprocessing.get_context("fork")  # workers inherit the loaded modules
+    queue = context.Queue()
+    waiting = sorted(names, key=lambda n: _COST_ORDER.index(n) if n in _COST_ORDER else -1)
+    progress.step(f"engines: {', '.join(waiting)}, {min(jobs, len(waiting))} at a time")
+    results: dict = {}
+    running: dict = {}
+    try:
+        while waiting or running:
+            while waiting and len(running) < jobs:
+                name = waiting.pop(0)
+                executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
+                                               initargs=(queue,))  # fmt: skip
+                running[executor.submit(_worker_job, name, modes, times, q)] = (name, executor)
+            done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
+            try:
+                while True:
+                    progress.task(*queue.get_nowait())
+            except Empty:
+                pass
+            for future in done:
+                name, executor = running.pop(future)
+                try:
+                    results[name] = future.result()
+                except BrokenProcessPool:
+                    results[name] = ("failed", "the engine's process died (crashed)", {}, {}, {})
+                except Exception as error:
+                    results[name] = ("failed", f"{type(error).__name__}: {error}", {}, {}, {})
+                executor.shutdown(wait=True)
+                progress.task(name, "done", 1, 1)
+    finally:
+        for _, executor in running.values():
+            executor.shutdown(wait=False, cancel_futures=True)
+    return results
+
+
 def run_benchmark(
     inputs: DanceInputs,
     backend_names: Sequence[str],
     modes: Sequence[str] = MODES,
     *,
     progress: Progress | None = None,
+    jobs: int = 1,
 ) -> RunResult:
-    """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured."""
+    """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured.
+
+    ``jobs`` > 1 plays the backends in that many worker processes at once (one engine
+    instance per process). The numbers do not depend on it; an engine that crashes its
+    process is then recorded as failed instead of ending the run.
+    """
     progress = progress or Progress(quiet=True)
     start = time.perf_counter()
     progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")
@@ -114,18 +205,17 @@ def run_benchmark(
     per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
     series.update(keypose_series(dance))
     settings = {}
+    if jobs > 1 and len(backend_names) > 1:
+        played = _play_in_processes(backend_names, modes, times, q, progress, jobs)
+    else:
+        played = {name: _engine_job(name, modes, times, q, progress) for name in backend_names}
     for name in backend_names:
-        status, reason, out, run_timings, recordings = _play(name, modes, times, q, progress)
+        status, reason, out, run_timings, recordings = played[name]
         per_backend[name] = {"status": status, "reason": reason, **out}
         timings[name] = run_timings
-        for mode, rec in recordings.items():
-            settings[name] = rec.settings
-            prefix = f"{name}.{mode}."
-            series.update({prefix + "times": rec.times, prefix + "q": rec.q,
-                           prefix + "com": rec.com, prefix + "cop": rec.cop,
-                           prefix + "foot_force": rec.foot_force,
-                           prefix + "base_position": rec.base_position,
-                           prefix + "base_rotation": rec.base_rotation})  # fmt: skip
+        for mode, (rec_settings, rec_series) in recordings.items():
+            settings[name] = rec_settings
+            series.update({f"{name}.{mode}.{key}": value for key, value in rec_series.items()})
         progress.note(f"{name}: {status}" + (f" ({reason})" if reason else ""))
     agreement = {
         mode: compare({n: r.get(mode) for n, r in per_backend.items() if mode in r}, mode)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -120,6 +121,32 @@ def test_a_failing_backend_is_recorded_and_the_others_complete(monkeypatch):
     assert per["mujoco"]["status"] == "ok"
     assert per["mujoco"]["dynamic"]["frames"] == len(result.series["times"])
     assert per["crashing"]["dynamic"]["frames"] < per["mujoco"]["dynamic"]["frames"]
+
+
+class _KilledMuJoCo(MuJoCoBackend):
+    """A real MuJoCo backend whose process is killed half a second into the dance."""
+
+    name = "killed"
+
+    def _step(self, n):
+        if self.time > 0.9:
+            os.kill(os.getpid(), signal.SIGKILL)
+        super()._step(n)
+
+
+def test_engines_in_processes_give_the_same_numbers_and_survive_a_crash(monkeypatch):
+    monkeypatch.setitem(backends._classes, "killed", _KilledMuJoCo)
+    names = [*AVAILABLE, "killed"]
+    parallel = run_benchmark(DanceInputs(SHORT), names, jobs=2)
+    sequential = run_benchmark(DanceInputs(SHORT), AVAILABLE, jobs=1)
+    assert parallel.metrics["backends"]["killed"]["status"] == "failed"
+    assert "died" in parallel.metrics["backends"]["killed"]["reason"]
+    for name in AVAILABLE:
+        assert json.dumps(parallel.metrics["backends"][name]) == json.dumps(
+            sequential.metrics["backends"][name]
+        )
+        np.testing.assert_array_equal(parallel.series[f"{name}.dynamic.q"],
+                                      sequential.series[f"{name}.dynamic.q"])  # fmt: skip
 
 
 def test_an_unavailable_backend_is_reported(monkeypatch):

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from core.commands.options import add_dance_options, dance_inputs
-from core.commands.run import MODE_CHOICES, add_engine_options, backend_names
+from core.commands.run import MODE_CHOICES, add_engine_options, backend_names, jobs_option
 from core.errors import DanceBenchError
 
 
@@ -60,7 +60,7 @@ def _metrics(args: argparse.Namespace) -> dict:
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
     result = run_benchmark(inputs, names, MODE_CHOICES[args.mode],
-                           progress=Progress(quiet=args.quiet))  # fmt: skip
+                           progress=Progress(quiet=args.quiet), jobs=jobs_option(args))  # fmt: skip
     return result.metrics
 
 

@@ -40,6 +40,20 @@ def add_engine_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=tuple(MODE_CHOICES), default="both",
                         help="kinematic, dynamic or both (default both)")  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="engines played at once, one process each (default: the "
+                        "number of cores)")  # fmt: skip
+
+
+def jobs_option(args: argparse.Namespace) -> int:
+    """``--jobs``, checked; default the machine's cores."""
+    import os
+
+    if args.jobs is None:
+        return os.cpu_count() or 1
+    if args.jobs < 1:
+        raise DanceBenchError(f"--jobs must be at least 1, got {args.jobs}")
+    return args.jobs
 
 
 def backend_names(option: str | None) -> list[str]:
@@ -78,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
     progress = Progress(quiet=args.quiet)
-    result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress)
+    result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
+                           jobs=jobs_option(args))  # fmt: skip
     out = Path(args.out) if args.out else default_out_dir(inputs.mocap, inputs.seed)
     progress.step(f"writing {out}")
     write_results(result, out, started=started)
