@@ -2,7 +2,9 @@
 
 mocap -> body model (body frame) -> meter -> metrical classes -> TGA -> key-poses adapted to
 NAO (eqs. 1-5) -> joint angles (eqs. 6-15), limits reported and clamped -> beat-synchronous
-trajectory (sec. 3.3), plus the paper's Table 1 on the way. Every command that needs a dance
+trajectory (sec. 3.3), plus the paper's Table 1 on the way. With ``retarget="optimised"`` the
+trajectory uses the similarity-optimised angles of :mod:`core.optimise` instead of the
+analytic ones; Table 1 has both either way. Every command that needs a dance
 (``keyposes``, ``run``, ``sweep``) goes through :func:`prepare_dance`.
 """
 
@@ -11,7 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from core.errors import MeterError
+import numpy as np
+
+from core.errors import MeterError, RetargetError
 from core.meter import Meter
 
 
@@ -34,6 +38,12 @@ class DanceInputs:
     meter: MeterOptions = field(default_factory=MeterOptions)
     seed: int = 0
     variability: float = 1.0
+    #: which joint angles the trajectory uses: "analytic" (eqs. 6-15) or "optimised"
+    retarget: str = "analytic"
+
+
+#: The retargeting methods :class:`DanceInputs` accepts.
+RETARGET_METHODS = ("analytic", "optimised")
 
 
 @dataclass(frozen=True)
@@ -48,6 +58,7 @@ class Dance:
     keyposes: object  #: core.keyposes.KeyPoses, adapted to NAO (body frame, metres)
     table: list  #: Table-1 rows (core.similarity.keypose_table)
     trajectory: object  #: core.trajectory.DanceTrajectory
+    retargeting: object = None  #: core.optimise.Retargeting of the key-poses (if computed)
 
 
 def meter_for(options: MeterOptions, motion) -> Meter:
@@ -78,7 +89,10 @@ def meter_record(meter: Meter) -> dict:
 
 
 def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
-    """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input)."""
+    """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input).
+
+    The optimised retargeting is computed when the trajectory or the table needs it.
+    """
     from core.adapt import adapt_to_nao
     from core.body_model import body_points, to_body_frame
     from core.keyposes import segment_lengths
@@ -88,6 +102,10 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     from core.tga import build_tga
     from core.trajectory import dance_trajectory
 
+    if inputs.retarget not in RETARGET_METHODS:
+        raise RetargetError(
+            f"unknown retargeting {inputs.retarget!r}; choose one of {', '.join(RETARGET_METHODS)}"
+        )
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
     body = to_body_frame(body_points(motion))
     meter = meter_for(inputs.meter, motion)
@@ -95,6 +113,33 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     tga = build_tga(body, classes, n_classes, variability=inputs.variability)
     lengths = segment_lengths(body)
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)
-    table = keypose_table(tga, lengths, inputs.seed) if with_table else []
-    trajectory = dance_trajectory(keyposes, meter, float(motion.times[-1]))
-    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory)
+    duration = float(motion.times[-1])
+    retargeting = None
+    if with_table or inputs.retarget == "optimised":
+        from core.optimise import optimise_keyposes
+
+        retargeting = optimise_keyposes(keyposes, meter, duration)
+    optimised = None if retargeting is None else retargeting.angles
+    table = keypose_table(tga, lengths, inputs.seed, optimised=optimised) if with_table else []
+    if inputs.retarget == "optimised":
+        trajectory = keypose_trajectory(retargeting.angles, meter, duration)
+    else:
+        trajectory = dance_trajectory(keyposes, meter, duration)
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting)
+
+
+def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float):
+    """A :class:`core.trajectory.DanceTrajectory` through key-pose angles that are already
+    within the joint limits (the optimised ones): nothing was asked beyond the ranges."""
+    from core.limits import velocity_violations
+    from core.trajectory import DEFAULT_RATE_HZ, DanceTrajectory, build_trajectory
+
+    times, angles = build_trajectory(keypose_angles, meter, duration_s, DEFAULT_RATE_HZ)
+    return DanceTrajectory(
+        times=times,
+        angles=angles,
+        keypose_angles={k: np.array(v) for k, v in keypose_angles.items()},
+        limit_violations=(),
+        velocity_violations=tuple(velocity_violations(times, angles)),
+        rate_hz=DEFAULT_RATE_HZ,
+    )

@@ -105,9 +105,18 @@ def normalised_similarity(
 #: in the angles extracted from it, in the neutral pose, and in the angles extracted from the
 #: key-pose synthesised without adaptation.
 COMPARISONS = ("adapted", "neutral", "non_adapted")
+#: The comparison beyond the paper: NAO in the similarity-optimised angles (core.optimise).
+OPTIMISED = "optimised"
 
 
-def keypose_table(tga, human_lengths, seed: int = 0, *, attempts: int | None = None) -> list[dict]:
+def keypose_table(
+    tga,
+    human_lengths,
+    seed: int = 0,
+    *,
+    attempts: int | None = None,
+    optimised: Mapping[str, np.ndarray] | None = None,
+) -> list[dict]:
     """The paper's Table 1 as plain data: one row per key-pose, eq. 16 in mm.
 
     Both key-pose sets come from the same seed, so each joint draws the same random numbers
@@ -120,10 +129,14 @@ def keypose_table(tga, human_lengths, seed: int = 0, *, attempts: int | None = N
         human_lengths: The dancer's segment lengths [m] (:func:`core.keyposes.segment_lengths`).
         seed: Seed of the key-pose synthesis.
         attempts: Directions drawn per joint (default :data:`core.keyposes.DEFAULT_ATTEMPTS`).
+        optimised: NAO joint -> (n_classes,) [rad], the optimised retargeting of the same
+            adapted key-poses (:func:`core.optimise.optimise_keyposes`); if given, each row
+            also has :data:`OPTIMISED`, scored as the others.
 
     Returns:
         ``[{"pose": 1, "adapted": {"arms": mm, "legs": mm, "total": mm}, "neutral": {...},
-        "non_adapted": {...}}, ...]`` in metrical-class order; values are Python floats.
+        "non_adapted": {...}[, "optimised": {...}]}, ...]`` in metrical-class order; values
+        are Python floats.
     """
     attempts = DEFAULT_ATTEMPTS if attempts is None else attempts
     adapted = adapt_to_nao(tga, human_lengths, seed, attempts=attempts).points
@@ -134,15 +147,19 @@ def keypose_table(tga, human_lengths, seed: int = 0, *, attempts: int | None = N
         "neutral": {k: np.repeat(v, n, axis=0) for k, v in robot_points({}).items()},
         "non_adapted": robot_points(clamp_to_limits(nao_angles(normal))),
     }
+    names = COMPARISONS
+    if optimised is not None:
+        robots[OPTIMISED] = robot_points(optimised)
+        names = (*COMPARISONS, OPTIMISED)
     scores = {name: similarity(adapted, robot) for name, robot in robots.items()}
     return [
-        {"pose": i + 1}
-        | {name: {g: float(scores[name][g][i]) for g in GROUPS} for name in COMPARISONS}
+        {"pose": i + 1} | {name: {g: float(scores[name][g][i]) for g in GROUPS} for name in names}
         for i in range(n)
     ]
 
 
 __all__ = [
-    "ARM_LABELS", "COMPARISONS", "GROUPS", "LEG_LABELS", "TOTAL_LABELS", "keypose_table",
+    "ARM_LABELS", "COMPARISONS", "GROUPS", "LEG_LABELS", "OPTIMISED", "TOTAL_LABELS",
+    "keypose_table",
     "normalised_similarity", "pairwise_distances", "pose_difference", "similarity",
 ]  # fmt: skip

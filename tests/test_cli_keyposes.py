@@ -59,8 +59,8 @@ def test_json_has_exactly_the_documented_fields(tables):
     assert document["meter"]["source"] == "estimated"
     assert document["meter"]["beats_per_bar"] == 2
     for row in document["keyposes"]:
-        assert set(row) == {"pose", "adapted", "neutral", "non_adapted"}
-        for name in ("adapted", "neutral", "non_adapted"):
+        assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised"}
+        for name in ("adapted", "neutral", "non_adapted", "optimised"):
             assert set(row[name]) == {"arms", "legs", "total"}
             assert all(isinstance(v, float) and v >= 0 for v in row[name].values())
 

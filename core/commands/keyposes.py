@@ -3,9 +3,10 @@
 For each key-pose (one per metrical class, quarter-beat resolution): eq. 16 between the
 adapted synthesised key-pose and NAO in (i) the angles retargeted from it, (ii) the neutral
 pose, (iii) the angles retargeted from the key-pose synthesised without adaptation, for
-arms, legs and total, in mm (sec. 4.2). Lower is more similar. The last column is the
-normalised similarity of (i), 1 - s(adapted) / s(neutral): 1 identical, 0 no better than
-standing still.
+arms, legs and total, in mm (sec. 4.2), and, beyond the paper, (iv) NAO in the
+similarity-optimised angles (within joint and velocity limits). Lower is more similar. The
+last columns are the normalised similarity 1 - s / s(neutral) of (i) and (iv): 1 identical,
+0 no better than standing still. --retarget chooses which of (i) and (iv) the trajectory uses.
 
 The clip's leading rest-pose ramp, if any, is trimmed (core.mocap, trim_frames="auto").
 """
@@ -29,28 +30,61 @@ def register(subparsers) -> None:
     )
     add_dance_options(parser)
     parser.add_argument("--json", metavar="OUT", help="also write the table as JSON to OUT")
+    parser.add_argument(
+        "--compare-ik", action="store_true",
+        help="also solve the key-poses with mink (pip install 'dancebench[ik]') and print "
+        "analytic, optimised and mink side by side: mean eq. 16 and time per pose",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
 def format_table(rows: list[dict]) -> list[str]:
-    """Table 1 as text lines, one per key-pose plus the mean, mm rounded to integers."""
-    comparisons = ("adapted", "neutral", "non_adapted")
-    titles = ("s(synthPose,poseAdapted)", "s(synthPose,poseNeutral)", "s(synthPose,poseNormal)")
+    """Table 1 as text lines, one per key-pose plus the mean, mm rounded to integers; with
+    the optimised column and its normalised similarity when the rows have them."""
+    comparisons = ["adapted", "neutral", "non_adapted"]
+    titles = ["s(synthPose,poseAdapted)", "s(synthPose,poseNeutral)", "s(synthPose,poseNormal)"]
+    normalised_of = ["adapted"]
+    if rows and "optimised" in rows[0]:
+        comparisons.append("optimised")
+        titles.append("s(synthPose,poseOptimised)")
+        normalised_of.append("optimised")
     width = 8 * len(_GROUPS)
     lines = [
         "pose " + " | ".join(f"{t:^{width}}" for t in titles) + " | normalised",
-        "     " + " | ".join("".join(f"{g:>8}" for g in _GROUPS) for _ in titles) + " |      total",
+        "     "
+        + " | ".join("".join(f"{g:>8}" for g in _GROUPS) for _ in titles)
+        + " | "
+        + " ".join(f"{c[:9]:>9}" for c in normalised_of),
     ]
 
     def line(label, values):
         cells = " | ".join("".join(f"{values[c][g]:8.0f}" for g in _GROUPS) for c in comparisons)
-        normalised = 1.0 - values["adapted"]["total"] / values["neutral"]["total"]
-        return f"{label:>4} {cells} | {normalised:10.2f}"
+        normalised = " ".join(
+            f"{1.0 - values[c]['total'] / values['neutral']['total']:9.2f}" for c in normalised_of
+        )
+        return f"{label:>4} {cells} | {normalised}"
 
     lines.extend(line(row["pose"], row) for row in rows)
     mean = {c: {g: sum(r[c][g] for r in rows) / len(rows) for g in _GROUPS} for c in comparisons}
     lines.append(line("mean", mean))
     return lines
+
+
+def format_comparison(comparison: dict) -> list[str]:
+    """The IK comparison as text lines: mean eq. 16 [mm] and milliseconds per pose."""
+    lines = ["method        arms    legs   total   ms/pose"]
+    for method, row in comparison.items():
+        cells = "".join(f"{row[g]:8.0f}" for g in _GROUPS)
+        lines.append(f"{method:<10}{cells}{1e3 * row['seconds_per_pose']:10.2f}")
+    return lines
+
+
+def _compare_ik(dance) -> dict:
+    from core.ik_peer import compare
+    from core.optimise import keypose_spacing
+
+    spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
+    return compare(dance.keyposes.points, spacing)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,9 +103,17 @@ def run(args: argparse.Namespace) -> int:
         f"seed {args.seed}, variability {args.variability:g}: {len(rows)} key-poses at "
         "quarter-beat resolution; eq. 16 in mm, lower is more similar"
     )
+    # no timings here: the same inputs must print the same text (time it with `compare-ik`)
+    print(f"the trajectory uses the {dance.inputs.retarget} angles")
     print("\n".join(format_table(rows)))
+    comparison = None
+    if args.compare_ik:
+        comparison = _compare_ik(dance)
+        print("\n".join(format_comparison(comparison)))
     if args.json:
         document = {"meter": meter_record(meter), "keyposes": rows}
+        if comparison is not None:
+            document["ik_comparison"] = comparison
         write_text(args.json, json.dumps(document, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0

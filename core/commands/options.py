@@ -7,11 +7,12 @@ import math
 from pathlib import Path
 
 from core.errors import DanceBenchError
-from core.pipeline import DanceInputs, MeterOptions
+from core.pipeline import RETARGET_METHODS, DanceInputs, MeterOptions
 
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:
-    """``--mocap``, the meter options, ``--fps``, ``--seed`` and ``--variability``."""
+    """``--mocap``, the meter options, ``--fps``, ``--seed``, ``--variability`` and
+    ``--retarget``."""
     if mocap:
         parser.add_argument(
             "--mocap", metavar="PATH",
@@ -36,6 +37,11 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
     parser.add_argument(
         "--variability", type=float, default=1.0,
         help="TGA sphere radius in RMS spreads (default 1)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--retarget", choices=RETARGET_METHODS, default="analytic",
+        help="joint angles the trajectory uses: the paper's analytic extraction (eqs. 6-15) "
+        "or the similarity-optimised ones (default analytic)",
     )  # fmt: skip
 
 
@@ -64,4 +70,5 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         meter=MeterOptions(args.beats, args.bpm, args.offset, args.beats_per_bar),
         seed=args.seed,
         variability=args.variability,
+        retarget=getattr(args, "retarget", "analytic"),
     )
