@@ -120,9 +120,19 @@ def test_a_changed_input_is_not_mistaken_for_finished(local_sweep, tmp_path):
 
 def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
     ray = pytest.importorskip("ray")
+    out = tmp_path / "ray"
     ray.init(num_cpus=2, include_dashboard=False)
     try:
-        assert sweep(tmp_path / "ray", *SMALL_SWEEP, "--executor", "ray") == 0
+        assert sweep(out, *SMALL_SWEEP, "--executor", "ray") == 0
+        metrics = case_metrics(out)
+        # Resume on Ray too: only the case without its metrics.json runs again.
+        (out / FOLDERS[1] / "metrics.json").unlink()
+        stamps = {
+            f: (out / f / "metrics.json").stat().st_mtime_ns for f in FOLDERS if f != FOLDERS[1]
+        }
+        assert sweep(out, *SMALL_SWEEP, "--executor", "ray") == 0
+        assert {f: (out / f / "metrics.json").stat().st_mtime_ns for f in stamps} == stamps
+        assert case_metrics(out) == metrics
         # A task whose worker dies is that task's failure, as in the local pool.
         from core.sweep.ray_ import RayPool
 
@@ -132,10 +142,8 @@ def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
             assert value is None and "Ray: " in error, error
     finally:
         ray.shutdown()
-    assert case_metrics(tmp_path / "ray") == case_metrics(local_sweep)
-    assert (tmp_path / "ray" / "summary.csv").read_bytes() == (
-        local_sweep / "summary.csv"
-    ).read_bytes()
+    assert metrics == case_metrics(local_sweep)
+    assert (out / "summary.csv").read_bytes() == (local_sweep / "summary.csv").read_bytes()
 
 
 def test_a_killed_sweep_run_again_finishes_only_the_missing_cases(tmp_path, capsys):

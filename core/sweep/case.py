@@ -101,7 +101,9 @@ def run_case(case: Case, out_dir: str) -> dict:
     (folder / ERROR_FILE).unlink(missing_ok=True)
     try:
         _check_inputs(case)
-        result = run_benchmark(case.inputs, case.backends, case.modes)
+        # jobs=1: the sweep runs cases in parallel, so each worker plays its engines one at a
+        # time (one engine instance in the process), not in processes of their own.
+        result = run_benchmark(case.inputs, case.backends, case.modes, jobs=1)
         write_results(result, folder, started=started)
     except Exception as error:  # a case's failure is recorded, and the sweep goes on
         wall_s = round(time.perf_counter() - started, 6)

@@ -54,6 +54,14 @@ def exit_text(code: int | None) -> str:
     return f"exit status {code}"
 
 
+def usable_cpus() -> int:
+    """CPUs this process may run on (a taskset or cgroup cpuset can allow fewer than exist)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 class _Worker:
     def __init__(self, context) -> None:
         self.conn, child = context.Pipe()
@@ -79,7 +87,7 @@ class LocalPool:
     name = "local"
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.workers = max(1, workers or usable_cpus())
         self._context = multiprocessing.get_context("spawn")
         self._all: list[_Worker] = []
 
