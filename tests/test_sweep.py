@@ -40,8 +40,8 @@ def definition(*options: str):
     return sweep_definition(build_parser().parse_args(["sweep", *options]))
 
 
-def case_metrics(out: Path) -> dict[str, dict]:
-    return {f: without_timings(json.loads((out / f / "metrics.json").read_text())) for f in FOLDERS}
+def case_metrics(out: Path, folders=FOLDERS) -> dict[str, dict]:
+    return {f: without_timings(json.loads((out / f / "metrics.json").read_text())) for f in folders}
 
 
 def summary_rows(out: Path) -> list[dict]:
@@ -116,6 +116,12 @@ def test_a_changed_input_is_not_mistaken_for_finished(local_sweep, tmp_path):
     (other,) = definition("--clips", str(edited), "--seeds", "0", *SMALL_SWEEP[4:]).cases()
     assert other.folder == case.folder and other.key != case.key
     assert case_state(local_sweep, other) == "incomplete"
+
+
+def test_a_case_playing_its_engines_in_processes_of_their_own_is_the_same(local_sweep, tmp_path):
+    options = ["--clips", SHORT, "--seeds", "0", *SMALL_SWEEP[4:]]
+    assert sweep(tmp_path / "jobs", *options, "--jobs", "3") == 0
+    assert case_metrics(tmp_path / "jobs", FOLDERS[:1]) == case_metrics(local_sweep, FOLDERS[:1])
 
 
 def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
@@ -241,6 +247,8 @@ bpm = 120
         (["--backends", "ode"], None, "--backends: unknown backend 'ode'"),
         (["--address", "auto"], None, "--address is for --executor ray"),
         (["--workers", "0"], None, "--workers must be at least 1"),
+        (["--jobs", "0"], None, "--jobs must be at least 1"),
+        (["--executor", "ray", "--jobs", "2"], None, "--jobs 2: more than one engine process"),
         (["--bpm", "-3"], None, "--bpm must be a positive number"),
         ([], "seed = [1]\n", "unknown key 'seed'"),
         ([], "seeds = ['a']\n", "seeds: seeds are whole numbers >= 0, got 'a'"),

@@ -41,6 +41,11 @@ def register(subparsers) -> None:
     parser.add_argument("--variability", dest="variabilities", metavar="LIST",
                         help="TGA sphere radii in RMS spreads, e.g. 0.5,1 (default 1)")  # fmt: skip
     add_engine_options(parser)
+    parser.add_argument(
+        "--jobs", type=int, default=1, metavar="N",
+        help="engines of a case played at once, one process each (default 1: the sweep runs "
+        "cases in parallel instead; --executor local only)",
+    )  # fmt: skip
     # None = not given, so a --config file's value stands (the defaults are applied later).
     parser.set_defaults(mode=None, beats_per_bar=None)
     parser.add_argument("--out", metavar="DIR", help="sweep folder (default: results/<config "
@@ -57,15 +62,17 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from core.progress import Progress
     from core.sweep.config import default_out_dir, sweep_definition
-    from core.sweep.run import make_pool, run_sweep
+    from core.sweep.run import check_jobs, make_pool, run_sweep
 
     if args.address is not None and args.executor != "ray":
         raise DanceBenchError("--address is for --executor ray")
+    check_jobs(args.executor, args.jobs)
     make_pool(args.executor, args.workers, args.address)  # a missing Ray: an error, now
     definition = sweep_definition(args)
     out = Path(args.out) if args.out else default_out_dir(definition)
     outcome = run_sweep(definition, out, executor=args.executor, workers=args.workers,
-                        address=args.address, progress=Progress(quiet=args.quiet))  # fmt: skip
+                        address=args.address, jobs=args.jobs,
+                        progress=Progress(quiet=args.quiet))  # fmt: skip
     states = outcome.states
     print(f"sweep: {outcome.out_dir}\n  {len(states)} cases: {outcome.count('skipped')} finished "
           f"before, {outcome.count('ok')} ran, {outcome.count('failed')} failed, "

@@ -85,10 +85,15 @@ def _check_inputs(case: Case) -> None:
             )
 
 
-def run_case(case: Case, out_dir: str) -> dict:
+def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
     """Run ``case`` and write its folder under ``out_dir``; never raises for the case's own
     errors (they go to error.json). Returns ``{"folder", "status", "error", "wall_s",
-    "host", "pid"}``, status ``ok`` or ``failed``."""
+    "host", "pid"}``, status ``ok`` or ``failed``.
+
+    ``jobs`` = 1 (the sweep's default) plays the engines one at a time in this worker: the
+    sweep runs cases in parallel, and one engine instance per worker process is the plan
+    for the cores. More plays them in processes of their own (:func:`core.run.run_benchmark`;
+    the numbers are the same)."""
     from core.results import write_results
     from core.run import run_benchmark
 
@@ -101,9 +106,7 @@ def run_case(case: Case, out_dir: str) -> dict:
     (folder / ERROR_FILE).unlink(missing_ok=True)
     try:
         _check_inputs(case)
-        # jobs=1: the sweep runs cases in parallel, so each worker plays its engines one at a
-        # time (one engine instance in the process), not in processes of their own.
-        result = run_benchmark(case.inputs, case.backends, case.modes, jobs=1)
+        result = run_benchmark(case.inputs, case.backends, case.modes, jobs=jobs)
         write_results(result, folder, started=started)
     except Exception as error:  # a case's failure is recorded, and the sweep goes on
         wall_s = round(time.perf_counter() - started, 6)

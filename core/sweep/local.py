@@ -65,7 +65,9 @@ def usable_cpus() -> int:
 class _Worker:
     def __init__(self, context) -> None:
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_serve, args=(child,), daemon=True)
+        # Not a daemon: a case may start processes of its own (--jobs). A worker whose driver
+        # is gone exits on the pipe's EOF, or after the case it is running.
+        self.process = context.Process(target=_serve, args=(child,))
         saved = {k: os.environ.get(k) for k in THREAD_ENV}
         os.environ.update({k: v for k, v in THREAD_ENV.items() if saved[k] is None})
         try:

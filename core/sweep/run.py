@@ -53,6 +53,18 @@ def make_pool(executor: str, workers: int | None = None, address: str | None = N
     raise DanceBenchError(f"--executor: unknown {executor!r}; known: {', '.join(EXECUTORS)}")
 
 
+def check_jobs(executor: str, jobs: int) -> None:
+    """``jobs`` engine processes per case: at least 1, and more only on the local executor
+    (they are forked, and a Ray worker process is multi-threaded: forking it is unsafe)."""
+    if jobs < 1:
+        raise DanceBenchError(f"--jobs must be at least 1, got {jobs}")
+    if jobs > 1 and executor != "local":
+        raise DanceBenchError(
+            f"--jobs {jobs}: more than one engine process per case is for --executor local; "
+            "on Ray, give the cluster more CPUs instead"
+        )
+
+
 def time_left(done: int, total: int, elapsed_s: float) -> float | None:
     """Estimated seconds until ``total`` cases are done, from the rate so far (which already
     counts the parallel workers); None before the first case is done."""
@@ -82,11 +94,14 @@ def run_sweep(
     executor: str = "local",
     workers: int | None = None,
     address: str | None = None,
+    jobs: int = 1,
     progress: Progress | None = None,
     summary: bool = True,
 ) -> SweepOutcome:
     """Run the cases of ``definition`` that ``out_dir`` does not hold finished, on
-    ``executor`` (``local`` or ``ray``), then write the summary (``summary=False``: not)."""
+    ``executor`` (``local`` or ``ray``, ``workers`` cases at once, each playing ``jobs``
+    engines at once), then write the summary (``summary=False``: not)."""
+    check_jobs(executor, jobs)
     progress = progress or Progress(quiet=True)
     out = Path(out_dir).resolve()
     if out.exists() and not out.is_dir():
@@ -106,7 +121,7 @@ def run_sweep(
             with pool:  # Ray starts, or joins its cluster, here: before anything is written
                 write_text(out / "sweep.json", record)
                 progress.note(_plan_text(len(cases), before, pool.describe(), out))
-                _run(pool, todo, out, outcome, progress)
+                _run(pool, [(case, str(out), jobs) for case in todo], outcome, progress)
     except KeyboardInterrupt:
         outcome.interrupted = True
         progress.note(f"interrupted: {outcome.count('not run')} cases not run; the same command "
@@ -118,22 +133,22 @@ def run_sweep(
     return outcome
 
 
-def _run(pool, todo, out: Path, outcome: SweepOutcome, progress: Progress) -> None:
+def _run(pool, tasks: list[tuple], outcome: SweepOutcome, progress: Progress) -> None:
+    """Run ``tasks`` (``run_case`` arguments) on ``pool``, reporting each as it ends."""
     started = time.perf_counter()
-    tasks = [(case, str(out)) for case in todo]
     for done, (index, value, error) in enumerate(pool.map_unordered(run_case, tasks), start=1):
-        case = todo[index]
+        case, out = tasks[index][:2]
         if error is not None:  # the worker itself died or could not run the task
-            record_failure(out / case.folder, case, error)
+            record_failure(Path(out) / case.folder, case, error)
             value = {"status": "failed", "error": error, "wall_s": None}
         outcome.states[case.folder] = value["status"]
-        text = f"{done}/{len(todo)} {case.folder}: {value['status']}"
+        text = f"{done}/{len(tasks)} {case.folder}: {value['status']}"
         if value["wall_s"] is not None:
             text += f" in {value['wall_s']:.1f} s"
         if value["error"]:
             text += f" ({value['error']})"
-        left = time_left(done, len(todo), time.perf_counter() - started)
-        if done < len(todo) and left is not None:
+        left = time_left(done, len(tasks), time.perf_counter() - started)
+        if done < len(tasks) and left is not None:
             text += f"; about {duration_text(left)} left"
         progress.note(text)
 
