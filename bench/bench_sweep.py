@@ -5,11 +5,12 @@ Run: ``python -m pytest bench/bench_sweep.py -o python_files='bench_*.py' -s
 --benchmark-json results/benchmarks/sweep.json`` (results/benchmarks/ is git-ignored).
 
 Workload: ``CASES`` cases of the shortest bundled clip (one seed each) through all three
-engines in kinematic mode, about 1 s each on one core, written to a fresh folder every time.
-A sweep is timed from the call to the last case written, summary left out (it is the same
-serial work for every executor): the local pool's process start-up and imports count, as they
-do for a user; a Ray instance is started once beforehand (its start-up, ~8 s here, is
-printed, not counted), but each of its workers imports dancebench on its first task.
+engines in kinematic mode, about 1.4 s each on one core (pipeline ~0.4 s, engines ~0.2 s,
+the case's report ~0.6 s, the rest writing), written to a fresh folder every time. A sweep is
+timed from the call to the last case written, summary left out (it is the same serial work
+for every executor): the local pool's process start-up and imports count, as they do for a
+user; a Ray instance is started once beforehand (its start-up, 3-8 s here, is printed, not
+counted), but each of its workers imports dancebench on its first task.
 
 The two sweeps compared run alternately, ``ROUNDS`` times, and the best of each is compared
 (the machine is shared): the benchmark times the candidate, and its ``setup``, which
@@ -32,8 +33,10 @@ from core.sweep.run import run_sweep
 CASES = 6
 ROUNDS = 3
 WORKERS = 2  # the machine's cores
-# On the shared 2-core machine this was written on, the efficiency came out at 0.80-0.95
-# and Ray at 0.85-1.05x the local pool; the floors leave room for other engineers' load.
+# On the shared 2-core machine this was written on, with the cores otherwise idle: efficiency
+# 0.81-0.90 (a second worker's start-up costs ~1.5 s of CPU, 0.25 s a case over 6 cases) and
+# Ray at 0.94-1.22x the local pool. While other jobs held a core the efficiency fell to
+# 0.36-0.51 with the CPU per case unchanged: the floors hold on an otherwise idle machine only.
 EFFICIENCY_FLOOR = 0.7
 RAY_OVER_LOCAL_FLOOR = 0.7
 _folders = itertools.count()

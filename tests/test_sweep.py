@@ -192,7 +192,8 @@ def test_a_failed_case_is_recorded_and_retried_and_the_others_go_on(tmp_path, ca
     assert (out / f"{SHORT}/seed0-var1/metrics.json").exists()
     status = {r["case"]: r["value"] for r in summary_rows(out) if r["measure"] == "case.status"}
     assert status == {"broken/seed0-var1": "failed", f"{SHORT}/seed0-var1": "finished"}
-    assert "MocapFormatError" in (out / "summary.md").read_text()
+    markdown = (out / "summary.md").read_text()
+    assert "MocapFormatError" in markdown and "](broken/seed0-var1/error.json)" in markdown
     capsys.readouterr()
 
     assert main(["sweep", *options, "--out", str(out)]) == 1

@@ -68,7 +68,7 @@ class CaseResult:
     state: str  #: "finished", "failed" or "missing"
     metrics: dict | None
     error: str | None
-    link: str  #: relative to the sweep folder: the case's report.html, else its metrics.json
+    link: str  #: relative: report.html, else metrics.json; error.json if failed; the folder
 
 
 @dataclass(frozen=True)
@@ -85,9 +85,12 @@ def gather(out_dir: Path, cases: list[Case]) -> list[CaseResult]:
         state = case_state(out_dir, case)
         metrics = read_json(folder / METRICS_FILE) if state == "finished" else None
         error = (read_json(folder / ERROR_FILE) or {}).get("error") if state == "failed" else None
-        report = "report.html" if (folder / "report.html").is_file() else METRICS_FILE
+        if state == "finished":
+            page = "report.html" if (folder / "report.html").is_file() else METRICS_FILE
+        else:
+            page = ERROR_FILE if state == "failed" else ""
         results.append(CaseResult(case, state if state in ("finished", "failed") else "missing",
-                                  metrics, error, f"{case.folder}/{report}"))  # fmt: skip
+                                  metrics, error, f"{case.folder}/{page}"))  # fmt: skip
     return results
 
 
