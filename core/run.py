@@ -22,6 +22,8 @@ from core.provenance import file_record, versions
 from robots.nao import JOINT_NAMES
 
 MODES = ("kinematic", "dynamic")
+#: ``--mode`` choices -> the modes they run
+MODE_CHOICES = {"kinematic": ("kinematic",), "dynamic": ("dynamic",), "both": MODES}
 SCHEMA_VERSION = 1
 
 
@@ -112,9 +114,25 @@ def _engine_job(name: str, modes: Sequence[str], times, q, progress) -> tuple:
 _QUEUE = None  # a worker process's channel back to the parent's progress display
 
 
-def _worker_init(queue) -> None:
+def _worker_init(queue, parent: int) -> None:
     global _QUEUE
     _QUEUE = queue
+    _die_with(parent)
+
+
+def _die_with(parent: int) -> None:
+    """Have the kernel kill this worker when the run that started it dies (Linux), so a
+    killed run leaves no engine processes behind."""
+    import ctypes
+    import os
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (AttributeError, OSError):  # not Linux: the workers end when their pipe does
+        return
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 class _QueueProgress:
@@ -139,6 +157,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
     """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
     backend, so an engine that kills its process fails only itself."""
     import multiprocessing
+    import os
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
     from queue import Empty
@@ -154,7 +173,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
             while waiting and len(running) < jobs:
                 name = waiting.pop(0)
                 executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
-                                               initargs=(queue,))  # fmt: skip
+                                               initargs=(queue, os.getpid()))  # fmt: skip
                 running[executor.submit(_worker_job, name, modes, times, q)] = (name, executor)
             done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
             try:

@@ -165,6 +165,8 @@ def test_an_unavailable_backend_is_reported(monkeypatch):
         (["--mocap", "/no/such.bvh"], "/no/such.bvh"),
         (["--bpm", "-90"], "--bpm"),
         (["--fps", "0"], "--fps"),
+        (["--seed", "-1"], "--seed"),
+        (["--jobs", "0"], "--jobs"),
         (["--beats", "/no/beats.txt"], "/no/beats.txt"),
     ],
 )

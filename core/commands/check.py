@@ -14,8 +14,9 @@ import time
 from pathlib import Path
 
 from core.commands.options import add_dance_options, dance_inputs
-from core.commands.run import MODE_CHOICES, add_engine_options, backend_names, jobs_option
+from core.commands.run import add_engine_options, backend_names, jobs_option
 from core.errors import DanceBenchError
+from core.run import MODE_CHOICES
 
 
 def register(subparsers) -> None:

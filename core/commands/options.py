@@ -58,6 +58,8 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
             raise DanceBenchError(f"--{name} must be a positive number, got {value!r}")
     if args.offset is not None and not math.isfinite(args.offset):
         raise DanceBenchError(f"--offset must be a finite number of seconds, got {args.offset!r}")
+    if args.seed < 0:
+        raise DanceBenchError(f"--seed must be >= 0, got {args.seed}")
     if args.beats_per_bar < 1:
         raise DanceBenchError(f"--beats-per-bar must be at least 1, got {args.beats_per_bar}")
     if not (math.isfinite(args.variability) and args.variability >= 0):

@@ -14,9 +14,7 @@ from pathlib import Path
 
 from core.commands.options import add_dance_options, dance_inputs
 from core.errors import DanceBenchError
-
-MODE_CHOICES = {"kinematic": ("kinematic",), "dynamic": ("dynamic",),
-                "both": ("kinematic", "dynamic")}  # fmt: skip
+from core.run import MODE_CHOICES
 
 
 def register(subparsers) -> None:

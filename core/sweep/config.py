@@ -189,7 +189,7 @@ def read_toml(path: str | Path) -> dict:
             raise DanceBenchError(f"{source}: backends: unknown backend {unknown[0]!r}; {known}")
         settings["backends"] = list(dict.fromkeys(names))
     if "mode" in data:
-        from core.commands.run import MODE_CHOICES
+        from core.run import MODE_CHOICES
 
         if data["mode"] not in MODE_CHOICES:
             raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
@@ -255,8 +255,8 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
     """The sweep the parsed ``dancebench sweep`` options ask for, checked before any work."""
     import backends
     from core.commands.options import dance_inputs
-    from core.commands.run import MODE_CHOICES
     from core.data import clips
+    from core.run import MODE_CHOICES
 
     toml = read_toml(args.config) if args.config else {}
     cli = command_line_settings(args)
