@@ -34,6 +34,26 @@ class RunResult:
     dance: object  #: core.pipeline.Dance
 
 
+def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_record) -> dict:
+    """What decides a run's numbers, as JSON data: the files (``describe_file`` of each), every
+    option of ``inputs``, the backends and the modes."""
+    from dataclasses import fields
+
+    record = {
+        "mocap": describe_file(inputs.mocap),
+        "beats": describe_file(inputs.meter.beats),
+        "fps": inputs.fps,
+        "bpm": inputs.meter.bpm,
+        "offset_s": inputs.meter.offset_s,
+        "beats_per_bar": inputs.meter.beats_per_bar,
+    }
+    # Every other option, so one added to DanceInputs is recorded (and keys sweep cases).
+    record.update({f.name: getattr(inputs, f.name) for f in fields(inputs)
+                   if f.name not in ("mocap", "fps", "meter")})  # fmt: skip
+    record.update(backends=list(backend_names), modes=list(modes))
+    return record
+
+
 def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
     """The dance's (times (T,) [s], angles (T, 26) [rad]) in JOINT_NAMES order."""
     angles = dance.trajectory.angles
@@ -245,18 +265,7 @@ def run_benchmark(
     trajectory = dance.trajectory
     metrics = {
         "schema": SCHEMA_VERSION,
-        "inputs": {
-            "mocap": file_record(inputs.mocap),
-            "beats": file_record(inputs.meter.beats),
-            "fps": inputs.fps,
-            "bpm": inputs.meter.bpm,
-            "offset_s": inputs.meter.offset_s,
-            "beats_per_bar": inputs.meter.beats_per_bar,
-            "seed": inputs.seed,
-            "variability": inputs.variability,
-            "backends": list(backend_names),
-            "modes": list(modes),
-        },
+        "inputs": inputs_record(inputs, backend_names, modes),
         "versions": versions(),
         "meter": meter_record(dance.meter),
         "motion": {

@@ -106,20 +106,12 @@ def _file_identity(path, digests: dict) -> dict | None:
 
 
 def case_identity(inputs: DanceInputs, backends, modes, digests: dict | None = None) -> dict:
-    """What decides a case's result (files by name + SHA-256; ``digests`` caches hashes)."""
+    """What decides a case's result: :func:`core.run.inputs_record` with the files by name +
+    SHA-256 (``digests`` caches hashes)."""
+    from core.run import inputs_record
+
     digests = {} if digests is None else digests
-    return {
-        "mocap": _file_identity(inputs.mocap, digests),
-        "beats": _file_identity(inputs.meter.beats, digests),
-        "fps": inputs.fps,
-        "bpm": inputs.meter.bpm,
-        "offset_s": inputs.meter.offset_s,
-        "beats_per_bar": inputs.meter.beats_per_bar,
-        "seed": inputs.seed,
-        "variability": inputs.variability,
-        "backends": list(backends),
-        "modes": list(modes),
-    }
+    return inputs_record(inputs, backends, modes, lambda path: _file_identity(path, digests))
 
 
 def identity_from_record(inputs_record: dict) -> dict:
@@ -128,10 +120,8 @@ def identity_from_record(inputs_record: dict) -> dict:
     def file(record):
         return None if record is None else {"name": record["name"], "sha256": record["sha256"]}
 
-    options = ("fps", "bpm", "offset_s", "beats_per_bar", "seed", "variability", "backends",
-               "modes")  # fmt: skip
-    return {"mocap": file(inputs_record["mocap"]), "beats": file(inputs_record["beats"]),
-            **{key: inputs_record[key] for key in options}}  # fmt: skip
+    return {**inputs_record, "mocap": file(inputs_record["mocap"]),
+            "beats": file(inputs_record["beats"])}  # fmt: skip
 
 
 def identity_key(identity: dict) -> str:
