@@ -10,7 +10,7 @@ analytic ones; Table 1 has both either way. Every command that needs a dance
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +40,10 @@ class DanceInputs:
     variability: float = 1.0
     #: which joint angles the trajectory uses: "analytic" (eqs. 6-15) or "optimised"
     retarget: str = "analytic"
+    #: balance-safe key-poses (core.balance_refine), then self-collision repair of the arms
+    balance: bool = False
+    #: self-collision repair (core.collision_repair) of every retargeted joint, without balance
+    repair_collisions: bool = False
 
 
 #: The retargeting methods :class:`DanceInputs` accepts.
@@ -59,6 +63,8 @@ class Dance:
     table: list  #: Table-1 rows (core.similarity.keypose_table)
     trajectory: object  #: core.trajectory.DanceTrajectory
     retargeting: object = None  #: core.optimise.Retargeting of the key-poses (if computed)
+    balance: object = None  #: core.balance_refine.BalanceRefinement (with inputs.balance)
+    collision_repair: object = None  #: core.collision_repair.CollisionRepair (if asked)
 
 
 def meter_for(options: MeterOptions, motion) -> Meter:
@@ -125,12 +131,57 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         trajectory = keypose_trajectory(retargeting.angles, meter, duration)
     else:
         trajectory = dance_trajectory(keyposes, meter, duration)
-    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting)
+    balance = repair = None
+    if inputs.balance or inputs.repair_collisions:
+        angles, balance, repair = refined_keyposes(
+            trajectory.keypose_angles, keyposes.points, meter, duration, balance=inputs.balance
+        )
+        trajectory = keypose_trajectory(angles, meter, duration, trajectory.limit_violations)
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting,
+                 balance, repair)  # fmt: skip
 
 
-def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float):
+def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *, balance: bool):
+    """Key-poses refined for the engines: with ``balance``, balance-safe
+    (:func:`core.balance_refine.refine_balance`) and then free of self-collisions by moving
+    the arms only (the legs hold the balance); without, free of self-collisions by moving
+    every retargeted joint. Moving the arms shifts the CoM a little, so a balance-safe result
+    is refined and checked again (up to :data:`REFINE_ROUNDS` times) until both hold.
+
+    Returns: (angles, BalanceRefinement or None, CollisionRepair).
+    """
+    from core.balance_refine import refine_balance
+    from core.collision_repair import ARM_VARIABLES, collides, repair_collisions
+    from core.optimise import VARIABLES, keypose_spacing
+
+    spacing = keypose_spacing(meter, duration_s)
+    if not balance:
+        repair = repair_collisions(keypose_angles, spacing, joints=VARIABLES, target=target)
+        return repair.angles, None, repair
+    first = refine_balance(keypose_angles, spacing, target=target)
+    refined, repair = first, None
+    for _ in range(REFINE_ROUNDS):
+        if repair is not None and not collides(refined.angles):
+            break
+        repair = repair_collisions(refined.angles, spacing, joints=ARM_VARIABLES, target=target)
+        refined = refine_balance(repair.angles, spacing, target=target)
+    else:
+        if collides(refined.angles):
+            raise RetargetError(
+                f"no balance-safe, collision-free key-poses after {REFINE_ROUNDS} rounds"
+            )
+    # the balance report runs from the retargeted key-poses to the final ones
+    report = replace(refined, start=first.start, start_eq16_mm=first.start_eq16_mm)
+    return refined.angles, report, repair
+
+
+REFINE_ROUNDS = 3
+
+
+def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float, asked=()):
     """A :class:`core.trajectory.DanceTrajectory` through key-pose angles that are already
-    within the joint limits (the optimised ones): nothing was asked beyond the ranges."""
+    within the joint limits (optimised or refined ones); ``asked``: the limit violations of
+    what they were made from (none for the optimiser's)."""
     from core.limits import velocity_violations
     from core.trajectory import DEFAULT_RATE_HZ, DanceTrajectory, build_trajectory
 
@@ -139,7 +190,7 @@ def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float):
         times=times,
         angles=angles,
         keypose_angles={k: np.array(v) for k, v in keypose_angles.items()},
-        limit_violations=(),
+        limit_violations=tuple(asked),
         velocity_violations=tuple(velocity_violations(times, angles)),
         rate_hz=DEFAULT_RATE_HZ,
     )

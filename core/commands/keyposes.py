@@ -70,6 +70,27 @@ def format_table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def format_balance(record: dict) -> list[str]:
+    """The balance refinement as text lines: margins and eq. 16 before and after."""
+    before, after = record["kinematic_before"], record["kinematic_after"]
+    lines = ["balance refinement       before    after"]
+    for key, label in (("zmp_margin_min_mm", "ZMP margin min [mm]"),
+                       ("com_margin_min_mm", "CoM margin min [mm]"),
+                       ("single_support_fraction", "single support")):  # fmt: skip
+        lines.append(f"{label:<22}{before[key]:9.2f}{after[key]:9.2f}")
+    for g in _GROUPS:
+        lines.append(f"{'eq. 16 ' + g + ' [mm]':<22}{record['eq16_before_mm'][g]:9.0f}"
+                     f"{record['eq16_after_mm'][g]:9.0f}")  # fmt: skip
+    repaired = record.get("collisions_repaired")
+    if repaired is not None:
+        pairs = ", ".join(repaired["pairs"]) or "none"
+        lines.append(
+            f"self-collisions repaired at key-poses {repaired['keyposes'] or 'none'}"
+            f" ({pairs}); closest pair now {repaired['min_distance_mm']:.1f} mm"
+        )
+    return lines
+
+
 def format_comparison(comparison: dict) -> list[str]:
     """The IK comparison as text lines: mean eq. 16 [mm] and milliseconds per pose."""
     lines = ["method        arms    legs   total   ms/pose"]
@@ -106,6 +127,13 @@ def run(args: argparse.Namespace) -> int:
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
     print(f"the trajectory uses the {dance.inputs.retarget} angles")
     print("\n".join(format_table(rows)))
+    balance = None
+    if dance.balance is not None:
+        from core.balance_refine import balance_record
+
+        balance = balance_record(dance.balance, dance.collision_repair, meter,
+                                 float(motion.times[-1]))  # fmt: skip
+        print("\n".join(format_balance(balance)))
     comparison = None
     if args.compare_ik:
         comparison = _compare_ik(dance)
@@ -114,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
         document = {"meter": meter_record(meter), "keyposes": rows}
         if comparison is not None:
             document["ik_comparison"] = comparison
+        if balance is not None:
+            document["balance"] = balance
         write_text(args.json, json.dumps(document, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0

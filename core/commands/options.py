@@ -43,6 +43,16 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
         help="joint angles the trajectory uses: the paper's analytic extraction (eqs. 6-15) "
         "or the similarity-optimised ones (default analytic)",
     )  # fmt: skip
+    parser.add_argument(
+        "--balance", action="store_true",
+        help="balance-safe key-poses: both soles flat on the floor, CoM and ZMP inside the "
+        "support polygon, then self-collisions repaired (arms)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--repair-collisions", action="store_true",
+        help="move self-colliding key-poses (and transitions) to the nearest collision-free "
+        "ones (implied by --balance)",
+    )  # fmt: skip
 
 
 def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInputs:
@@ -73,4 +83,6 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         seed=args.seed,
         variability=args.variability,
         retarget=getattr(args, "retarget", "analytic"),
+        balance=getattr(args, "balance", False),
+        repair_collisions=getattr(args, "repair_collisions", False),
     )
