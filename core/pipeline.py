@@ -10,6 +10,7 @@ analytic ones; Table 1 has both either way. Every command that needs a dance
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -158,6 +159,7 @@ def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *,
     if not balance:
         repair = repair_collisions(keypose_angles, spacing, joints=VARIABLES, target=target)
         return repair.angles, None, repair
+    begin = time.perf_counter()
     first = refine_balance(keypose_angles, spacing, target=target)
     refined, repair = first, None
     for _ in range(REFINE_ROUNDS):
@@ -171,7 +173,8 @@ def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *,
                 f"no balance-safe, collision-free key-poses after {REFINE_ROUNDS} rounds"
             )
     # the balance report runs from the retargeted key-poses to the final ones
-    report = replace(refined, start=first.start, start_eq16_mm=first.start_eq16_mm)
+    report = replace(refined, start=first.start, start_eq16_mm=first.start_eq16_mm,
+                     seconds=time.perf_counter() - begin)  # fmt: skip
     return refined.angles, report, repair
 
 
