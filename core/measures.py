@@ -7,9 +7,11 @@ README.md documents every field. Pure functions: no engine is touched here.
 Balance definitions (dynamic mode):
 
 - a foot is *in contact* when its normal floor force, averaged over ``COP_WINDOW_S``, exceeds
-  ``CONTACT_FRACTION`` (2 %) of the robot's weight (rigid-contact engines drop a loaded
-  foot's contacts for single steps); the *support polygon* is the convex hull of the sole
-  corners of the feet in contact (no foot in contact: no polygon, every point is outside);
+  ``CONTACT_FRACTION`` (2 %) of the robot's weight, or when its sole's lowest corner is within
+  ``CONTACT_HEIGHT`` (2 mm) of the floor: rigid-contact engines drop a loaded foot's contacts
+  for single steps, and split a double-support load between the feet arbitrarily (DART may put
+  nearly all of it on one foot of a robot standing on both); the *support polygon* is the
+  convex hull of the sole corners of the feet in contact (none: every point is outside);
 - *margins* are signed distances of the CoM ground projection and of the centre of pressure
   (smoothed over ``COP_WINDOW_S``) to the polygon's edge: positive inside;
 - *fallen*: torso tilt beyond 50 deg or torso height below 60 % of its first value
@@ -34,6 +36,7 @@ from robots.nao.kinematics import link_poses, sole_corners
 CONTACT_FRACTION = 0.02  # of the weight: a foot carrying less is not in contact
 COP_WINDOW_S = 0.03  # [s] centred moving average of the centre of pressure
 SUPPORT_HEIGHT = 0.005  # [m] kinematic ZMP: a sole this close to the lowest one is on the floor
+CONTACT_HEIGHT = 0.002  # [m] dynamic mode: a sole this close to the floor is on it
 FEET = ("LSole", "RSole")
 
 
@@ -143,6 +146,21 @@ def _world_soles(recording):
     return corners, centres
 
 
+def smoothing_window(times: np.ndarray) -> int:
+    """Samples in ``COP_WINDOW_S`` at the rate of ``times`` [s] (at least 1)."""
+    if len(times) < 2:
+        return 1
+    return max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
+
+
+def feet_in_contact(foot_force: np.ndarray, corners: np.ndarray, window: int) -> np.ndarray:
+    """Which feet are on the floor (T, 2) bool, from the normal forces (T, 2) [N] and the
+    sole corners in the world (T, 2, 4, 3) [m] (see the module docstring)."""
+    weight = nao.total_mass() * balance.GRAVITY
+    loaded = balance.smooth(foot_force, window) > CONTACT_FRACTION * weight
+    return loaded | (corners[..., 2].min(axis=2) <= CONTACT_HEIGHT)
+
+
 def dynamic_balance(recording) -> dict:
     """Balance measures of a dynamic-mode recording (see the module docstring)."""
     times = recording.times
@@ -150,10 +168,8 @@ def dynamic_balance(recording) -> dict:
         return {"frames": 0}
     weight = nao.total_mass() * balance.GRAVITY
     corners, centres = _world_soles(recording)
-    window = 1
-    if len(times) > 1:
-        window = max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
-    in_contact = balance.smooth(recording.foot_force, window) > CONTACT_FRACTION * weight
+    window = smoothing_window(times)
+    in_contact = feet_in_contact(recording.foot_force, corners, window)
     # Standing height: the torso over the floor when the first commanded pose stands on it.
     first = sole_corners(_angles(recording.q_commanded[:1]))
     standing = -min(float(c[..., 2].min()) for c in first.values())

@@ -84,6 +84,7 @@ def test_standing_still_for_5_s(standing):
     assert balance["floor_force_mean_N"] == pytest.approx(balance["weight_N"], rel=0.02)
     assert balance["com_margin_min_mm"] > 0 and balance["cop_margin_min_mm"] > 0
     assert balance["com_outside_fraction"] == 0 and balance["cop_outside_fraction"] == 0
+    assert balance["double_support_fraction"] == 1.0
 
 
 def test_throwing_the_torso_forward_makes_it_fall(engine):

@@ -1,9 +1,9 @@
 """Balance traces for the report: CoM and CoP against the support polygon, frame by frame.
 
 The measures (:mod:`core.measures`) keep only minima and fractions; the report draws the whole
-story, rebuilt from the run's series with the measures' own rules (contact = foot force
-averaged over ``COP_WINDOW_S`` above ``CONTACT_FRACTION`` of the weight, CoP smoothed over the
-same window). Positions in metres, world frame (z up) for a dynamic run; for the commanded
+story, rebuilt from the run's series with the measures' own rules (feet in contact as
+:func:`core.measures.feet_in_contact` decides, CoP smoothed over the same window).
+Positions in metres, world frame (z up) for a dynamic run; for the commanded
 trajectory, the torso frame with the torso held upright and the lowest sole on the floor, as
 :func:`core.measures.kinematic_balance` does. Pure functions on arrays.
 """
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core import balance
-from core.measures import CONTACT_FRACTION, COP_WINDOW_S, FEET, SUPPORT_HEIGHT
+from core.measures import FEET, SUPPORT_HEIGHT, feet_in_contact, smoothing_window
 from robots import nao
 from robots.nao.kinematics import com_position, sole_corners
 
@@ -47,37 +47,29 @@ def _stride(n: int) -> int:
     return max(1, -(-n // MAX_MARGIN_FRAMES))
 
 
-def _window(times: np.ndarray) -> int:
-    if len(times) < 2:
-        return 1
-    return max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
-
-
 def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> BalanceTrace | None:
     """The trace of backend ``name``'s dynamic run from the run's ``series``; None without one."""
     prefix = f"{name}.dynamic."
     if prefix + "times" not in series or len(series[prefix + "times"]) == 0:
         return None
     times = np.asarray(series[prefix + "times"])
-    window = _window(times)
-    weight = nao.total_mass() * balance.GRAVITY
-    in_contact = balance.smooth(series[prefix + "foot_force"], window) > CONTACT_FRACTION * weight
-    cop = balance.smooth(series[prefix + "cop"], window)[:, :2]
+    window = smoothing_window(times)
     keep = slice(None, None, _stride(len(times)))
-    times, in_contact, cop = times[keep], in_contact[keep], cop[keep]
+    torso = sole_corners(_angles(np.asarray(series[prefix + "q"])))
+    rotation = np.asarray(series[prefix + "base_rotation"])
+    position = np.asarray(series[prefix + "base_position"])
+    corners = np.stack(
+        [position[:, None] + np.einsum("tij,tkj->tki", rotation, torso[f]) for f in FEET], axis=1
+    )  # (T, feet, 4, 3), world
+    in_contact = feet_in_contact(np.asarray(series[prefix + "foot_force"]), corners, window)
+    cop = balance.smooth(series[prefix + "cop"], window)[:, :2]
+    times, in_contact, cop, corners = times[keep], in_contact[keep], cop[keep], corners[keep]
     com = np.asarray(series[prefix + "com"])[keep, :2]
     # Support and margins only while upright: a fallen robot's "support" is its back.
     upright = len(times) if fall_time_s is None else int(np.searchsorted(times, fall_time_s))
     polygons = []
     if upright:
-        torso = sole_corners(_angles(np.asarray(series[prefix + "q"])[keep][:upright]))
-        rotation = np.asarray(series[prefix + "base_rotation"])[keep][:upright]
-        position = np.asarray(series[prefix + "base_position"])[keep][:upright]
-        corners = np.stack(
-            [position[:, None] + np.einsum("tij,tkj->tki", rotation, torso[f]) for f in FEET],
-            axis=1,
-        )  # (T, feet, 4, 3), world
-        polygons = balance.support_polygons(corners, in_contact[:upright])
+        polygons = balance.support_polygons(corners[:upright], in_contact[:upright])
     polygons += [np.empty((0, 2))] * (len(times) - upright)
     return BalanceTrace(
         label=f"{name} dynamic",
