@@ -115,10 +115,18 @@ def summary(metrics: dict, out: Path) -> str:
             text = f"{mode} eq16 total {pose['eq16_mean_mm']['total']:.1f} mm"
             if mode == "dynamic":
                 balance = block["balance"]
-                text += f", fell at {balance['fall_time_s']:.2f} s" if balance["fell"] else (
-                    ", stood")
+                if not balance["fell"]:
+                    text += ", stood"
+                elif balance["fall_time_s"] == 0.0:
+                    text += ", fell while settling into the first pose"
+                else:
+                    text += f", fell at {balance['fall_time_s']:.2f} s"
             parts.append(text)
         lines.append(f"  {name:<9} ok: " + "; ".join(parts))
+    if any(r.get("dynamic", {}).get("balance", {}).get("fell") for r in metrics["backends"].values()
+           if r["status"] == "ok") and not metrics["inputs"].get("balance"):  # fmt: skip
+        lines.append("  (the paper leaves balance out of scope; --retarget optimised --balance "
+                     "makes the dance balance-safe)")  # fmt: skip
     timings = metrics["timings"]
     if timings.get("wall_over_engine_step"):
         lines.append(f"  wall {timings['wall_s']:.1f} s = {timings['wall_over_engine_step']:.2f}"
