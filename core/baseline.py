@@ -9,6 +9,7 @@ absolute)``, with the absolute floor chosen by the measure's unit (:data:`ABSOLU
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from core.agreement import flatten
@@ -98,6 +99,14 @@ def load_baseline(document: dict, path: str) -> dict[str, dict]:
                 entry.get("better") in ("lower", "higher", "false")):  # fmt: skip
             raise BaselineError(f"{path}: measure {name!r} needs 'value' and 'better' "
                                 "(lower, higher or false)")  # fmt: skip
+        value = entry["value"]
+        numeric = isinstance(value, int | float) and not isinstance(value, bool)
+        if entry["better"] == "false" and not isinstance(value, bool):
+            raise BaselineError(f"{path}: measure {name!r}: value must be true or false, "
+                                f"got {value!r}")  # fmt: skip
+        if entry["better"] != "false" and not (numeric and math.isfinite(value)):
+            raise BaselineError(f"{path}: measure {name!r}: value must be a finite number, "
+                                f"got {value!r}")  # fmt: skip
     return measures
 
 

@@ -14,8 +14,16 @@ from .commands import COMMAND_MODULES
 from .errors import DanceBenchError
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line like every other user error (and exit 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"dancebench: error: {self.prog.removeprefix('dancebench ')}: {message} "
+                     f"(see '{self.prog} --help')\n")  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="dancebench",
         description="Retarget human dance motion capture onto NAO and measure it per engine.",
     )
@@ -23,7 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     version = package_version("dancebench") or "unknown"
     parser.add_argument("--version", action="version", version=f"dancebench {version}")
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    subparsers = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_OneLineParser
+    )
     for name in COMMAND_MODULES:
         importlib.import_module(f"core.commands.{name}").register(subparsers)
     return parser
@@ -35,6 +45,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except DanceBenchError as error:
         print(f"dancebench: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a path that cannot be written after all (full disk, /sys, ...)
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"dancebench: error: {where}{error.strerror or error}", file=sys.stderr)
         return 2
 
 

@@ -86,11 +86,14 @@ def beyond_limits(name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.where(outside & ~nearer_lower, above, 0.0))  # fmt: skip
 
 
-def joint_limit_violations(angles: Mapping[str, object]) -> list[LimitViolation]:
+def joint_limit_violations(
+    angles: Mapping[str, object], tolerance: float = 0.0
+) -> list[LimitViolation]:
     """Every joint outside its range, with how far and in which frames.
 
     Args:
         angles: Joint -> angles [rad], scalar or shape (frames,).
+        tolerance: Overshoot [rad] not counted (0: any).
 
     Returns:
         One entry per joint and bound violated, in the order of ``angles``.
@@ -101,7 +104,7 @@ def joint_limit_violations(angles: Mapping[str, object]) -> list[LimitViolation]
         lower, upper = _LIMITS[name][:2]
         below, above = beyond_limits(name, values[name])
         for bound, limit, beyond in (("lower", lower, below), ("upper", upper, above)):
-            frames = np.flatnonzero(beyond > 0)
+            frames = np.flatnonzero(beyond > tolerance)
             if frames.size:
                 out.append(LimitViolation(name, bound, limit, float(beyond.max()),
                                           tuple(int(f) for f in frames)))  # fmt: skip

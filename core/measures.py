@@ -37,6 +37,9 @@ CONTACT_FRACTION = 0.02  # of the weight: a foot carrying less is not in contact
 COP_WINDOW_S = 0.03  # [s] centred moving average of the centre of pressure
 SUPPORT_HEIGHT = 0.005  # [m] kinematic ZMP: a sole this close to the lowest one is on the floor
 CONTACT_HEIGHT = 0.002  # [m] dynamic mode: a sole this close to the floor is on it
+# [rad] Engines enforce joint limits softly (constraint or penalty); a reached angle within this
+# of a bound is the engine holding the limit, not a violation. Commanded angles: no tolerance.
+REACHED_LIMIT_TOLERANCE = 0.01
 FEET = ("LSole", "RSole")
 
 
@@ -79,13 +82,16 @@ def pose_measures(q_target: np.ndarray, q_reached: np.ndarray, frames=None) -> d
     }  # fmt: skip
 
 
-def limit_measures(times: np.ndarray, q: np.ndarray, dq: np.ndarray | None = None) -> dict:
+def limit_measures(
+    times: np.ndarray, q: np.ndarray, dq: np.ndarray | None = None, tolerance: float = 0.0
+) -> dict:
     """Position and velocity limit violations of a joint trajectory (T, 26).
 
-    Velocities are the engine's (``dq``) when given, else finite differences of ``q``.
+    Velocities are the engine's (``dq``) when given, else finite differences of ``q``;
+    position overshoots up to ``tolerance`` [rad] are not counted.
     """
     angles = _angles(q)
-    position = joint_limit_violations(angles)
+    position = joint_limit_violations(angles, tolerance)
     bad_frames = sorted({k for v in position for k in v.frames})
     worst = max(position, key=lambda v: v.worst, default=None)
     if dq is None:
@@ -188,7 +194,10 @@ def dynamic_balance(recording) -> dict:
         "com_outside_fraction": _fraction(com_margin < 0),
         "cop_margin_min_mm": _finite_min_mm(cop_margin[np.isfinite(cop[:, 0])]),
         "cop_outside_fraction": _fraction(~(cop_margin >= 0)),
-        "foot_slip_max_mm": {"left": _mm(slip[0]), "right": _mm(slip[1])},
+        "foot_slip_max_mm": {
+            side: _mm(slip[k]) if upright.stop else None
+            for k, side in enumerate(("left", "right"))
+        },
         "double_support_fraction": _fraction(in_contact[upright].all(axis=1)),
         "floor_force_mean_N": round(float(total_force.mean()), 6),
         "weight_N": round(weight, 6),
@@ -227,9 +236,11 @@ def _finite_min_mm(values: np.ndarray):
     return _mm(values.min()) if values.size else None
 
 
-def _fraction(mask: np.ndarray) -> float:
+def _fraction(mask: np.ndarray) -> float | None:
+    """Share of frames where ``mask`` holds; None without frames (e.g. fallen from the start,
+    where 0 would read as perfect balance)."""
     mask = np.asarray(mask)
-    return round(float(mask.mean()), 6) if mask.size else 0.0
+    return round(float(mask.mean()), 6) if mask.size else None
 
 
 def timing(recording) -> dict:
@@ -262,7 +273,8 @@ def measures(recording) -> dict:
         ) if len(recording.times) else None,
         "limits_commanded": limit_measures(recording.times, recording.q_commanded),
         "limits_reached": limit_measures(
-            recording.times, recording.q, recording.dq if recording.mode == "dynamic" else None
+            recording.times, recording.q, recording.dq if recording.mode == "dynamic" else None,
+            REACHED_LIMIT_TOLERANCE,
         ),
         "self_collisions": collision_measures(recording.times, recording.self_collisions),
     }  # fmt: skip

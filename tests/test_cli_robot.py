@@ -40,6 +40,9 @@ def test_exported_urdf_loads_in_pybullet(tmp_path):
         }
         assert set(nao.JOINT_NAMES) <= names
         assert {"LSole_fixed", "RSole_fixed"} <= names
+        links = [-1, *range(pybullet.getNumJoints(robot, physicsClientId=client))]
+        mass = sum(pybullet.getDynamicsInfo(robot, i, physicsClientId=client)[0] for i in links)
+        assert mass == pytest.approx(nao.total_mass(), abs=1e-3)  # the sole links weigh ~0
     finally:
         pybullet.disconnect(client)
 

@@ -167,6 +167,8 @@ def test_an_unavailable_backend_is_reported(monkeypatch):
         (["--fps", "0"], "--fps"),
         (["--seed", "-1"], "--seed"),
         (["--jobs", "0"], "--jobs"),
+        (["--mode", "x"], "--mode"),
+        (["--seed", "abc"], "--seed"),
         (["--beats", "/no/beats.txt"], "/no/beats.txt"),
     ],
 )
@@ -222,6 +224,28 @@ def test_check_passes_on_its_own_baseline_and_fails_on_a_better_one(short_run, t
     result = cli("check", "--baseline", str(better), "--run", str(short_run))
     assert result.returncode == 1
     assert "regressed" in result.stdout and "keyposes.adapted.total_mean_mm" in result.stdout
+
+
+def test_an_unwritable_out_is_refused_before_any_work(tmp_path):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    started = time.perf_counter()
+    result = cli("run", "--out", str(a_file), "--quiet")
+    assert result.returncode == 2 and "is a file, not a folder" in result.stderr
+    assert time.perf_counter() - started < 20  # refused up front, not after the engines ran
+    result = cli("keyposes", "--json", str(tmp_path))
+    assert result.returncode == 2 and "is a folder, not a file" in result.stderr
+    assert result.stdout == ""
+
+
+def test_check_refuses_a_baseline_with_a_bad_value(tmp_path, short_run):
+    own = tmp_path / "baseline.json"
+    assert main(["baseline", "--run", str(short_run), "--out", str(own)]) == 0
+    document = json.loads(own.read_text())
+    next(iter(document["measures"].values()))["value"] = "abc"
+    own.write_text(json.dumps(document))
+    result = cli("check", "--baseline", str(own), "--run", str(short_run))
+    assert result.returncode == 2 and "finite number" in result.stderr, result.stderr
 
 
 def test_check_refuses_a_broken_baseline(tmp_path, short_run):

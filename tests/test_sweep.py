@@ -250,7 +250,7 @@ bpm = 120
         (["--workers", "0"], None, "--workers must be at least 1"),
         (["--jobs", "0"], None, "--jobs must be at least 1"),
         (["--executor", "ray", "--jobs", "2"], None, "--jobs 2: more than one engine process"),
-        (["--bpm", "-3"], None, "--bpm must be a positive number"),
+        (["--bpm", "-3"], None, "--bpm must be a finite positive number"),
         ([], "seed = [1]\n", "unknown key 'seed'"),
         ([], "seeds = ['a']\n", "seeds: seeds are whole numbers >= 0, got 'a'"),
         ([], "clips = [{bpm = 100}]\n", "clips[0].path: a clip table needs a path"),

@@ -13,7 +13,7 @@ import json
 import time
 from pathlib import Path
 
-from core.commands.options import add_dance_options, dance_inputs
+from core.commands.options import add_dance_options, dance_inputs, writable_file
 from core.commands.run import add_engine_options, backend_names, jobs_option
 from core.errors import DanceBenchError
 from core.run import MODE_CHOICES
@@ -96,8 +96,9 @@ def run_baseline(args: argparse.Namespace) -> int:
     from core.atomic import write_text
     from core.baseline import make_baseline
 
+    out = writable_file("--out", args.out)
     document = make_baseline(_metrics(args))
-    write_text(args.out, json.dumps(document, indent=2) + "\n")
+    write_text(out, json.dumps(document, indent=2) + "\n")
     print(f"wrote {len(document['measures'])} baseline measures to {args.out}")
     return 0
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from core.commands.options import add_dance_options, dance_inputs
+from core.commands.options import add_dance_options, dance_inputs, writable_file
 
 _GROUPS = ("arms", "legs", "total")
 
@@ -112,7 +112,10 @@ def run(args: argparse.Namespace) -> int:
     from core.atomic import write_text
     from core.pipeline import meter_record, prepare_dance
 
-    dance = prepare_dance(dance_inputs(args))
+    inputs = dance_inputs(args)
+    if args.json:
+        writable_file("--json", args.json)
+    dance = prepare_dance(inputs)
     motion, meter, rows = dance.motion, dance.meter, dance.table
     print(
         f"{dance.inputs.mocap.name}: {motion.n_frames} frames at {motion.fps:g} fps "

@@ -9,6 +9,8 @@ from pathlib import Path
 from core.errors import DanceBenchError
 from core.pipeline import RETARGET_METHODS, DanceInputs, MeterOptions
 
+MAX_BEATS_PER_BAR = 16
+
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:
     """``--mocap``, the meter options, ``--fps``, ``--seed``, ``--variability`` and
@@ -55,23 +57,55 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
     )  # fmt: skip
 
 
+def writable_folder(option: str, path: str | Path) -> Path:
+    """``path`` as a results folder: an existing folder, or one that can be made (checked
+    before any work, so a bad ``--out`` costs nothing)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise DanceBenchError(f"{option}: {path} is a file, not a folder")
+    _check_creatable(option, path)
+    return path
+
+
+def writable_file(option: str, path: str | Path) -> Path:
+    """``path`` as an output file: not a folder, in a folder that exists or can be made."""
+    path = Path(path)
+    if path.is_dir():
+        raise DanceBenchError(f"{option}: {path} is a folder, not a file")
+    _check_creatable(option, path.parent)
+    return path
+
+
+def _check_creatable(option: str, folder: Path) -> None:
+    import os
+
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise DanceBenchError(f"{option}: cannot write under {existing}")
+
+
 def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInputs:
     """The :class:`DanceInputs` the parsed options ask for, checked before any work."""
     from core.data import default_clip
 
     path = Path(mocap or getattr(args, "mocap", None) or default_clip())
+    if path.is_dir():
+        raise DanceBenchError(f"--mocap: {path} is a folder, not a BVH file")
     if not path.is_file():
         raise DanceBenchError(f"{path}: no such motion-capture file")
     for name in ("bpm", "fps"):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
-            raise DanceBenchError(f"--{name} must be a positive number, got {value!r}")
+            raise DanceBenchError(f"--{name} must be a finite positive number, got {value!r}")
     if args.offset is not None and not math.isfinite(args.offset):
         raise DanceBenchError(f"--offset must be a finite number of seconds, got {args.offset!r}")
     if args.seed < 0:
         raise DanceBenchError(f"--seed must be >= 0, got {args.seed}")
-    if args.beats_per_bar < 1:
-        raise DanceBenchError(f"--beats-per-bar must be at least 1, got {args.beats_per_bar}")
+    if not 1 <= args.beats_per_bar <= MAX_BEATS_PER_BAR:
+        raise DanceBenchError(f"--beats-per-bar must be 1 to {MAX_BEATS_PER_BAR}, got "
+                              f"{args.beats_per_bar}")  # fmt: skip
     if not (math.isfinite(args.variability) and args.variability >= 0):
         raise DanceBenchError(f"--variability must be >= 0, got {args.variability!r}")
     if args.beats is not None and not Path(args.beats).is_file():

@@ -12,7 +12,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from core.commands.options import add_dance_options, dance_inputs
+from core.commands.options import add_dance_options, dance_inputs, writable_folder
 from core.errors import DanceBenchError
 from core.run import MODE_CHOICES
 
@@ -89,10 +89,12 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
+    jobs = jobs_option(args)
+    out = writable_folder("--out", args.out) if args.out else default_out_dir(
+        inputs.mocap, inputs.seed)
     progress = Progress(quiet=args.quiet)
     result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
-                           jobs=jobs_option(args))  # fmt: skip
-    out = Path(args.out) if args.out else default_out_dir(inputs.mocap, inputs.seed)
+                           jobs=jobs)  # fmt: skip
     progress.step(f"writing {out}")
     write_results(result, out, started=started)
     print(summary(result.metrics, out))

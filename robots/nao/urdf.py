@@ -17,6 +17,7 @@ from core.atomic import write_text
 from .description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK, Shape
 
 ROBOT_NAME = "nao_h25_v5_dancebench"
+SOLE_LINK_MASS = 1e-6  # [kg] token mass of the exported sole links (see urdf_string)
 
 
 def _vec(values) -> str:
@@ -61,9 +62,10 @@ def _link_xml(name: str) -> str:
 def urdf_string(*, sole_links: bool = False) -> str:
     """The NAO model as URDF text (root link ``torso``).
 
-    ``sole_links`` adds massless ``LSole``/``RSole`` links on fixed joints, for tools that want
-    the sole frames in the file. The engines load the file without them (PyBullet would give
-    an inertia-less link 1 kg) and compute the soles from the ankle frames instead.
+    ``sole_links`` adds ``LSole``/``RSole`` links on fixed joints, for tools that want the
+    sole frames in the file. They carry a token inertial (1 mg): PyBullet and DART give a link
+    without one 1 kg. The engines here load the file without them and compute the soles from
+    the ankle frames instead.
     """
     parts = [f'<?xml version="1.0"?>\n<robot name="{ROBOT_NAME}">\n', _link_xml(ROOT_LINK)]
     for j in JOINTS:
@@ -81,7 +83,11 @@ def urdf_string(*, sole_links: bool = False) -> str:
             f'effort="{j.effort!r}"/>\n{mimic}  </joint>\n'
         )
     for f in FIXED_FRAMES if sole_links else ():
-        parts.append(f'  <link name="{f.name}"/>\n')
+        parts.append(
+            f'  <link name="{f.name}"><inertial><origin xyz="0 0 0" rpy="0 0 0"/>'
+            f'<mass value="{SOLE_LINK_MASS!r}"/><inertia ixx="1e-12" ixy="0" ixz="0" '
+            'iyy="1e-12" iyz="0" izz="1e-12"/></inertial></link>\n'
+        )
         parts.append(
             f'  <joint name="{f.name}_fixed" type="fixed">\n'
             f'    <parent link="{f.parent}"/><child link="{f.name}"/>\n'
