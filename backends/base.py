@@ -202,8 +202,13 @@ class Backend(ABC):
         self._guarded_step(n)
         seconds = time.perf_counter() - start
         sample = self._sample()
-        self._check_speed(sample.dq)
+        self._check_speed(self._tick_speeds(sample))
         return sample, seconds
+
+    def _tick_speeds(self, sample: Sample) -> np.ndarray:
+        """The speeds the replay's divergence check looks at: the joints' by default; an
+        engine that has the free base's at no cost adds them."""
+        return sample.dq
 
     def _guarded_step(self, n: int) -> None:
         try:

@@ -264,6 +264,9 @@ class MuJoCoBackend(Backend):
     def _raw_joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self._data.qpos, self._data.qvel  # views: free base included, no copies
 
+    def _tick_speeds(self, sample: Sample) -> np.ndarray:
+        return self._data.qvel  # a view: joints and free base
+
     def _sample(self) -> Sample:
         # The replay's per-tick readout, in as few numpy calls as possible: MuJoCo steps so
         # fast that a few microseconds here are percent of its speed. The free joint's qpos
