@@ -18,7 +18,7 @@ body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans
 h1 { font-size: 1.7em; margin-bottom: 0.2em; }
 h2 { font-size: 1.3em; border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 2em; }
 h3 { font-size: 1.08em; margin-top: 1.4em; }
-table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.86em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.78em; }
 th, td { border: 1px solid #d8d8d8; padding: 0.25em 0.55em; vertical-align: top; }
 th { background: #f3f3f3; }
 td.r, th.r { text-align: right; font-variant-numeric: tabular-nums; }

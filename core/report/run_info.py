@@ -19,7 +19,8 @@ def timing_blocks(metrics: dict, render_s: float | None) -> list:
             f"run`: at the end of the simulations, before the results folder and this report "
             f"were written): wall time {fmt(wall, 's')}, of which the engines' own step "
             f"functions {fmt(step, 's')} (pipeline {fmt(timings.get('pipeline_s'), 's')}); "
-            f"ratio **{fmt(ratio)}** (target at most {WALL_TARGET}).")  # fmt: skip
+            f"ratio **{fmt(ratio)}** (the target, at most {WALL_TARGET}, is set for the "
+            f"default run: all three engines, both modes).")  # fmt: skip
     if render_s is not None and wall is not None and step:
         text += (
             f" Drawing this report's figures took {render_s:.2f} s, which these numbers do "

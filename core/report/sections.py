@@ -7,6 +7,8 @@ backend, one mode, a failed engine) says so instead of disappearing.
 
 from __future__ import annotations
 
+import math
+
 from core.report import agreement_words, verdict
 from core.report.document import Bullets, Heading, Image, Paragraph, table
 from core.report.headline import HEADLINE, fmt, percent, value
@@ -125,13 +127,14 @@ def balance_section(metrics: dict, plots: Plots) -> list:
                      over_upright(b.get("double_support_fraction"), 100),
                      f"{over_upright(slip.get('left'))} / {over_upright(slip.get('right'))}",
                      f"{fmt(b.get('floor_force_mean_N'))} / {fmt(b.get('weight_N'))}",
-                     fmt(b.get("torso_tilt_max_rad"))))  # fmt: skip
+                     fmt(None if b.get("torso_tilt_max_rad") is None
+                         else math.degrees(b["torso_tilt_max_rad"]))))  # fmt: skip
     if rows:
         blocks += [Paragraph("Dynamic mode; margins, slip and support are taken over the frames "
                              "before a fall (n/a: the robot was down from the first frame)."),
                    table(("backend", "fell at [s]", "CoM margin min [mm]", "CoM outside [%]",
                           "CoP margin min [mm]", "CoP outside [%]", "double support [%]",
-                          "slip L / R [mm]", "floor force / weight [N]", "tilt max [rad]"),
+                          "slip L / R [mm]", "floor force / weight [N]", "tilt max [deg]"),
                          rows)]  # fmt: skip
     else:
         blocks.append(Paragraph("No dynamic run: only the commanded trajectory's balance."))
