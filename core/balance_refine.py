@@ -51,10 +51,16 @@ from scipy.optimize import least_squares
 from core.balance import GRAVITY
 from core.errors import RetargetError
 from core.limits import joint_limit_violations
-from core.optimise import LOWER, UPPER, VARIABLES, angles_of, step_limits
-from core.retarget import robot_points
-from core.similarity import similarity
-from robots.nao import JOINT_NAMES, MIMIC, joint
+from core.optimise import (
+    LOWER,
+    UPPER,
+    VARIABLES,
+    angles_of,
+    before_after_similarity,
+    keep_other_joints,
+    step_limits,
+)
+from robots.nao import JOINT_NAMES, joint
 from robots.nao.description import FIXED_FRAMES, SOLE_CORNERS
 from robots.nao.kinematics import com_position, frame_positions, link_poses
 
@@ -311,14 +317,8 @@ def refine_balance(
             f" mm inside within NAO's limits: feet error {feet:.2g}, smallest margin "
             f"{1e3 * margins.min():.1f} mm, largest step excess {steps.max():.2g} rad"
         )
-    for name in JOINT_NAMES:  # joints the refinement does not touch keep their values
-        if name not in VARIABLES and name not in MIMIC and name in keypose_angles:
-            angles[name] = np.asarray(keypose_angles[name], dtype=float).copy()
-            start_angles[name] = angles[name].copy()
-    scores = {}, {}
-    if target is not None:
-        scores = (similarity(target, robot_points(angles)),
-                  similarity(target, robot_points(start_angles)))  # fmt: skip
+    keep_other_joints(angles, start_angles, keypose_angles)
+    scores = before_after_similarity(target, angles, start_angles)
     return BalanceRefinement(
         angles=angles,
         start=start_angles,

@@ -39,10 +39,17 @@ from scipy import sparse
 from scipy.optimize import least_squares
 
 from core.errors import RetargetError
-from core.optimise import LOWER, UPPER, VARIABLES, angles_of, step_limits, variables_of
-from core.retarget import robot_points
-from core.similarity import similarity
-from robots.nao import JOINT_NAMES, MIMIC, joint
+from core.optimise import (
+    LOWER,
+    UPPER,
+    VARIABLES,
+    angles_of,
+    before_after_similarity,
+    keep_other_joints,
+    step_limits,
+    variables_of,
+)
+from robots.nao import MIMIC, joint
 from robots.nao.collision_pairs import collision_pairs
 from robots.nao.description import GEOMETRY, JOINTS
 from robots.nao.kinematics import link_poses
@@ -471,14 +478,8 @@ def repair_collisions(
             f"colliding ({1e3 * -worst.min():.1f} mm deep)"
         )
     angles, start_angles = angles_of(x), angles_of(start)
-    for name in JOINT_NAMES:  # joints outside the variables keep their values
-        if name not in VARIABLES and name not in MIMIC and name in keypose_angles:
-            angles[name] = np.asarray(keypose_angles[name], dtype=float).copy()
-            start_angles[name] = angles[name].copy()
-    scores = {}, {}
-    if target is not None:
-        scores = (similarity(target, robot_points(angles)),
-                  similarity(target, robot_points(start_angles)))  # fmt: skip
+    keep_other_joints(angles, start_angles, keypose_angles)
+    scores = before_after_similarity(target, angles, start_angles)
     return CollisionRepair(
         angles=angles,
         start=start_angles,

@@ -138,6 +138,29 @@ def angles_of(x: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def keep_other_joints(
+    angles: dict, start_angles: dict, keypose_angles: Mapping[str, object]
+) -> None:
+    """Give the joints outside :data:`VARIABLES` (and not the hip follower) their key-pose
+    values in both ``angles`` and ``start_angles``, in place: a refinement of the variables
+    must not zero the head, wrists or hands."""
+    for name in JOINT_NAMES:
+        if name not in VARIABLES and name not in MIMIC and name in keypose_angles:
+            angles[name] = np.asarray(keypose_angles[name], dtype=float).copy()
+            start_angles[name] = angles[name].copy()
+
+
+def before_after_similarity(target, angles: dict, start_angles: dict) -> tuple[dict, dict]:
+    """Eq. 16 of ``target``'s key-poses against NAO in ``angles`` and in ``start_angles``
+    (``({}, {})`` without a target)."""
+    if target is None:
+        return {}, {}
+    from core.similarity import similarity
+
+    return (similarity(target, robot_points(angles)),
+            similarity(target, robot_points(start_angles)))  # fmt: skip
+
+
 def variables_of(angles: Mapping[str, object]) -> np.ndarray:
     """Variables (poses, 19) [rad] from joint angles (missing joints count as 0)."""
     n = max((np.atleast_1d(v).shape[0] for v in angles.values()), default=1)
