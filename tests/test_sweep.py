@@ -302,3 +302,21 @@ def test_time_left_is_the_rate_so_far_times_the_cases_left():
     assert time_left(0, 8, 5.0) is None
     assert time_left(2, 8, 10.0) == pytest.approx(30.0)
     assert time_left(8, 8, 40.0) == 0.0
+
+
+def test_retargeting_options_reach_every_case_from_the_cli_and_the_toml(tmp_path):
+    """--retarget/--balance/--repair-collisions (or the TOML keys) decide each case's dance."""
+    cli = definition("--clips", "cmu_05_03_modern_dance_cc.bvh", "--retarget", "optimised",
+                     "--balance")  # fmt: skip
+    assert {(c.inputs.retarget, c.inputs.balance) for c in cli.cases()} == {("optimised", True)}
+    toml = tmp_path / "sweep.toml"
+    toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\nretarget = "optimised"\n'
+                    "repair_collisions = true\n")  # fmt: skip
+    from_toml = definition("--config", str(toml))
+    assert {(c.inputs.retarget, c.inputs.repair_collisions) for c in from_toml.cases()} == {
+        ("optimised", True)
+    }
+    assert cli.cases()[0].identity != definition("--clips", "cmu_05_03_modern_dance_cc.bvh"
+                                                 ).cases()[0].identity  # fmt: skip
+    toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\nbalance = "yes"\n')
+    assert main(["sweep", "--config", str(toml), "--out", str(tmp_path / "x")]) == 2

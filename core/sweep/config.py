@@ -34,7 +34,9 @@ from core.errors import DanceBenchError
 from core.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
-            "beats", "beats_per_bar")  # fmt: skip
+            "beats", "beats_per_bar", "retarget", "balance", "repair_collisions")  # fmt: skip
+#: how the key-poses become a trajectory, and the defaults `dancebench run` has
+METHOD_DEFAULTS = {"retarget": "analytic", "balance": False, "repair_collisions": False}
 CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
 METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
 DEFAULT_MODE = "both"  # as `dancebench run`
@@ -195,6 +197,20 @@ def read_toml(path: str | Path) -> dict:
             raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
                                   f"got {data['mode']!r}")  # fmt: skip
         settings["mode"] = data["mode"]
+    if "retarget" in data:
+        from core.pipeline import RETARGET_METHODS
+
+        if data["retarget"] not in RETARGET_METHODS:
+            choices = ", ".join(RETARGET_METHODS)
+            raise DanceBenchError(f"{source}: retarget: expected one of {choices}, "
+                                  f"got {data['retarget']!r}")  # fmt: skip
+        settings["retarget"] = data["retarget"]
+    for key in ("balance", "repair_collisions"):
+        if key in data:
+            if not isinstance(data[key], bool):
+                raise DanceBenchError(f"{source}: {key}: expected true or false, "
+                                      f"got {data[key]!r}")  # fmt: skip
+            settings[key] = data[key]
     return settings
 
 
@@ -244,6 +260,11 @@ def command_line_settings(args: argparse.Namespace) -> dict:
         settings["backends"] = backend_names(args.backends)
     if args.mode is not None:
         settings["mode"] = args.mode
+    for key, default in METHOD_DEFAULTS.items():
+        # argparse gives the default when the option is absent: only a change overrides TOML
+        value = getattr(args, key, default)
+        if value != default:
+            settings[key] = value
     for key in METER_KEYS:
         value = getattr(args, key)
         if value is not None:
@@ -271,6 +292,7 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
             fps=_float(meter.get("fps")), beats=meter.get("beats"), bpm=_float(meter.get("bpm")),
             offset=_float(meter.get("offset")), beats_per_bar=meter.get("beats_per_bar", 2),
             seed=0, variability=1.0,
+            **{key: settings.get(key, default) for key, default in METHOD_DEFAULTS.items()},
         )  # fmt: skip
         try:
             templates.append(dance_inputs(options, mocap=str(entry["path"])))
