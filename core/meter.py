@@ -147,6 +147,9 @@ def meter_from_beat_file(path: str | Path, duration_s: float, beats_per_bar: int
     return _make_meter(beats, positions, beats_per_bar, "file", bpm, 1.0)
 
 
+MAX_BPM = 1000.0  # [beats/min] a 16th-note grid at this tempo is still coarser than 1 ms
+
+
 def meter_from_bpm(bpm: float, offset_s: float, duration_s: float, beats_per_bar: int = 2) -> Meter:
     """A regular grid: beats at ``offset_s + k * 60 / bpm`` within ``[0, duration_s]``.
 
@@ -162,6 +165,8 @@ def meter_from_bpm(bpm: float, offset_s: float, duration_s: float, beats_per_bar
     _check_beats_per_bar(beats_per_bar)
     if not (np.isfinite(bpm) and bpm > 0):
         raise MeterError(f"bpm must be a positive number, got {bpm!r}")
+    if bpm > MAX_BPM:  # beyond any music, and a grid of 10^8 beats would exhaust memory
+        raise MeterError(f"bpm must be at most {MAX_BPM:g}, got {bpm:g}")
     if not np.isfinite(offset_s):
         raise MeterError(f"offset must be a finite time in seconds, got {offset_s!r}")
     return _regular_meter(60.0 / bpm, offset_s, 0.0, duration_s, beats_per_bar, "bpm", 1.0)

@@ -84,6 +84,14 @@ def meter_for(options: MeterOptions, motion) -> Meter:
     return estimate_meter(motion, beats_per_bar=options.beats_per_bar)
 
 
+def _meter_source(options: MeterOptions) -> str:
+    if options.beats is not None:
+        return str(options.beats)
+    if options.bpm is not None:
+        return f"--bpm {options.bpm:g}"
+    return "the meter estimated from the motion"
+
+
 def meter_record(meter: Meter) -> dict:
     """The meter as JSON data (the ``meter`` object of keyposes' and run's JSON)."""
     return {
@@ -116,7 +124,10 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
     body = to_body_frame(body_points(motion))
     meter = meter_for(inputs.meter, motion)
-    classes, n_classes = metrical_classes(meter, motion.times)
+    try:
+        classes, n_classes = metrical_classes(meter, motion.times)
+    except MeterError as error:  # say which meter: the grid is the user's choice
+        raise MeterError(f"{_meter_source(inputs.meter)}: {error}") from None
     tga = build_tga(body, classes, n_classes, variability=inputs.variability)
     lengths = segment_lengths(body)
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)

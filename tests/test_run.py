@@ -164,6 +164,7 @@ def test_an_unavailable_backend_is_reported(monkeypatch):
         (["--backends", "gazebo"], "gazebo"),
         (["--mocap", "/no/such.bvh"], "/no/such.bvh"),
         (["--bpm", "-90"], "--bpm"),
+        (["--bpm", "1e9"], "--bpm"),
         (["--fps", "0"], "--fps"),
         (["--seed", "-1"], "--seed"),
         (["--jobs", "0"], "--jobs"),

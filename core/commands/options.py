@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from core.errors import DanceBenchError
+from core.meter import MAX_BPM
 from core.pipeline import RETARGET_METHODS, DanceInputs, MeterOptions
 
 MAX_BEATS_PER_BAR = 16
@@ -103,6 +104,8 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         raise DanceBenchError(f"--offset must be a finite number of seconds, got {args.offset!r}")
     if args.seed < 0:
         raise DanceBenchError(f"--seed must be >= 0, got {args.seed}")
+    if args.bpm is not None and args.bpm > MAX_BPM:
+        raise DanceBenchError(f"--bpm must be at most {MAX_BPM:g}, got {args.bpm:g}")
     if not 1 <= args.beats_per_bar <= MAX_BEATS_PER_BAR:
         raise DanceBenchError(f"--beats-per-bar must be 1 to {MAX_BEATS_PER_BAR}, got "
                               f"{args.beats_per_bar}")  # fmt: skip
