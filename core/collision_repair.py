@@ -49,9 +49,9 @@ from core.optimise import (
     step_limits,
     variables_of,
 )
-from robots.nao import MIMIC, joint
+from robots.nao import MIMIC, joint, joints_above
 from robots.nao.collision_pairs import collision_pairs
-from robots.nao.description import GEOMETRY, JOINTS
+from robots.nao.description import GEOMETRY
 from robots.nao.kinematics import link_poses
 
 CLEARANCE = 0.015  # [m] the gap every pair keeps after repair (see the module docstring)
@@ -250,15 +250,6 @@ def pair_distances(
     return np.stack(out, axis=1)
 
 
-_PARENT_JOINT = {j.child: j for j in JOINTS}
-
-
-def _above(link: str) -> list[str]:
-    out = []
-    while link in _PARENT_JOINT:
-        out.append(_PARENT_JOINT[link].name)
-        link = _PARENT_JOINT[link].parent
-    return out
 
 
 def pair_distances_and_jacobian(
@@ -276,7 +267,7 @@ def pair_distances_and_jacobian(
 
     def velocity(link, point):  # (n, 3, m)
         out = np.zeros((n, 3, len(moving)))
-        for name in _above(link):
+        for name in joints_above(link):
             variable = MIMIC.get(name, name)
             if variable in column:
                 j = joint(name)

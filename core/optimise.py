@@ -54,7 +54,7 @@ from core.limits import clamp_to_limits
 from core.retarget import FOOT_POINT, nao_angles, robot_points
 from core.similarity import TOTAL_LABELS, pairwise_distances, similarity
 from robots import nao
-from robots.nao import JOINT_NAMES, MIMIC, joint
+from robots.nao import JOINT_NAMES, MIMIC, joint, joints_above
 from robots.nao.description import JOINTS
 from robots.nao.kinematics import link_poses
 
@@ -88,7 +88,6 @@ SPEED = np.array([_LIMITS[v][2] for v in VARIABLES])  #: [rad/s]
 # --- kinematics of the labels -----------------------------------------------------------------
 # Each label rides on a link at an offset (robot_points' definitions); CSH and CHIP are
 # midpoints of two others.
-_PARENT_JOINT = {j.child: j for j in JOINTS}
 _ON_LINK = {
     "HEAD": ("HeadPitch", None),
     **{f"{s}SH": (f"{s}ShoulderPitch", None) for s in "LR"},
@@ -103,22 +102,13 @@ _MIDPOINTS = {"CSH": ("LSH", "RSH"), "CHIP": ("LHIP", "RHIP")}
 _LINKED = tuple(_ON_LINK)  # the labels computed directly, in this order
 
 
-def _ancestors(link: str) -> list[str]:
-    """The joints between the root and ``link``."""
-    out = []
-    while link in _PARENT_JOINT:
-        out.append(_PARENT_JOINT[link].name)
-        link = _PARENT_JOINT[link].parent
-    return out
-
-
 _MOVING = tuple(j.name for j in JOINTS if MIMIC.get(j.name, j.name) in VARIABLES)
 # _JOINT_OF[label, variable]: index into _MOVING of the joint through which the variable moves
 # the label (the hip variable moves left labels through LHipYawPitch, right ones through
 # RHipYawPitch), or -1 where it does not move it.
 _JOINT_OF = np.full((len(_LINKED), len(VARIABLES)), -1)
 for _l, _label in enumerate(_LINKED):
-    for _name in _ancestors(joint(_ON_LINK[_label][0]).child):
+    for _name in joints_above(joint(_ON_LINK[_label][0]).child):
         if MIMIC.get(_name, _name) in VARIABLES:
             _JOINT_OF[_l, VARIABLES.index(MIMIC.get(_name, _name))] = _MOVING.index(_name)
 _MOVES = _JOINT_OF >= 0

@@ -9,9 +9,9 @@ import re
 
 import numpy as np
 import pytest
+from engine_faults import CrashingMuJoCo
 
 import backends
-from backends.mujoco_ import MuJoCoBackend
 from core.agreement import compare
 from core.balance import margins, signed_margin, support_polygons
 from core.cli import main
@@ -31,24 +31,13 @@ PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")
 ENGINES = [n for n in ("mujoco", "pybullet") if backends.unavailable.get(n) is None]
 
 
-class _CrashingMuJoCo(MuJoCoBackend):
-    """A real MuJoCo backend whose engine fails 0.9 s into the dynamic run."""
-
-    name = "crashing"
-
-    def _step(self, n):
-        if self.time > 0.9:
-            raise RuntimeError("simulated engine crash")
-        super()._step(n)
-
-
 @pytest.fixture(scope="module")
 def full(tmp_path_factory):
     """Both modes; real engines, one that crashes in dynamic mode, one that is unavailable."""
     if not ENGINES:
         pytest.skip("needs MuJoCo or PyBullet")
     with pytest.MonkeyPatch.context() as patch:
-        patch.setitem(backends._classes, "crashing", _CrashingMuJoCo)
+        patch.setitem(backends._classes, "crashing", CrashingMuJoCo)
         patch.delitem(backends._classes, "dart", raising=False)
         patch.setitem(backends.unavailable, "dart", "ImportError: no dartpy here")
         result = run_benchmark(DanceInputs(SHORT), [*ENGINES, "crashing", "dart"])

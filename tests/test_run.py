@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from engine_faults import CrashingMuJoCo
 
 import backends
 from backends.mujoco_ import MuJoCoBackend
@@ -86,17 +87,6 @@ def test_kinematic_mode_engines_agree_on_the_salsa():
     assert blocks[0]["self_collisions"]["frames"] > 0  # the salsa does self-collide
 
 
-class _CrashingMuJoCo(MuJoCoBackend):
-    """A real MuJoCo backend whose engine fails half a second into the dance."""
-
-    name = "crashing"
-
-    def _step(self, n):
-        if self.time > 0.9:
-            raise RuntimeError("simulated engine crash")
-        super()._step(n)
-
-
 class _DivergingMuJoCo(MuJoCoBackend):
     """A real MuJoCo backend whose state blows up half a second into the dance."""
 
@@ -109,7 +99,7 @@ class _DivergingMuJoCo(MuJoCoBackend):
 
 
 def test_a_failing_backend_is_recorded_and_the_others_complete(monkeypatch):
-    monkeypatch.setitem(backends._classes, "crashing", _CrashingMuJoCo)
+    monkeypatch.setitem(backends._classes, "crashing", CrashingMuJoCo)
     monkeypatch.setitem(backends._classes, "diverging", _DivergingMuJoCo)
     result = run_benchmark(DanceInputs(SHORT), ["crashing", "mujoco", "diverging"],
                            ("dynamic",))  # fmt: skip

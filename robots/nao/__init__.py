@@ -30,6 +30,19 @@ def joint(name: str):
         ) from None
 
 
+_JOINT_OF_CHILD = {j.child: j for j in JOINTS}
+
+
+def joints_above(link: str) -> list[str]:
+    """The joints from ``link`` up to the root, nearest first (a link's frame moves with
+    exactly these)."""
+    out = []
+    while link in _JOINT_OF_CHILD:
+        out.append(_JOINT_OF_CHILD[link].name)
+        link = _JOINT_OF_CHILD[link].parent
+    return out
+
+
 def limits() -> dict[str, tuple[float, float, float, float]]:
     """``{joint name: (lower [rad], upper [rad], velocity [rad/s], effort [N m])}``."""
     return {j.name: (j.lower, j.upper, j.velocity, j.effort) for j in JOINTS}
@@ -58,6 +71,7 @@ __all__ = [
     "MIMIC",
     "ROOT_LINK",
     "joint",
+    "joints_above",
     "limits",
     "sample_configurations",
     "total_mass",
