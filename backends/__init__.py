@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 
-from core.errors import BackendNotFound
+from dancebench.common.errors import BackendNotFound
 
 from .base import Backend
 

@@ -1,7 +1,7 @@
 """The engine-independent interface every physics backend implements.
 
 Conventions: world frame z-up with the floor at z = 0; metres, radians, seconds, newtons.
-Joint names are NAOqi names and joint arrays follow :data:`robots.nao.JOINT_NAMES`.
+Joint names are NAOqi names and joint arrays follow :data:`dancebench.robots.nao.JOINT_NAMES`.
 ``frame_positions`` is in the torso frame (torso origin at 0, identity orientation), so it does
 not depend on where the floating base is. Values returned to callers are copies.
 
@@ -10,7 +10,7 @@ Two modes share one instance:
 - kinematic: :meth:`Backend.set_joint_positions` teleports the joints, the base stays put;
 - dynamic: :meth:`Backend.reset` stands the robot on the floor, :meth:`Backend.set_targets`
   sets the servo targets and :meth:`Backend.step` advances the simulation under gravity and
-  ground contact (the fairness protocol of :mod:`backends.fairness`).
+  ground contact (the fairness protocol of :mod:`dancebench.backends.fairness`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from core.errors import EngineError, RobotModelError, SimulationDiverged
-from core.rotations import matrix_to_quaternion
-from robots.nao import FRAME_NAMES, JOINT_NAMES, limits
-from robots.nao.kinematics import resolve_mimic, sole_corners
+from dancebench.common.errors import EngineError, RobotModelError, SimulationDiverged
+from dancebench.common.rotations import matrix_to_quaternion
+from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES, limits
+from dancebench.robots.nao.kinematics import resolve_mimic, sole_corners
 
 from .fairness import DEFAULT_TIMESTEP, DIVERGENCE_SPEED, PROTOCOL
 

@@ -11,10 +11,10 @@ from itertools import combinations
 import dartpy as dart
 import numpy as np
 
-from robots.nao import JOINT_NAMES, limits
-from robots.nao.collision_pairs import collision_pairs
-from robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
-from robots.nao.urdf import urdf_path
+from dancebench.robots.nao import JOINT_NAMES, limits
+from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
+from dancebench.robots.nao.urdf import urdf_path
 
 from .base import Backend, Sample, State
 from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT

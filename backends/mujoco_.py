@@ -1,7 +1,7 @@
 """MuJoCo backend. The only module that imports ``mujoco``.
 
-The model is built with ``MjSpec`` straight from :mod:`robots.nao.description` rather than
-through MuJoCo's URDF importer, which welds the root to the world, fuses fixed links (the
+The model is built with ``MjSpec`` straight from :mod:`dancebench.robots.nao.description` rather
+than through MuJoCo's URDF importer, which welds the root to the world, fuses fixed links (the
 torso's mass vanishes into the world body) and has no mimic joints. Building it here keeps
 every body, gives a free joint, and turns the shared hip motor into a joint equality.
 """
@@ -14,10 +14,17 @@ import math
 import mujoco
 import numpy as np
 
-from core.errors import SimulationDiverged
-from robots.nao import JOINT_NAMES
-from robots.nao.collision_pairs import collision_pairs
-from robots.nao.description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK
+from dancebench.common.errors import SimulationDiverged
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.robots.nao.description import (
+    FIXED_FRAMES,
+    GEOMETRY,
+    INERTIALS,
+    JOINTS,
+    MIMIC,
+    ROOT_LINK,
+)
 
 from .base import FOOT_LINKS, Backend, Sample, State
 from .fairness import FRICTION, GRAVITY, MUJOCO_SERVO_DAMPING, SERVO_TIME_CONSTANT

@@ -6,10 +6,10 @@ from itertools import combinations
 
 import numpy as np
 
-from robots.nao import JOINT_NAMES, limits
-from robots.nao.collision_pairs import collision_pairs
-from robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
-from robots.nao.urdf import urdf_path
+from dancebench.robots.nao import JOINT_NAMES, limits
+from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
+from dancebench.robots.nao.urdf import urdf_path
 
 from ._stdio import quiet_stderr
 from .base import FOOT_LINKS, Backend, Sample, State

@@ -1,7 +1,7 @@
 """Play a joint trajectory through a backend and record what the engine did.
 
-Engine-independent: only the :class:`~backends.base.Backend` interface is used. The recording
-is plain arrays; :mod:`core.measures` turns it into the reported measures.
+Engine-independent: only the :class:`~dancebench.backends.base.Backend` interface is used. The
+recording is plain arrays; :mod:`dancebench.measures.recording` turns it into the reported measures.
 
 Kinematic mode teleports the joints to each commanded pose and reads the engine's own frames
 and self-collisions. Dynamic mode stands the robot in the first pose, lets it settle, then
@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.errors import BackendError
-from core.rotations import quaternion_to_matrix
-from robots.nao import FRAME_NAMES, JOINT_NAMES
-from robots.nao.description import GEOMETRY
-from robots.nao.kinematics import com_position, frame_positions, link_poses
+from dancebench.common.errors import BackendError
+from dancebench.common.rotations import quaternion_to_matrix
+from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES
+from dancebench.robots.nao.description import GEOMETRY
+from dancebench.robots.nao.kinematics import com_position, frame_positions, link_poses
 
 from .base import FOOT_LINKS, Backend, validated_targets
 
@@ -85,7 +85,7 @@ def play(
 
 
 class _Log:
-    """Preallocated per-tick arrays, filled from :class:`~backends.base.Sample` readouts;
+    """Preallocated per-tick arrays, filled from :class:`~dancebench.backends.base.Sample` readouts;
     contact summaries are computed once the loop is over."""
 
     def __init__(self, n: int) -> None:

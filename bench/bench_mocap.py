@@ -5,7 +5,7 @@ Run: ``python -m pytest bench/bench_mocap.py -o python_files=bench_*.py -s``
 Both paths read the BVH file and produce every node's world position for every frame, and
 must agree to 1e-9 of the body size.
 
-- Vectorised: the project's :func:`core.bvh.read_bvh` + :func:`bvh_world_positions`.
+- Vectorised: the project's :func:`dancebench.mocap.bvh.read_bvh` + :func:`bvh_world_positions`.
 - Loop: what one writes without broadcasting: each motion line parsed with ``float()``, then
   for each frame each joint's rotation built from its channels and chained down the tree with
   numpy 3x3 products. (A pure-Python version with tuples instead of 3x3 arrays measured
@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core import data
-from core.bvh import POSITION_CHANNELS, BvhFile, read_bvh
-from core.skeleton_fk import bvh_world_positions
+from dancebench import data
+from dancebench.mocap.bvh import POSITION_CHANNELS, BvhFile, read_bvh
+from dancebench.mocap.skeleton_fk import bvh_world_positions
 
 TARGET_SPEEDUP = 20.0  # the figure, asserted for the FK stage
 LOAD_AND_FK_FLOOR = 15.0  # regression guard for load + FK (see the module docstring)

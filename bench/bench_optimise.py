@@ -2,9 +2,9 @@
 
 Run: ``python -m pytest bench/bench_optimise.py -o python_files='bench_*.py' -s``
 
-- Per key-pose: :func:`core.optimise.optimise_keyposes` on the default clip's eight key-poses
-  (cyclic, velocity limits at its quarter-beat), and mink (:mod:`core.ik_peer`) on the same
-  poses in the same run, for scale.
+- Per key-pose: :func:`dancebench.refine.optimise.optimise_keyposes` on the default clip's
+  eight key-poses (cyclic, velocity limits at its quarter-beat), and mink
+  (:mod:`dancebench.refine.ik_peer`) on the same poses in the same run, for scale.
 - Per trajectory second: a dance whose every bar has fresh key-poses (seeds 0-15 of the same
   TGA: 128 distinct key-poses, one chain with the velocity limits between neighbours), solved
   in one call. Its key-poses come every quarter-beat, so one trajectory second holds
@@ -20,10 +20,10 @@ for the bar, 30-35 ms in the chain, 0.15-0.2 s per trajectory second at 81.5 bpm
 import numpy as np
 import pytest
 
-from core.adapt import adapt_to_nao
-from core.data import default_clip
-from core.optimise import keypose_spacing, optimise_keyposes, optimise_points
-from core.pipeline import DanceInputs, prepare_dance
+from dancebench.data import default_clip
+from dancebench.keyposes.adapt import adapt_to_nao
+from dancebench.refine.optimise import keypose_spacing, optimise_keyposes, optimise_points
+from dancebench.run.pipeline import DanceInputs, prepare_dance
 
 BARS = 16
 
@@ -41,7 +41,7 @@ def test_time_per_keypose(benchmark, dance):
     per_pose = benchmark.stats.stats.median / result.n_poses
     extra = {"keyposes": result.n_poses, "median_s_per_keypose": per_pose}
     try:
-        from core.ik_peer import MinkRetargeter
+        from dancebench.refine.ik_peer import MinkRetargeter
 
         peer = MinkRetargeter().retarget(dance.keyposes.points)
         extra["mink_s_per_keypose"] = peer.seconds_per_pose

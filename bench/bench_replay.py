@@ -12,9 +12,10 @@ import time
 import numpy as np
 import pytest
 
-import backends
-from backends.replay import play
 from bench.swing import swing
+from dancebench import backends
+from dancebench.backends.replay import play
+from dancebench.robots.nao import JOINT_NAMES
 
 AVAILABLE = [n for n, reason in backends.available().items() if reason is None]
 TIMES, Q = swing(3.0)
@@ -24,7 +25,7 @@ ROUNDS = 7  # alternating bare/harness runs; the best of each is compared
 def _bare_loop(backend) -> tuple[int, float]:
     """Steps taken and wall seconds of the engine's own loop for TIMES/Q."""
     substeps = int(round((TIMES[1] - TIMES[0]) / backend.timestep))
-    backend.reset(dict(zip(backends.base.JOINT_NAMES, Q[0], strict=True)))
+    backend.reset(dict(zip(JOINT_NAMES, Q[0], strict=True)))
     name = backend.name
     start = time.perf_counter()
     if name == "mujoco":
@@ -55,7 +56,7 @@ def _bare_loop(backend) -> tuple[int, float]:
             for _ in range(substeps):
                 pybullet.stepSimulation(physicsClientId=client)
     elif name == "dart":
-        from backends.fairness import SERVO_TIME_CONSTANT
+        from dancebench.backends.fairness import SERVO_TIME_CONSTANT
 
         robot, world = backend._robot, backend._world
         index, target = backend._servo_index, backend._servo_target

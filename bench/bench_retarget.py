@@ -1,11 +1,11 @@
-"""Retargeting throughput: :func:`core.retarget.nao_angles` on a long trajectory, against a
-per-frame loop in the same run.
+"""Retargeting throughput: :func:`dancebench.retarget.analytic.nao_angles` on a long trajectory,
+against a per-frame loop in the same run.
 
 Run: ``python -m pytest bench/bench_retarget.py -o python_files='bench_*.py' -s``
 
 - Vectorised: one call on 1,000,000 frames (50 repeats of 20,000 random in-limit NAO poses
-  from :func:`core.retarget.robot_points`; the extraction is data-independent in cost, so
-  repeats do not flatter it).
+  from :func:`dancebench.robots.nao.labels.robot_points`; the extraction is data-independent
+  in cost, so repeats do not flatter it).
 - Loop: the same function called on one frame at a time, as a caller without batching would,
   over 2,000 of those frames. Both must give the same angles.
 
@@ -18,8 +18,9 @@ import time
 
 import numpy as np
 
-from core.retarget import RETARGETED_JOINTS, nao_angles, robot_points
-from robots import nao
+from dancebench.retarget.analytic import RETARGETED_JOINTS, nao_angles
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import robot_points
 
 N_FRAMES = 1_000_000
 N_DISTINCT = 20_000

@@ -14,9 +14,9 @@ import time
 
 import pytest
 
-from core.cli import main
-from core.data import default_clip
-from core.pipeline import DanceInputs, MeterOptions
+from dancebench.cli import main
+from dancebench.data import default_clip
+from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 WALL_OVER_STEP_TARGET = 1.5
 
@@ -42,12 +42,13 @@ def test_default_run_wall_time_within_1_5x_engine_step_time(benchmark, tmp_path)
 @pytest.fixture(scope="module")
 def stages():
     """Inputs of each stage, computed once."""
-    from core.adapt import adapt_to_nao
-    from core.body_model import body_points, to_body_frame
-    from core.keyposes import segment_lengths
-    from core.meter import estimate_meter, metrical_classes
-    from core.mocap import load_motion
-    from core.tga import build_tga
+    from dancebench.keyposes.adapt import adapt_to_nao
+    from dancebench.keyposes.synthesis import segment_lengths
+    from dancebench.keyposes.tga import build_tga
+    from dancebench.meter.beats import metrical_classes
+    from dancebench.meter.tempo import estimate_meter
+    from dancebench.mocap.body_model import body_points, to_body_frame
+    from dancebench.mocap.load import load_motion
 
     motion = load_motion(default_clip(), trim_frames="auto")
     body = to_body_frame(body_points(motion))
@@ -61,37 +62,37 @@ def stages():
 
 
 def test_stage_load_and_fk(benchmark):
-    from core.mocap import load_motion
+    from dancebench.mocap.load import load_motion
 
     benchmark(load_motion, default_clip(), trim_frames="auto")
 
 
 def test_stage_meter_estimation(benchmark, stages):
-    from core.meter import estimate_meter
+    from dancebench.meter.tempo import estimate_meter
 
     benchmark(estimate_meter, stages["motion"])
 
 
 def test_stage_tga(benchmark, stages):
-    from core.tga import build_tga
+    from dancebench.keyposes.tga import build_tga
 
     benchmark(build_tga, stages["body"], stages["classes"], stages["n"])
 
 
 def test_stage_keypose_synthesis_and_adaptation(benchmark, stages):
-    from core.adapt import adapt_to_nao
+    from dancebench.keyposes.adapt import adapt_to_nao
 
     benchmark(adapt_to_nao, stages["tga"], stages["lengths"], 0)
 
 
 def test_stage_retarget_and_trajectory(benchmark, stages):
-    from core.trajectory import dance_trajectory
+    from dancebench.retarget.trajectory import dance_trajectory
 
     duration = float(stages["motion"].times[-1])
     benchmark(dance_trajectory, stages["keyposes"], stages["meter"], duration)
 
 
 def test_stage_whole_pipeline(benchmark):
-    from core.pipeline import prepare_dance
+    from dancebench.run.pipeline import prepare_dance
 
     benchmark(prepare_dance, DanceInputs(default_clip(), meter=MeterOptions()))

@@ -25,10 +25,10 @@ import time
 
 import pytest
 
-from core.commands.run import MODE_CHOICES
-from core.sweep.config import bundled_clip
-from core.sweep.definition import SweepDefinition
-from core.sweep.run import run_sweep
+from dancebench.commands.run import MODE_CHOICES
+from dancebench.sweep.config import bundled_clip
+from dancebench.sweep.definition import SweepDefinition
+from dancebench.sweep.run import run_sweep
 
 CASES = 6
 ROUNDS = 3
@@ -44,7 +44,7 @@ cpu_per_case: dict[tuple, list[float]] = {}
 
 
 def definition() -> SweepDefinition:
-    from core.pipeline import DanceInputs
+    from dancebench.run.pipeline import DanceInputs
 
     clip = bundled_clip("cmu_05_03_modern_dance_cc")
     return SweepDefinition(clips=(DanceInputs(clip),), seeds=tuple(range(CASES)),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.nao import JOINT_NAMES
+from dancebench.robots.nao import JOINT_NAMES
 
 RATE_HZ = 100.0
 

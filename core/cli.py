@@ -1,7 +1,7 @@
 """The ``dancebench`` command line.
 
-Every user error (a :class:`~core.errors.DanceBenchError`) becomes one line on stderr and exit
-status 2, before anything is written. Subcommands live in :mod:`core.commands`.
+Every user error (a :class:`~dancebench.common.errors.DanceBenchError`) becomes one line on stderr
+and exit status 2, before anything is written. Subcommands live in :mod:`dancebench.commands`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import importlib
 import sys
 
 from .commands import COMMAND_MODULES
-from .errors import DanceBenchError
+from .common.errors import DanceBenchError
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dancebench",
         description="Retarget human dance motion capture onto NAO and measure it per engine.",
     )
-    from core.provenance import package_version
+    from dancebench.run.provenance import package_version
 
     version = package_version("dancebench") or "unknown"
     parser.add_argument("--version", action="version", version=f"dancebench {version}")
@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         dest="command", required=True, metavar="COMMAND", parser_class=_OneLineParser
     )
     for name in COMMAND_MODULES:
-        importlib.import_module(f"core.commands.{name}").register(subparsers)
+        importlib.import_module(f"dancebench.commands.{name}").register(subparsers)
     return parser
 
 

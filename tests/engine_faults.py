@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from backends.mujoco_ import MuJoCoBackend
+from dancebench.backends.mujoco_ import MuJoCoBackend
 
 
 class CrashingMuJoCo(MuJoCoBackend):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from test_keyposes import dancer_points
 
-from core.adapt import (
+from dancebench.keyposes.adapt import (
     NAO_PARENT,
     adapt_to_nao,
     collinear_pair,
@@ -15,11 +15,12 @@ from core.adapt import (
     remove_middle_joint,
     resize_segments,
 )
-from core.keyposes import PARENT, segment_lengths
-from core.retarget import RETARGETED_JOINTS, nao_angles, robot_points
-from core.similarity import similarity
-from core.tga import build_tga
-from robots import nao
+from dancebench.keyposes.synthesis import PARENT, segment_lengths
+from dancebench.keyposes.tga import build_tga
+from dancebench.retarget.analytic import RETARGETED_JOINTS, nao_angles
+from dancebench.retarget.similarity import similarity
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import robot_points
 
 
 def random_spheres(n=6, seed=0):

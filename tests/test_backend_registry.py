@@ -8,8 +8,8 @@ import textwrap
 
 import pytest
 
-import backends
-from core.errors import BackendNotFound
+from dancebench import backends
+from dancebench.common.errors import BackendNotFound
 
 
 def test_unknown_backend_names_the_known_ones():
@@ -28,8 +28,8 @@ def test_missing_engine_gives_the_fix_and_others_still_work(missing):
         f"""
         import sys
         sys.modules[{module!r}] = None  # makes `import {module}` raise ImportError
-        import backends
-        from core.errors import BackendNotFound
+        from dancebench import backends
+        from dancebench.common.errors import BackendNotFound
         assert backends.available()[{missing!r}] is not None
         try:
             backends.make({missing!r})

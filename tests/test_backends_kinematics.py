@@ -7,9 +7,9 @@ import itertools
 import numpy as np
 import pytest
 
-import backends
-from robots import nao
-from robots.nao.kinematics import frame_positions
+from dancebench import backends
+from dancebench.robots import nao
+from dancebench.robots.nao.kinematics import frame_positions
 
 AVAILABLE = [name for name, reason in backends.available().items() if reason is None]
 N_CONFIGURATIONS = 200
@@ -115,7 +115,7 @@ def test_hip_yaw_pitch_is_one_motor_in_every_engine(backend):
 
 
 def test_bad_joint_names_and_values_are_refused(backend):
-    from core.errors import RobotModelError
+    from dancebench.common.errors import RobotModelError
 
     with pytest.raises(RobotModelError, match="unknown NAO joint"):
         backend.set_joint_positions({"LElbow": 0.1})

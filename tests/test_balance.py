@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core import balance
-from core.measures import kinematic_balance
-from robots.nao import JOINT_NAMES
+from dancebench.common import balance
+from dancebench.retarget.kinematic_balance import kinematic_balance
+from dancebench.robots.nao import JOINT_NAMES
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 
@@ -73,7 +73,7 @@ def test_kinematic_balance_of_standing_still_is_centred():
     assert result["single_support_fraction"] == 0.0
     assert result["zmp_outside_fraction"] == 0.0
     # Standing, the CoM is ahead of the ankles and nearest the heels' edge, 50 mm behind them.
-    from robots.nao.kinematics import com_position
+    from dancebench.robots.nao.kinematics import com_position
 
     heel_margin = 1e3 * (0.050 + com_position({})[0, 0])
     assert result["com_margin_min_mm"] == pytest.approx(heel_margin, abs=1e-6)

@@ -1,6 +1,7 @@
-"""Balance-safe key-poses (core.balance_refine): the closed-form legs against NAO's FK, the ZMP
-bound against core.balance's cart-table ZMP, the refined dances against
-core.measures.kinematic_balance, and (slow) every bundled dance danced in every engine."""
+"""Balance-safe key-poses (dancebench.refine.balance): the closed-form legs against NAO's FK, the
+ZMP bound against dancebench.common.balance's cart-table ZMP, the refined dances against
+dancebench.retarget.kinematic_balance.kinematic_balance, and (slow) every bundled dance danced in
+every engine."""
 
 from __future__ import annotations
 
@@ -9,10 +10,14 @@ import json
 import numpy as np
 import pytest
 
-import backends
-from backends.replay import play
-from core.balance import cart_table_zmp
-from core.balance_refine import (
+from dancebench import backends
+from dancebench.backends.replay import play
+from dancebench.cli import main
+from dancebench.common.balance import cart_table_zmp
+from dancebench.common.errors import RetargetError
+from dancebench.data import clips
+from dancebench.measures.recording import dynamic_balance, measures
+from dancebench.refine.balance import (
     MARGIN,
     STANCE,
     feet_and_com,
@@ -22,16 +27,13 @@ from core.balance_refine import (
     refine_balance,
     zmp_gain,
 )
-from core.cli import main
-from core.data import clips
-from core.errors import RetargetError
-from core.limits import joint_limit_violations
-from core.measures import dynamic_balance, kinematic_balance, measures
-from core.optimise import keypose_spacing
-from core.pipeline import DanceInputs, keypose_trajectory, prepare_dance
-from core.trajectory import sine_blend
-from robots.nao import JOINT_NAMES
-from robots.nao.kinematics import frame_positions
+from dancebench.refine.optimise import keypose_spacing
+from dancebench.retarget.kinematic_balance import kinematic_balance
+from dancebench.retarget.limits import joint_limit_violations
+from dancebench.retarget.trajectory import sine_blend
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.kinematics import frame_positions
+from dancebench.run.pipeline import DanceInputs, keypose_trajectory, prepare_dance
 
 CLIPS = clips()
 ARMS = [n for n in JOINT_NAMES if "Shoulder" in n or "Elbow" in n]
@@ -65,7 +67,7 @@ def test_closed_form_legs_plant_both_soles_where_asked():
 
 def test_zmp_gain_is_the_cart_table_zmp_of_a_sine_step():
     """A CoM moved by a sine from rest to rest over T: the cart-table ZMP right after the
-    start is d - kappa * step (core.balance's finite differences at 1 kHz)."""
+    start is d - kappa * step (dancebench.common.balance's finite differences at 1 kHz)."""
     spacing, step, height = 0.15, 0.01, 0.28
     t = np.arange(0, 3 * spacing, 1e-3)
     x = step * sine_blend(np.clip((t - spacing) / spacing, 0, 1))

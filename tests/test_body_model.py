@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from core import data
-from core.body_model import LABELS, body_frame, body_points, to_body_frame
-from core.errors import SkeletonMapError
-from core.mocap import load_motion
-from core.rigs import bundled_rigs, detect_rig, load_rig
+from dancebench import data
+from dancebench.common.errors import SkeletonMapError
+from dancebench.mocap.body_model import LABELS, body_frame, body_points, to_body_frame
+from dancebench.mocap.load import load_motion
+from dancebench.mocap.rigs import bundled_rigs, detect_rig, load_rig
 
 PAPER_LABELS = (
     "HEAD CSH LSH RSH LELB RELB LHND RHND MSP CHIP LHIP RHIP LKNEE RKNEE LANK RANK LFOOT RFOOT"

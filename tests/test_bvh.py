@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from core import data
-from core.bvh import read_bvh
-from core.errors import MocapFormatError
-from core.skeleton_fk import (
+from dancebench import data
+from dancebench.common.errors import MocapFormatError
+from dancebench.mocap.bvh import read_bvh
+from dancebench.mocap.skeleton_fk import (
     Y_UP_TO_Z_UP,
     axis_rotation,
     bvh_world_positions,
@@ -171,8 +171,8 @@ def test_forward_kinematics_matches_bvhio(name, frames):
     bvh = read_bvh(path)
     names, reference = bvhio_world_positions(path, frames)
     ours = bvh_world_positions(bvh)[frames][:, [bvh.names.index(n) for n in names]]
-    # bvhio lets root position channels replace the root OFFSET; we add them (see core.bvh).
-    # The CC root OFFSET is (0, 105.21, 0); the salsa root's is zero.
+    # bvhio lets root position channels replace the root OFFSET; we add them (see
+    # dancebench.mocap.bvh). The CC root OFFSET is (0, 105.21, 0); the salsa root's is zero.
     ours = ours - bvh.offsets[0]
     size = np.ptp(ours[..., 1])
     # bvhio computes in float32 (glm), hence the tolerance: 1e-5 of the body's size.

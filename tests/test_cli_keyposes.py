@@ -9,14 +9,15 @@ import sys
 import numpy as np
 import pytest
 
-from core.body_model import body_points, to_body_frame
-from core.cli import main
-from core.data import clips, default_clip
-from core.keyposes import segment_lengths
-from core.meter import estimate_meter, metrical_classes
-from core.mocap import load_motion
-from core.similarity import keypose_table
-from core.tga import build_tga
+from dancebench.cli import main
+from dancebench.data import clips, default_clip
+from dancebench.keyposes.synthesis import segment_lengths
+from dancebench.keyposes.tga import build_tga
+from dancebench.meter.beats import metrical_classes
+from dancebench.meter.tempo import estimate_meter
+from dancebench.mocap.body_model import body_points, to_body_frame
+from dancebench.mocap.load import load_motion
+from dancebench.retarget.similarity import keypose_table
 
 CLIPS = clips()
 
@@ -107,7 +108,7 @@ def test_user_errors_are_one_line_and_write_nothing(tmp_path, capsys, options, m
 
 def test_the_console_command_prints_the_table():
     result = subprocess.run(
-        [sys.executable, "-m", "core.cli", "keyposes", "--seed", "1"],
+        [sys.executable, "-m", "dancebench", "keyposes", "--seed", "1"],
         capture_output=True,
         text=True,
     )

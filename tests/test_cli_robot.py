@@ -7,12 +7,13 @@ import sys
 
 import pytest
 
-import backends
-from robots import nao
+from dancebench import backends
+from dancebench.robots import nao
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "core.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "dancebench", *args], capture_output=True,
+                          text=True)
 
 
 def test_backends_lists_every_engine_with_its_version():

@@ -1,4 +1,4 @@
-"""Self-collision repair (core.collision_repair): its distances against MuJoCo's exact
+"""Self-collision repair (dancebench.refine.collision_repair): its distances against MuJoCo's exact
 geometry distance, its Jacobian against central differences, and its repairs against the
 MuJoCo backend's own collision check."""
 
@@ -7,7 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.collision_repair import (
+from dancebench.common.errors import RetargetError
+from dancebench.data import clips
+from dancebench.refine.collision_repair import (
     ARM_VARIABLES,
     collides,
     pair_distances,
@@ -15,13 +17,12 @@ from core.collision_repair import (
     repair_collisions,
     segment_distances,
 )
-from core.data import clips
-from core.errors import RetargetError
-from core.limits import clamp_to_limits
-from core.optimise import VARIABLES, keypose_spacing, variables_of
-from core.pipeline import DanceInputs, keypose_trajectory, prepare_dance
-from robots.nao import JOINT_NAMES, sample_configurations
-from robots.nao.collision_pairs import collision_pairs
+from dancebench.refine.optimise import keypose_spacing
+from dancebench.refine.variables import VARIABLES, variables_of
+from dancebench.retarget.limits import clamp_to_limits
+from dancebench.robots.nao import JOINT_NAMES, sample_configurations
+from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.run.pipeline import DanceInputs, keypose_trajectory, prepare_dance
 
 LEGS = [n for n in JOINT_NAMES if "Hip" in n or "Knee" in n or "Ankle" in n]
 
@@ -35,7 +36,7 @@ def test_segment_distance_analytic_cases():
 
 def test_distances_are_mujocos_exact_ones_when_apart_and_negative_exactly_when_overlapping():
     mujoco = pytest.importorskip("mujoco")
-    from backends.mujoco_ import build_spec
+    from dancebench.backends.mujoco_ import build_spec
 
     model = build_spec().compile()
     data = mujoco.MjData(model)
@@ -59,7 +60,7 @@ def test_distances_are_mujocos_exact_ones_when_apart_and_negative_exactly_when_o
 
 def test_the_hand_inside_the_torso_case_of_the_engine_notes():
     """Left arm down, elbow fully bent: every engine reports hand-torso at 54.9 mm."""
-    backends = pytest.importorskip("backends")
+    backends = pytest.importorskip("dancebench.backends")
     pose = {"LShoulderPitch": 1.5, "LElbowRoll": -1.54462}
     angles = {n: np.atleast_1d(pose.get(n, 0.0)) for n in JOINT_NAMES}
     d = dict(zip(collision_pairs(), pair_distances(angles)[0], strict=True))
@@ -90,7 +91,7 @@ def test_jacobian_matches_central_differences_for_separated_pairs():
 def salsa_lead():
     """The salsa lead, optimised and balance-refined, before any collision repair: its left
     forearm and both hands pass through the torso."""
-    from core.balance_refine import refine_balance
+    from dancebench.refine.balance import refine_balance
 
     dance = prepare_dance(DanceInputs(clips()[2], retarget="optimised"), with_table=False)
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
@@ -109,7 +110,7 @@ def test_repair_moves_the_arms_until_no_frame_collides(salsa_lead):
     trajectory = keypose_trajectory(repair.angles, dance.meter, float(dance.motion.times[-1]))
     assert trajectory.velocity_violations == ()
     # the oracle: MuJoCo's exact geometry on every 100 Hz frame of the first bars
-    backends = pytest.importorskip("backends")
+    backends = pytest.importorskip("dancebench.backends")
     if backends.available()["mujoco"] is not None:
         pytest.skip("needs the MuJoCo backend")
     engine = backends.make("mujoco")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import backends
-from backends.replay import play
-from core.measures import dynamic_balance, measures
-from robots.nao import JOINT_NAMES
-from robots.nao.kinematics import com_position
+from dancebench import backends
+from dancebench.backends.replay import play
+from dancebench.measures.recording import dynamic_balance, measures
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.kinematics import com_position
 
 AVAILABLE = [name for name, reason in backends.available().items() if reason is None]
 RATE_HZ = 100.0
@@ -107,7 +107,7 @@ def test_engine_com_is_nao_com(engine):
 
 
 def test_divergence_is_a_named_error(engine):
-    from core.errors import SimulationDiverged
+    from dancebench.common.errors import SimulationDiverged
 
     engine.reset(STAND)
     engine.set_joint_velocities({"LKneePitch": 1e5})

@@ -1,5 +1,5 @@
-"""The mink peer (core.ik_peer): its model and alignment against NAO's own kinematics, its
-solves on poses NAO can reach, and the side-by-side comparison on every bundled clip."""
+"""The mink peer (dancebench.refine.ik_peer): its model and alignment against NAO's own kinematics,
+its solves on poses NAO can reach, and the side-by-side comparison on every bundled clip."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ pytest.importorskip("mink", reason="the IK comparison needs mink: pip install 'd
 
 import mujoco  # noqa: E402
 
-from core.data import clips  # noqa: E402
-from core.ik_peer import (  # noqa: E402
+from dancebench.data import clips  # noqa: E402
+from dancebench.refine.ik_peer import (  # noqa: E402
     LIMB_SITES,
     IKPeerUnavailable,
     MinkRetargeter,
@@ -22,12 +22,12 @@ from core.ik_peer import (  # noqa: E402
     in_torso_frame,
     rigid_fit,
 )
-from core.limits import joint_limit_violations  # noqa: E402
-from core.optimise import keypose_spacing  # noqa: E402
-from core.pipeline import DanceInputs, prepare_dance  # noqa: E402
-from core.retarget import robot_points  # noqa: E402
-from robots import nao  # noqa: E402
-from robots.nao import JOINT_NAMES  # noqa: E402
+from dancebench.refine.optimise import keypose_spacing  # noqa: E402
+from dancebench.robots.nao.labels import robot_points  # noqa: E402
+from dancebench.retarget.limits import joint_limit_violations  # noqa: E402
+from dancebench.robots import nao  # noqa: E402
+from dancebench.robots.nao import JOINT_NAMES  # noqa: E402
+from dancebench.run.pipeline import DanceInputs, prepare_dance  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,7 @@ def test_optimised_is_at_least_as_similar_as_mink_in_the_same_run(clip):
 
 
 def test_missing_mink_names_the_extra(monkeypatch):
-    from core import ik_peer
+    from dancebench.refine import ik_peer
 
     monkeypatch.setitem(sys.modules, "mink", None)  # what an uninstalled package looks like
     with pytest.raises(IKPeerUnavailable, match=r"pip install 'dancebench\[ik\]'"):
@@ -103,7 +103,7 @@ def test_missing_mink_names_the_extra(monkeypatch):
 def test_keyposes_compare_ik_prints_and_writes_all_three(tmp_path, capsys):
     import json
 
-    from core.cli import main
+    from dancebench.cli import main
 
     out = tmp_path / "t.json"
     assert main(["keyposes", "--compare-ik", "--json", str(out)]) == 0

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.body_model import LABELS, to_body_frame
-from core.errors import RetargetError
-from core.keyposes import (
+from dancebench.common.errors import RetargetError
+from dancebench.keyposes.synthesis import (
     PARENT,
     draw_segment,
     reach_cap,
@@ -15,16 +14,18 @@ from core.keyposes import (
     segment_lengths,
     synthesise,
 )
-from core.retarget import RETARGETED_JOINTS, robot_points
-from core.tga import build_tga
-from robots import nao
+from dancebench.keyposes.tga import build_tga
+from dancebench.mocap.body_model import LABELS, to_body_frame
+from dancebench.retarget.analytic import RETARGETED_JOINTS
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import robot_points
 
 
 def dancer_points(n_frames=400, seed=0, scale=3.0):
     """A dancer-sized skeleton moving like NAO: NAO's labels scaled about CHIP, plus MSP.
 
     The poses are ``nao.sample_configurations(n_frames, seed)`` with the joints that
-    :func:`core.retarget.nao_angles` does not extract set to 0.
+    :func:`dancebench.retarget.analytic.nao_angles` does not extract set to 0.
 
     Returns body-frame points (label -> (frames, 3) [m]) with all 18 body-model labels.
     """

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import RetargetError
-from core.limits import (
+from dancebench.common.errors import RetargetError
+from dancebench.retarget.limits import (
     clamp_to_limits,
     joint_limit_violations,
     velocity_violations,
 )
-from robots import nao
+from dancebench.robots import nao
 
 LIMITS = nao.limits()
 

@@ -5,16 +5,16 @@ import re
 import numpy as np
 import pytest
 
-from core import data
-from core.errors import BeatFileError, MeterError
-from core.meter import (
-    estimate_meter,
+from dancebench import data
+from dancebench.common.errors import BeatFileError, MeterError
+from dancebench.meter.beats import (
     grid_points,
     meter_from_beat_file,
     meter_from_bpm,
     metrical_classes,
 )
-from core.mocap import load_motion
+from dancebench.meter.tempo import estimate_meter
+from dancebench.mocap.load import load_motion
 
 
 def beat_file(tmp_path, text):

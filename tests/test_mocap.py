@@ -6,10 +6,10 @@ from functools import cache
 import numpy as np
 import pytest
 
-from core import data
-from core.body_model import body_points, to_body_frame
-from core.errors import DanceBenchError, MocapFormatError, SkeletonMapError
-from core.mocap import DEFAULT_HEIGHT_M, body_height, load_motion
+from dancebench import data
+from dancebench.common.errors import DanceBenchError, MocapFormatError, SkeletonMapError
+from dancebench.mocap.body_model import body_points, to_body_frame
+from dancebench.mocap.load import DEFAULT_HEIGHT_M, body_height, load_motion
 
 CLIPS = [path.name for path in data.clips()]
 

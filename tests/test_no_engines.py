@@ -6,9 +6,9 @@ import importlib.util
 
 import pytest
 
-import backends
-from core.cli import main
-from core.errors import BackendNotFound
+from dancebench import backends
+from dancebench.cli import main
+from dancebench.common.errors import BackendNotFound
 
 ENGINE_MODULES = {"pybullet": "pybullet", "mujoco": "mujoco", "dart": "dartpy"}
 

@@ -1,6 +1,6 @@
-"""Optimised retargeting (core.optimise): its kinematics against finite differences and NAO's
-FK, its objective against eq. 16, its constraints against core.limits, and its gain over the
-analytic extraction on every bundled clip."""
+"""Optimised retargeting (dancebench.refine.optimise): its kinematics against finite differences
+and NAO's FK, its objective against eq. 16, its constraints against dancebench.retarget.limits, and
+its gain over the analytic extraction on every bundled clip."""
 
 from __future__ import annotations
 
@@ -9,17 +9,12 @@ import json
 import numpy as np
 import pytest
 
-from core.cli import main
-from core.data import clips
-from core.errors import RetargetError
-from core.limits import joint_limit_violations, velocity_violations
-from core.meter import meter_from_bpm
-from core.optimise import (
+from dancebench.cli import main
+from dancebench.common.errors import RetargetError
+from dancebench.data import clips
+from dancebench.meter.beats import meter_from_bpm
+from dancebench.refine.optimise import (
     F_SCALE,
-    LOWER,
-    UPPER,
-    VARIABLES,
-    angles_of,
     distance_residuals,
     enforce_step_limits,
     keypose_spacing,
@@ -27,14 +22,21 @@ from core.optimise import (
     optimise_keyposes,
     optimise_points,
     smoothed_eq16,
+)
+from dancebench.refine.variables import (
+    LOWER,
+    UPPER,
+    VARIABLES,
+    angles_of,
     step_limits,
     variables_of,
 )
-from core.pipeline import DanceInputs, prepare_dance
-from core.retarget import robot_points
-from core.similarity import TOTAL_LABELS, pairwise_distances, pose_difference
-from core.trajectory import build_trajectory
-from robots import nao
+from dancebench.retarget.limits import joint_limit_violations, velocity_violations
+from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, pose_difference
+from dancebench.retarget.trajectory import build_trajectory
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import robot_points
+from dancebench.run.pipeline import DanceInputs, prepare_dance
 
 CLIPS = clips()
 
@@ -106,7 +108,8 @@ def test_optimised_angles_keep_the_limits_and_the_shared_hip():
     angles = result.angles
     assert joint_limit_violations(angles) == []
     np.testing.assert_array_equal(angles["LHipYawPitch"], angles["RHipYawPitch"])
-    # the velocity limits, checked on the 100 Hz sine trajectory by core.limits, bar after bar
+    # the velocity limits, checked on the 100 Hz sine trajectory by dancebench.retarget.limits, bar
+    # after bar
     meter = meter_from_bpm(60.0 / (4 * spacing), 0.0, 10.0, beats_per_bar=2)
     times, trajectory = build_trajectory(angles, meter, 10.0)
     assert velocity_violations(times, trajectory) == []
@@ -117,7 +120,8 @@ def test_optimised_angles_keep_the_limits_and_the_shared_hip():
 
 
 def test_step_limits_are_what_the_sine_transitions_allow():
-    """A step of exactly the limit passes core.limits' 100 Hz check; 5 % over it does not."""
+    """A step of exactly the limit passes dancebench.retarget.limits' 100 Hz check; 5 % over it
+    does not."""
     spacing = 60 / 120 / 4  # a quarter-beat at 120 bpm
     meter = meter_from_bpm(120.0, 0.0, 4.0, beats_per_bar=2)
     limit = step_limits(np.array([spacing]))[0]

@@ -11,20 +11,20 @@ import numpy as np
 import pytest
 from engine_faults import CrashingMuJoCo
 
-import backends
-from core.agreement import compare
-from core.balance import margins, signed_margin, support_polygons
-from core.cli import main
-from core.data import clips
-from core.pipeline import DanceInputs
-from core.report import write_report
-from core.report.agreement_words import label, unit
-from core.report.balance_traces import commanded_trace
-from core.report.headline import fmt
-from core.report.plots import render_plots
-from core.results import write_results
-from core.run import run_benchmark
-from core.similarity import similarity
+from dancebench import backends
+from dancebench.cli import main
+from dancebench.common.balance import margins, signed_margin, support_polygons
+from dancebench.data import clips
+from dancebench.measures.agreement import compare
+from dancebench.report import write_report
+from dancebench.report.agreement_words import label, unit
+from dancebench.report.balance_traces import commanded_trace
+from dancebench.report.headline import fmt
+from dancebench.report.plots import render_plots
+from dancebench.report.results_folder import write_results
+from dancebench.retarget.similarity import similarity
+from dancebench.run.benchmark import run_benchmark
+from dancebench.run.pipeline import DanceInputs
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
 PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")

@@ -12,17 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import backends
-from core.errors import RetargetError
-from core.retarget import (
-    FOOT_POINT,
-    REQUIRED_LABELS,
-    RETARGETED_JOINTS,
-    ROBOT_LABELS,
-    nao_angles,
-    robot_points,
-)
-from robots import nao
+from dancebench import backends
+from dancebench.common.errors import RetargetError
+from dancebench.retarget.analytic import REQUIRED_LABELS, RETARGETED_JOINTS, nao_angles
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import FOOT_POINT, ROBOT_LABELS, robot_points
 
 N = 20000
 ARM_JOINTS = [j for j in RETARGETED_JOINTS if "Shoulder" in j or "Elbow" in j]

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots import nao
-from robots.nao.description import FIXED_FRAMES, INERTIALS, JOINTS
-from robots.nao.kinematics import frame_positions
+from dancebench.robots import nao
+from dancebench.robots.nao.description import FIXED_FRAMES, INERTIALS, JOINTS
+from dancebench.robots.nao.kinematics import frame_positions
 
 qibullet_spec = importlib.util.find_spec("qibullet")
 pytestmark = pytest.mark.skipif(qibullet_spec is None, reason="qibullet (test extra) missing")
@@ -134,8 +134,8 @@ def test_sole_frames_are_foot_height_below_ankles():
 
 
 def test_hip_yaw_pitch_is_one_motor():
-    from core.errors import RobotModelError
-    from robots.nao.kinematics import resolve_mimic
+    from dancebench.common.errors import RobotModelError
+    from dancebench.robots.nao.kinematics import resolve_mimic
 
     with pytest.raises(RobotModelError, match="RHipYawPitch must equal LHipYawPitch"):
         resolve_mimic({"LHipYawPitch": 0.1, "RHipYawPitch": -0.1})

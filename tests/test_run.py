@@ -13,20 +13,20 @@ import numpy as np
 import pytest
 from engine_faults import CrashingMuJoCo
 
-import backends
-from backends.mujoco_ import MuJoCoBackend
-from core.cli import main
-from core.data import clips, default_clip
-from core.pipeline import DanceInputs
-from core.results import without_timings
-from core.run import run_benchmark
+from dancebench import backends
+from dancebench.backends.mujoco_ import MuJoCoBackend
+from dancebench.cli import main
+from dancebench.data import clips, default_clip
+from dancebench.report.results_folder import without_timings
+from dancebench.run.benchmark import run_benchmark
+from dancebench.run.pipeline import DanceInputs
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
 AVAILABLE = [n for n, reason in backends.available().items() if reason is None]
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "core.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "dancebench", *args], capture_output=True,
                           text=True)  # fmt: skip
 
 
@@ -187,7 +187,7 @@ def test_malformed_bvh_and_beat_file(tmp_path):
 
 def test_a_killed_run_leaves_no_complete_looking_folder(tmp_path):
     out = tmp_path / "killed"
-    process = subprocess.Popen([sys.executable, "-m", "core.cli", "run", "--out", str(out)],
+    process = subprocess.Popen([sys.executable, "-m", "dancebench", "run", "--out", str(out)],
                                stderr=subprocess.PIPE, text=True)  # fmt: skip
     for line in process.stderr:  # wait until the engines are running, then kill it
         if "dynamic" in line:

@@ -7,9 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from core.errors import RetargetError
-from core.retarget import robot_points
-from core.similarity import (
+from dancebench.common.errors import RetargetError
+from dancebench.retarget.similarity import (
     GROUPS,
     TOTAL_LABELS,
     normalised_similarity,
@@ -17,7 +16,8 @@ from core.similarity import (
     pose_difference,
     similarity,
 )
-from robots import nao
+from dancebench.robots import nao
+from dancebench.robots.nao.labels import robot_points
 
 
 @pytest.fixture(scope="module")

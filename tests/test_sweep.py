@@ -18,12 +18,12 @@ from pathlib import Path
 
 import pytest
 
-from core.cli import build_parser, main
-from core.results import without_timings
-from core.sweep.case import case_state
-from core.sweep.config import sweep_definition
-from core.sweep.local import LocalPool
-from core.sweep.run import time_left
+from dancebench.cli import build_parser, main
+from dancebench.report.results_folder import without_timings
+from dancebench.sweep.case import case_state
+from dancebench.sweep.config import sweep_definition
+from dancebench.sweep.local import LocalPool
+from dancebench.sweep.run import time_left
 
 SHORT = "cmu_05_03_modern_dance_cc"  # 216 frames: the quickest case
 PIROUETTE = "cmu_05_02_modern_dance_pirouette_cc"
@@ -140,7 +140,7 @@ def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
         assert {f: (out / f / "metrics.json").stat().st_mtime_ns for f in stamps} == stamps
         assert case_metrics(out) == metrics
         # A task whose worker dies is that task's failure, as in the local pool.
-        from core.sweep.ray_ import RayPool
+        from dancebench.sweep.ray_ import RayPool
 
         with RayPool() as pool:
             assert [r[1:] for r in pool.map_unordered(pow, [(2, 10)])] == [(1024, None)]
@@ -156,7 +156,7 @@ def test_a_killed_sweep_run_again_finishes_only_the_missing_cases(tmp_path, caps
     out = tmp_path / "killed"
     options = ["--clips", SHORT, "--seeds", "0-2", "--mode", "kinematic", "--backends", "mujoco"]
     folders = [f"{SHORT}/seed{k}-var1" for k in range(3)]
-    command = [sys.executable, "-m", "core.cli", "sweep", *options, "--out", str(out),
+    command = [sys.executable, "-m", "dancebench", "sweep", *options, "--out", str(out),
                "--workers", "1", "--quiet"]  # fmt: skip
     # Its own session, so the kill takes the driver and its worker (one process group).
     driver = subprocess.Popen(command, start_new_session=True, stderr=subprocess.PIPE)
@@ -289,7 +289,7 @@ def test_bad_files_are_refused_before_anything_runs(tmp_path, capsys):
 def test_without_ray_the_ray_executor_says_how_to_install_it(tmp_path):
     # sys.modules["ray"] = None makes `import ray` fail as if it were not installed.
     code = (
-        "import sys; sys.modules['ray'] = None; from core.cli import main; "
+        "import sys; sys.modules['ray'] = None; from dancebench.cli import main; "
         f"sys.exit(main(['sweep', '--executor', 'ray', '--out', {str(tmp_path / 'o')!r}]))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
-from core import data
-from core.body_model import LABELS, body_points, to_body_frame
-from core.errors import MeterError
-from core.meter import estimate_meter, metrical_classes
-from core.mocap import load_motion
-from core.tga import build_tga
+from dancebench import data
+from dancebench.common.errors import MeterError
+from dancebench.keyposes.tga import build_tga
+from dancebench.meter.beats import metrical_classes
+from dancebench.meter.tempo import estimate_meter
+from dancebench.mocap.body_model import LABELS, body_points, to_body_frame
+from dancebench.mocap.load import load_motion
 
 
 def cube_cloud(centre, half_edge):

@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from test_keyposes import dancer_points
 
-from core.adapt import adapt_to_nao
-from core.errors import RetargetError
-from core.keyposes import segment_lengths
-from core.limits import joint_limit_violations, velocity_violations
-from core.meter import meter_from_beat_file, meter_from_bpm
-from core.retarget import nao_angles
-from core.tga import build_tga
-from core.trajectory import build_trajectory, dance_trajectory, keypose_schedule
-from robots import nao
+from dancebench.common.errors import RetargetError
+from dancebench.keyposes.adapt import adapt_to_nao
+from dancebench.keyposes.synthesis import segment_lengths
+from dancebench.keyposes.tga import build_tga
+from dancebench.meter.beats import meter_from_beat_file, meter_from_bpm
+from dancebench.retarget.analytic import nao_angles
+from dancebench.retarget.limits import joint_limit_violations, velocity_violations
+from dancebench.retarget.trajectory import build_trajectory, dance_trajectory, keypose_schedule
+from dancebench.robots import nao
 
 LIMITS = nao.limits()
 

@@ -2,7 +2,8 @@
 
 A module's ``register`` adds its parser and sets ``func`` to a function taking the parsed
 arguments and returning the exit status. User errors are raised as
-:class:`~core.errors.DanceBenchError`; :func:`core.cli.main` prints them as one line.
+:class:`~dancebench.common.errors.DanceBenchError`; :func:`dancebench.cli.main` prints them as one
+line.
 """
 
 # Order here is the order in `dancebench --help`.

@@ -13,8 +13,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import backends
-
+    from dancebench import backends
     for name, reason in backends.available().items():
         if reason is None:
             version = backends.backend_class(name).engine_version()

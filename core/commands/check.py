@@ -13,10 +13,11 @@ import json
 import time
 from pathlib import Path
 
-from core.commands.options import add_dance_options, dance_inputs, writable_file
-from core.commands.run import add_engine_options, backend_names, jobs_option
-from core.errors import DanceBenchError
-from core.run import MODE_CHOICES
+from dancebench.commands.options import add_dance_options, writable_file
+from dancebench.commands.run import add_engine_options, jobs_option
+from dancebench.common.errors import DanceBenchError
+from dancebench.run.benchmark import MODE_CHOICES
+from dancebench.run.inputs import backend_names, dance_inputs
 
 
 def register(subparsers) -> None:
@@ -55,8 +56,8 @@ def _metrics(args: argparse.Namespace) -> dict:
             return json.loads(path.read_text())
         except json.JSONDecodeError as error:
             raise DanceBenchError(f"{path}: not valid JSON ({error})") from None
-    from core.progress import Progress
-    from core.run import run_benchmark
+    from dancebench.common.progress import Progress
+    from dancebench.run.benchmark import run_benchmark
 
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
@@ -66,7 +67,13 @@ def _metrics(args: argparse.Namespace) -> dict:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from core.baseline import DEFAULT_RELATIVE, check, extract, format_comparisons, load_baseline
+    from dancebench.run.baseline import (
+        DEFAULT_RELATIVE,
+        check,
+        extract,
+        format_comparisons,
+        load_baseline,
+    )
 
     path = Path(args.baseline)
     try:
@@ -93,8 +100,8 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_baseline(args: argparse.Namespace) -> int:
-    from core.atomic import write_text
-    from core.baseline import make_baseline
+    from dancebench.common.atomic import write_text
+    from dancebench.run.baseline import make_baseline
 
     out = writable_file("--out", args.out)
     document = make_baseline(_metrics(args))

@@ -13,17 +13,16 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from core.atomic import write_text
+    from dancebench.common.atomic import write_text
 
     if args.format == "urdf":
-        from robots.nao.urdf import urdf_string
+        from dancebench.robots.nao.urdf import urdf_string
 
         text = urdf_string(sole_links=True)
     else:
-        import backends
-
+        from dancebench import backends
         backends.backend_class("mujoco")  # the clear error if MuJoCo is missing
-        from backends.mujoco_ import mjcf_string
+        from dancebench.backends.mujoco_ import mjcf_string
 
         text = mjcf_string()
     write_text(args.out, text)

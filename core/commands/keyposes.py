@@ -8,7 +8,7 @@ similarity-optimised angles (within joint and velocity limits). Lower is more si
 last columns are the normalised similarity 1 - s / s(neutral) of (i) and (iv): 1 identical,
 0 no better than standing still. --retarget chooses which of (i) and (iv) the trajectory uses.
 
-The clip's leading rest-pose ramp, if any, is trimmed (core.mocap, trim_frames="auto").
+The clip's leading rest-pose ramp, if any, is trimmed (dancebench.mocap.load, trim_frames="auto").
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from core.commands.options import add_dance_options, dance_inputs, writable_file
+from dancebench.commands.options import add_dance_options, writable_file
+from dancebench.run.inputs import dance_inputs
 
 _GROUPS = ("arms", "legs", "total")
 
@@ -101,16 +102,16 @@ def format_comparison(comparison: dict) -> list[str]:
 
 
 def _compare_ik(dance) -> dict:
-    from core.ik_peer import compare
-    from core.optimise import keypose_spacing
+    from dancebench.refine.ik_peer import compare
+    from dancebench.refine.optimise import keypose_spacing
 
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
     return compare(dance.keyposes.points, spacing)
 
 
 def run(args: argparse.Namespace) -> int:
-    from core.atomic import write_text
-    from core.pipeline import meter_record, prepare_dance
+    from dancebench.common.atomic import write_text
+    from dancebench.run.pipeline import meter_record, prepare_dance
 
     inputs = dance_inputs(args)
     if args.json:
@@ -132,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(format_table(rows)))
     balance = None
     if dance.balance is not None:
-        from core.balance_refine import balance_record
+        from dancebench.refine.balance import balance_record
 
         balance = balance_record(dance.balance, dance.collision_repair, meter,
                                  float(motion.times[-1]))  # fmt: skip

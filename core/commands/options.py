@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
-from core.errors import DanceBenchError
-from core.meter import MAX_BPM
-from core.pipeline import RETARGET_METHODS, DanceInputs, MeterOptions
-
-MAX_BEATS_PER_BAR = 16
+from dancebench.common.errors import DanceBenchError
+from dancebench.run.pipeline import RETARGET_METHODS
 
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:
@@ -85,41 +81,3 @@ def _check_creatable(option: str, folder: Path) -> None:
         existing = existing.parent
     if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
         raise DanceBenchError(f"{option}: cannot write under {existing}")
-
-
-def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInputs:
-    """The :class:`DanceInputs` the parsed options ask for, checked before any work."""
-    from core.data import default_clip
-
-    path = Path(mocap or getattr(args, "mocap", None) or default_clip())
-    if path.is_dir():
-        raise DanceBenchError(f"--mocap: {path} is a folder, not a BVH file")
-    if not path.is_file():
-        raise DanceBenchError(f"{path}: no such motion-capture file")
-    for name in ("bpm", "fps"):
-        value = getattr(args, name)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise DanceBenchError(f"--{name} must be a finite positive number, got {value!r}")
-    if args.offset is not None and not math.isfinite(args.offset):
-        raise DanceBenchError(f"--offset must be a finite number of seconds, got {args.offset!r}")
-    if args.seed < 0:
-        raise DanceBenchError(f"--seed must be >= 0, got {args.seed}")
-    if args.bpm is not None and args.bpm > MAX_BPM:
-        raise DanceBenchError(f"--bpm must be at most {MAX_BPM:g}, got {args.bpm:g}")
-    if not 1 <= args.beats_per_bar <= MAX_BEATS_PER_BAR:
-        raise DanceBenchError(f"--beats-per-bar must be 1 to {MAX_BEATS_PER_BAR}, got "
-                              f"{args.beats_per_bar}")  # fmt: skip
-    if not (math.isfinite(args.variability) and args.variability >= 0):
-        raise DanceBenchError(f"--variability must be >= 0, got {args.variability!r}")
-    if args.beats is not None and not Path(args.beats).is_file():
-        raise DanceBenchError(f"{args.beats}: no such beat file")
-    return DanceInputs(
-        mocap=path,
-        fps=args.fps,
-        meter=MeterOptions(args.beats, args.bpm, args.offset, args.beats_per_bar),
-        seed=args.seed,
-        variability=args.variability,
-        retarget=getattr(args, "retarget", "analytic"),
-        balance=getattr(args, "balance", False),
-        repair_collisions=getattr(args, "repair_collisions", False),
-    )

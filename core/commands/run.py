@@ -12,9 +12,10 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from core.commands.options import add_dance_options, dance_inputs, writable_folder
-from core.errors import DanceBenchError
-from core.run import MODE_CHOICES
+from dancebench.commands.options import add_dance_options, writable_folder
+from dancebench.common.errors import DanceBenchError
+from dancebench.run.benchmark import MODE_CHOICES
+from dancebench.run.inputs import backend_names, dance_inputs
 
 
 def register(subparsers) -> None:
@@ -54,24 +55,6 @@ def jobs_option(args: argparse.Namespace) -> int:
     return args.jobs
 
 
-def backend_names(option: str | None) -> list[str]:
-    """The backends ``--backends`` names, checked against the registry (unknown: one line)."""
-    import backends
-
-    if option is None:
-        return list(backends.NAMES)
-    names = [n.strip() for n in option.split(",") if n.strip()]
-    if not names:
-        raise DanceBenchError("--backends is empty; known: " + ", ".join(backends.NAMES))
-    unknown = [n for n in names if n not in backends.NAMES]
-    if unknown:
-        raise DanceBenchError(
-            f"--backends: unknown backend {', '.join(map(repr, unknown))}; known: "
-            + ", ".join(backends.NAMES)
-        )
-    return list(dict.fromkeys(names))
-
-
 def default_out_dir(mocap: Path, seed: int) -> Path:
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     base = Path("results") / f"{mocap.stem}-seed{seed}-{stamp}"
@@ -82,9 +65,9 @@ def default_out_dir(mocap: Path, seed: int) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from core.progress import Progress
-    from core.results import write_results
-    from core.run import run_benchmark
+    from dancebench.common.progress import Progress
+    from dancebench.report.results_folder import write_results
+    from dancebench.run.benchmark import run_benchmark
 
     started = time.perf_counter()
     inputs = dance_inputs(args)

@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from core.commands.options import add_dance_options
-from core.commands.run import add_engine_options
-from core.errors import DanceBenchError
+from dancebench.commands.options import add_dance_options
+from dancebench.commands.run import add_engine_options
+from dancebench.common.errors import DanceBenchError
 
 EXIT_FAILED_CASES = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
@@ -60,9 +60,9 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from core.progress import Progress
-    from core.sweep.config import default_out_dir, sweep_definition
-    from core.sweep.run import check_jobs, make_pool, run_sweep
+    from dancebench.common.progress import Progress
+    from dancebench.sweep.config import default_out_dir, sweep_definition
+    from dancebench.sweep.run import check_jobs, make_pool, run_sweep
 
     if args.address is not None and args.executor != "ray":
         raise DanceBenchError("--address is for --executor ray")

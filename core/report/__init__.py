@@ -1,11 +1,11 @@
 """The reports a person reads: ``report.md`` and a self-contained ``report.html``.
 
-:func:`write_report` is called by :func:`core.results.write_results` with the run's metrics
-(the ``metrics.json`` document) and series (``series.npz``'s arrays). It draws the figures
-(:mod:`core.report.plots`, matplotlib on Agg, imported only here), builds the document once
-(:mod:`core.report.sections`) and renders it twice (:mod:`core.report.markdown`,
-:mod:`core.report.html`). Every file is written atomically; figures go to ``plots/*.png``
-for report.md, and report.html carries them as data URIs.
+:func:`write_report` is called by :func:`dancebench.report.results_folder.write_results` with the
+run's metrics (the ``metrics.json`` document) and series (``series.npz``'s arrays). It draws the
+figures (:mod:`dancebench.report.plots`, matplotlib on Agg, imported only here), builds the
+document once (:mod:`dancebench.report.sections`) and renders it twice
+(:mod:`dancebench.report.markdown`, :mod:`dancebench.report.html`). Every file is written
+atomically; figures go to ``plots/*.png`` for report.md, and report.html carries them as data URIs.
 
 Module map: ``headline`` (the measures compared, and number formatting), ``balance_traces``
 (CoM/CoP/support polygons from the series), ``style`` (matplotlib set-up), ``bars``,
@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from core.atomic import write_bytes, write_text
+from dancebench.common.atomic import write_bytes, write_text
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
@@ -31,10 +31,10 @@ def write_report(metrics: dict, series: dict, out_dir: str | Path) -> dict:
     Returns ``{"markdown", "html", "plots", "render_s"}``: the paths written and the time
     [s] the figures took (stated in the report too; see its Timings section).
     """
-    from core.report.html import render_html
-    from core.report.markdown import PLOTS_DIR, render_markdown
-    from core.report.plots import render_plots
-    from core.report.sections import report_blocks
+    from dancebench.report.html import render_html
+    from dancebench.report.markdown import PLOTS_DIR, render_markdown
+    from dancebench.report.plots import render_plots
+    from dancebench.report.sections import report_blocks
 
     out = Path(out_dir)
     start = time.perf_counter()

@@ -1,4 +1,5 @@
-"""Cross-engine agreement said in words, from :func:`core.agreement.compare`'s output.
+"""Cross-engine agreement said in words, from :func:`dancebench.measures.agreement.compare`'s
+output.
 
 Kinematic mode gives every engine the same joint angles, so a disagreement there is a bug
 (in a backend, or in how it loads the model) and is said as one. Dynamic mode lets each
@@ -8,8 +9,8 @@ largest first, with the engine that stands apart named when there is one.
 
 from __future__ import annotations
 
-from core.agreement import KINEMATIC_TOLERANCES
-from core.report.headline import HEADLINE, fmt, percent
+from dancebench.measures.agreement import KINEMATIC_TOLERANCES
+from dancebench.report.headline import HEADLINE, fmt, percent
 
 AGREE_WITHIN = 0.05  # dynamic mode: a relative spread below 5 % reads as "agree"
 MAX_SENTENCES = 12  # dynamic differences said in words; the table has all of them

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.report.balance_traces import BalanceTrace
-from core.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
+from dancebench.report.balance_traces import BalanceTrace
+from dancebench.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
 
 POLYGON_EVERY_S = 0.4  # [s] draw one support polygon this often (more is a smear)
 MARGIN_FLOOR_MM = -200.0  # margins below this are drawn at it (a fallen robot's are metres)

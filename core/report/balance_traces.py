@@ -1,11 +1,11 @@
 """Balance traces for the report: CoM and CoP against the support polygon, frame by frame.
 
-The measures (:mod:`core.measures`) keep only minima and fractions; the report draws the whole
-story, rebuilt from the run's series with the measures' own rules (feet in contact as
-:func:`core.measures.feet_in_contact` decides, CoP smoothed over the same window).
-Positions in metres, world frame (z up) for a dynamic run; for the commanded
+The measures (:mod:`dancebench.measures.recording`) keep only minima and fractions; the report
+draws the whole story, rebuilt from the run's series with the measures' own rules (feet in contact
+as :func:`dancebench.measures.recording.feet_in_contact` decides, CoP smoothed over the same
+window). Positions in metres, world frame (z up) for a dynamic run; for the commanded
 trajectory, the torso frame with the torso held upright and the lowest sole on the floor, as
-:func:`core.measures.kinematic_balance` does. Pure functions on arrays.
+:func:`dancebench.retarget.kinematic_balance.kinematic_balance` does. Pure functions on arrays.
 """
 
 from __future__ import annotations
@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core import balance
-from core.measures import FEET, SUPPORT_HEIGHT, feet_in_contact, smoothing_window
-from robots import nao
-from robots.nao.kinematics import com_position, sole_corners
+from dancebench.common import balance
+from dancebench.measures.recording import FEET, feet_in_contact, smoothing_window
+from dancebench.retarget.kinematic_balance import SUPPORT_HEIGHT
+from dancebench.robots import nao
+from dancebench.robots.nao.kinematics import com_position, sole_corners
 
 # The margin plot needs no more points than it has pixels, and convex hulls are a Python loop
 # per frame: the traces are computed on every k-th frame to stay within the report's budget.

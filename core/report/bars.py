@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.report.headline import HEADLINE, PANELS, value
-from core.report.style import COMPARISON_COLOURS, WIDTH_IN, backend_colour, figure, key, png
+from dancebench.report.headline import HEADLINE, PANELS, value
+from dancebench.report.style import COMPARISON_COLOURS, WIDTH_IN, backend_colour, figure, key, png
 
 MODE_SHORT = {"kinematic": "kin", "dynamic": "dyn"}
 
@@ -33,7 +33,7 @@ def _ticks(low: float, high: float) -> list[float]:
 
 
 def measures_png(metrics: dict, backends: list[str], modes: list[str]) -> bytes | None:
-    """One panel per unit (:data:`core.report.headline.PANELS`): for each measure and mode a
+    """One panel per unit (:data:`dancebench.report.headline.PANELS`): for each measure and mode a
     group of horizontal bars, one per backend. None when no backend produced measures."""
     panels = [p for p in PANELS if _groups(p, modes)]
     if not backends or not panels:

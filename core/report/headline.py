@@ -2,8 +2,8 @@
 
 One table (:data:`HEADLINE`) drives both the bar chart and the Markdown/HTML tables, so a
 measure is added in one place. Values come from ``metrics["backends"][name][mode]`` (the
-:mod:`core.measures` document); a few are derived (time upright, worst foot slip, tilt in
-degrees, frame counts as percentages), see :func:`value`.
+:mod:`dancebench.measures.recording` document); a few are derived (time upright, worst foot slip,
+tilt in degrees, frame counts as percentages), see :func:`value`.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from __future__ import annotations
 import base64
 import html
 
-from core.report.document import INLINE, Block, Bullets, Heading, Image, Paragraph, Table
+from dancebench.report.document import INLINE, Block, Bullets, Heading, Image, Paragraph, Table
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
-from robots import nao
-from robots.nao import JOINT_NAMES
+from dancebench.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
+from dancebench.robots import nao
+from dancebench.robots.nao import JOINT_NAMES
 
 BAND = 0.76  # height of a joint's [lower, upper] band; the rest is the gap to the next joint
 MAX_POINTS = 700  # samples drawn per line (a 12-inch figure has fewer pixels than that)

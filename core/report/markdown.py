@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from core.report.document import Block, Bullets, Heading, Image, Paragraph, Table
+from dancebench.report.document import Block, Bullets, Heading, Image, Paragraph, Table
 
 PLOTS_DIR = "plots"
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.report.balance_traces import commanded_trace, dynamic_trace
+from dancebench.report.balance_traces import commanded_trace, dynamic_trace
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,8 @@ def dynamic_backends(metrics: dict, series: dict) -> list[str]:
 
 def render_plots(metrics: dict, series: dict) -> Plots:
     """Draw every figure the run's data allows (matplotlib imported here, on first use)."""
-    from core.report import balance_plot, bars, joints_plot, stick_figures
-    from core.report.style import rc_context
+    from dancebench.report import balance_plot, bars, joints_plot, stick_figures
+    from dancebench.report.style import rc_context
 
     backends = list(metrics["backends"])
     measured = measured_backends(metrics)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from core.report.document import Heading, Paragraph, Table, table
-from core.report.headline import fmt
+from dancebench.report.document import Heading, Paragraph, Table, table
+from dancebench.report.headline import fmt
 
 WALL_TARGET = 1.5  # issue 6: the default run's wall time over the engines' own step time
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 
-from core.report import agreement_words, verdict
-from core.report.document import Bullets, Heading, Image, Paragraph, table
-from core.report.headline import HEADLINE, fmt, percent, value
-from core.report.plots import Plots, measured_backends
-from core.report.run_info import input_blocks, timing_blocks
+from dancebench.report import agreement_words, verdict
+from dancebench.report.document import Bullets, Heading, Image, Paragraph, table
+from dancebench.report.headline import HEADLINE, fmt, percent, value
+from dancebench.report.plots import Plots, measured_backends
+from dancebench.report.run_info import input_blocks, timing_blocks
 
 DYNAMIC_INTRO = (
     "Nothing forces the engines to agree in dynamic mode: each one's contact model, solver and "
@@ -187,7 +187,7 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
     if "optimised" in comparisons:
         text += (
             " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
-            "velocity limits (`core.optimise`), beyond the paper."
+            "velocity limits (`dancebench.refine.optimise`), beyond the paper."
         )
     if "adapted" in mean and "neutral" in mean and mean["adapted"]["total"] > 0:
         gain = mean["neutral"]["total"] / mean["adapted"]["total"] - 1

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.adapt import NAO_PARENT
-from core.report.style import HUMAN_COLOURS, NAO_COLOURS, WIDTH_IN, figure, key, png
+from dancebench.keyposes.adapt import NAO_PARENT
+from dancebench.report.style import HUMAN_COLOURS, NAO_COLOURS, WIDTH_IN, figure, key, png
 
 PAIR_GAP = 0.27  # [m] between the human and NAO skeleton of one pose
 POSE_GAP = 0.64  # [m] between consecutive poses

@@ -8,7 +8,7 @@ it, since a trajectory whose ZMP leaves the feet cannot be danced by any engine.
 
 from __future__ import annotations
 
-from core.report.headline import fmt, percent
+from dancebench.report.headline import fmt, percent
 
 
 def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:

@@ -5,7 +5,7 @@ backends and modes), in parallel, resumable, summarised.
 - :mod:`.config`: a definition from the command line and/or a TOML file;
 - :mod:`.case`: one case in its worker, and the state of a case folder on resume;
 - :mod:`.local`, :mod:`.ray_`: the executors (local processes; Ray tasks), one interface;
-- :mod:`.run`: :func:`~core.sweep.run.run_sweep`, the driver;
+- :mod:`.run`: :func:`~dancebench.sweep.run.run_sweep`, the driver;
 - :mod:`.summary`, :mod:`.summary_html`: summary.csv / .md / .html across the cases.
 
 Layout of a sweep folder::

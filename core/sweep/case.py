@@ -1,6 +1,7 @@
 """One case in its worker: run it, write its folder; and what a case folder says on resume.
 
-A case folder is a ``dancebench run`` results folder (:func:`core.results.write_results`,
+A case folder is a ``dancebench run`` results folder
+(:func:`dancebench.report.results_folder.write_results`,
 ``metrics.json`` last). A case that raises leaves ``error.json`` instead (its key, identity,
 error and traceback), and no ``metrics.json``. States, as resume sees them:
 
@@ -20,9 +21,9 @@ import time
 import traceback
 from pathlib import Path
 
-from core.atomic import write_text
-from core.errors import DanceBenchError
-from core.sweep.definition import Case, identity_from_record, identity_key
+from dancebench.common.atomic import write_text
+from dancebench.common.errors import DanceBenchError
+from dancebench.sweep.definition import Case, identity_from_record, identity_key
 
 ERROR_FILE = "error.json"
 METRICS_FILE = "metrics.json"
@@ -74,7 +75,7 @@ def record_failure(
 def _check_inputs(case: Case) -> None:
     """The files must be the ones the sweep was planned with (they may have changed since, or
     differ on another machine of a cluster)."""
-    from core.provenance import sha256
+    from dancebench.run.provenance import sha256
 
     for name, path in (("mocap", case.inputs.mocap), ("beats", case.inputs.meter.beats)):
         expected = case.identity[name]
@@ -92,10 +93,10 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
 
     ``jobs`` = 1 (the sweep's default) plays the engines one at a time in this worker: the
     sweep runs cases in parallel, and one engine instance per worker process is the plan
-    for the cores. More plays them in processes of their own (:func:`core.run.run_benchmark`;
-    the numbers are the same)."""
-    from core.results import write_results
-    from core.run import run_benchmark
+    for the cores. More plays them in processes of their own
+    (:func:`dancebench.run.benchmark.run_benchmark`; the numbers are the same)."""
+    from dancebench.report.results_folder import write_results
+    from dancebench.run.benchmark import run_benchmark
 
     started = time.perf_counter()
     folder = Path(out_dir) / case.folder

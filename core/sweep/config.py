@@ -1,4 +1,4 @@
-"""A :class:`~core.sweep.definition.SweepDefinition` from the command line and/or a TOML file.
+"""A :class:`~dancebench.sweep.definition.SweepDefinition` from the command line and/or a TOML file.
 
 TOML (every key optional; paths relative to the TOML file's folder; a bare name such as
 ``cmu_05_03_modern_dance_cc`` is a bundled clip)::
@@ -30,8 +30,8 @@ import re
 import tomllib
 from pathlib import Path
 
-from core.errors import DanceBenchError
-from core.sweep.definition import SweepDefinition, check_unique_folders
+from dancebench.common.errors import DanceBenchError
+from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
             "beats", "beats_per_bar", "retarget", "balance", "repair_collisions")  # fmt: skip
@@ -44,7 +44,7 @@ DEFAULT_MODE = "both"  # as `dancebench run`
 
 def bundled_clip(name: str) -> Path | None:
     """The bundled clip called ``name`` (file name or stem), if there is one."""
-    from core.data import clips
+    from dancebench.data import clips
 
     for path in clips():
         if name in (path.name, path.stem):
@@ -55,7 +55,7 @@ def bundled_clip(name: str) -> Path | None:
 def resolve_clip(text: str, base: Path | None, field: str) -> Path:
     """A clip path: relative to ``base`` (a TOML file's folder) or the current folder, else a
     bundled clip's name. Absolute, so every worker records the same path."""
-    from core.data import clips
+    from dancebench.data import clips
 
     candidates = [Path(text)] if base is None or Path(text).is_absolute() else [base / text]
     for candidate in candidates:
@@ -151,8 +151,7 @@ def _listed(value) -> list:
 
 def read_toml(path: str | Path) -> dict:
     """The settings of a sweep TOML file, typed and with paths resolved (see module doc)."""
-    import backends
-
+    from dancebench import backends
     path = Path(path)
     source = str(path)
     try:
@@ -191,14 +190,14 @@ def read_toml(path: str | Path) -> dict:
             raise DanceBenchError(f"{source}: backends: unknown backend {unknown[0]!r}; {known}")
         settings["backends"] = list(dict.fromkeys(names))
     if "mode" in data:
-        from core.run import MODE_CHOICES
+        from dancebench.run.benchmark import MODE_CHOICES
 
         if data["mode"] not in MODE_CHOICES:
             raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
                                   f"got {data['mode']!r}")  # fmt: skip
         settings["mode"] = data["mode"]
     if "retarget" in data:
-        from core.pipeline import RETARGET_METHODS
+        from dancebench.run.pipeline import RETARGET_METHODS
 
         if data["retarget"] not in RETARGET_METHODS:
             choices = ", ".join(RETARGET_METHODS)
@@ -244,7 +243,7 @@ def _overlay(base: dict, top: dict) -> dict:
 
 def command_line_settings(args: argparse.Namespace) -> dict:
     """The sweep settings given on the command line (None-valued options were not given)."""
-    from core.commands.run import backend_names
+    from dancebench.run.inputs import backend_names
 
     settings: dict = {}
     if args.clips is not None:
@@ -274,10 +273,10 @@ def command_line_settings(args: argparse.Namespace) -> dict:
 
 def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
     """The sweep the parsed ``dancebench sweep`` options ask for, checked before any work."""
-    import backends
-    from core.commands.options import dance_inputs
-    from core.data import clips
-    from core.run import MODE_CHOICES
+    from dancebench import backends
+    from dancebench.data import clips
+    from dancebench.run.benchmark import MODE_CHOICES
+    from dancebench.run.inputs import dance_inputs
 
     toml = read_toml(args.config) if args.config else {}
     cli = command_line_settings(args)
@@ -323,7 +322,7 @@ def _float(value):
 def _check_beat_files(templates) -> None:
     """Read every beat file now, so a bad one is a one-line error before any case runs (the
     end-of-motion check waits for the clip's duration, in the case)."""
-    from core.meter import meter_from_beat_file
+    from dancebench.meter.beats import meter_from_beat_file
 
     for beats, per_bar in {(t.meter.beats, t.meter.beats_per_bar) for t in templates}:
         if beats is not None:

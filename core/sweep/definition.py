@@ -21,9 +21,9 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from core.errors import DanceBenchError
-from core.pipeline import DanceInputs
-from core.provenance import sha256
+from dancebench.common.errors import DanceBenchError
+from dancebench.run.pipeline import DanceInputs
+from dancebench.run.provenance import sha256
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class SweepDefinition:
     seeds: tuple[int, ...]
     variabilities: tuple[float, ...]
     backends: tuple[str, ...]
-    modes: tuple[str, ...]  #: of core.run.MODES
+    modes: tuple[str, ...]  #: of dancebench.run.benchmark.MODES
     source: str | None = None  #: the TOML file it was read from, if any
 
     def cases(self) -> list[Case]:
@@ -106,9 +106,9 @@ def _file_identity(path, digests: dict) -> dict | None:
 
 
 def case_identity(inputs: DanceInputs, backends, modes, digests: dict | None = None) -> dict:
-    """What decides a case's result: :func:`core.run.inputs_record` with the files by name +
-    SHA-256 (``digests`` caches hashes)."""
-    from core.run import inputs_record
+    """What decides a case's result: :func:`dancebench.run.benchmark.inputs_record` with the files
+    by name + SHA-256 (``digests`` caches hashes)."""
+    from dancebench.run.benchmark import inputs_record
 
     digests = {} if digests is None else digests
     return inputs_record(inputs, backends, modes, lambda path: _file_identity(path, digests))

@@ -23,7 +23,7 @@ import logging
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
-from core.errors import DanceBenchError
+from dancebench.common.errors import DanceBenchError
 
 INSTALL = "pip install 'dancebench[ray]'"
 
@@ -45,7 +45,7 @@ def _call(function: Callable, *args):
 
 
 class RayPool:
-    """Ray tasks behind the same interface as :class:`core.sweep.local.LocalPool`.
+    """Ray tasks behind the same interface as :class:`dancebench.sweep.local.LocalPool`.
 
     ``workers``, if given, caps the tasks in flight (and sizes a local Ray it starts)."""
 
@@ -91,7 +91,7 @@ class RayPool:
     def map_unordered(
         self, function: Callable, tasks: Iterable[tuple]
     ) -> Iterator[tuple[int, object, str | None]]:
-        """As :meth:`core.sweep.local.LocalPool.map_unordered`."""
+        """As :meth:`dancebench.sweep.local.LocalPool.map_unordered`."""
         ray = self.ray
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
         pending = deque(enumerate(tasks))

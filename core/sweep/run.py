@@ -1,6 +1,6 @@
 """Running a sweep: skip the finished cases, run the others on an executor, then summarise.
 
-Both executors run the same task, :func:`core.sweep.case.run_case`, which writes its own case
+Both executors run the same task, :func:`dancebench.sweep.case.run_case`, which writes its own case
 folder; the driver only reports progress, records the failures of workers that died, and
 writes ``sweep.json`` (the definition and its cases, at the start) and the summary (at the
 end, also after Ctrl-C; a sweep killed outright gets it on its next run).
@@ -13,11 +13,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from core.atomic import write_text
-from core.errors import DanceBenchError
-from core.progress import Progress
-from core.sweep.case import case_state, record_failure, run_case
-from core.sweep.definition import SweepDefinition
+from dancebench.common.atomic import write_text
+from dancebench.common.errors import DanceBenchError
+from dancebench.common.progress import Progress
+from dancebench.sweep.case import case_state, record_failure, run_case
+from dancebench.sweep.definition import SweepDefinition
 
 SCHEMA_VERSION = 1
 EXECUTORS = ("local", "ray")
@@ -43,11 +43,11 @@ def make_pool(executor: str, workers: int | None = None, address: str | None = N
     if executor == "local":
         if address is not None:
             raise DanceBenchError("--address is for --executor ray")
-        from core.sweep.local import LocalPool
+        from dancebench.sweep.local import LocalPool
 
         return LocalPool(workers)
     if executor == "ray":
-        from core.sweep.ray_ import RayPool
+        from dancebench.sweep.ray_ import RayPool
 
         return RayPool(address, workers)
     raise DanceBenchError(f"--executor: unknown {executor!r}; known: {', '.join(EXECUTORS)}")
@@ -127,7 +127,7 @@ def run_sweep(
         progress.note(f"interrupted: {outcome.count('not run')} cases not run; the same command "
                       "again runs them")  # fmt: skip
     if summary:
-        from core.sweep.summary import write_summary
+        from dancebench.sweep.summary import write_summary
 
         write_summary(out, cases)
     return outcome

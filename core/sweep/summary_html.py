@@ -12,7 +12,7 @@ import html as html_lib
 import io
 import math
 
-from core.sweep.summary import CaseResult, Link, headline_text, sections, tables
+from dancebench.sweep.summary_tables import CaseResult, Link, headline_text, sections, tables
 
 PANEL_SIZE_IN = (3.4, 2.6)  # [in] one measure's box plot
 COLUMNS = 3  # panels a row

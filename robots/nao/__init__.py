@@ -1,7 +1,7 @@
 """The NAO H25 V5 humanoid: public names, limits and model files.
 
 ``JOINT_NAMES`` (the 26 NAOqi joint names, in NAOqi's "Body" order) and :func:`limits` are
-public API. Everything else about the robot lives in :mod:`robots.nao.description`.
+public API. Everything else about the robot lives in :mod:`dancebench.robots.nao.description`.
 """
 
 from __future__ import annotations
@@ -19,11 +19,11 @@ _BY_NAME = {j.name: j for j in JOINTS}
 
 
 def joint(name: str):
-    """The :class:`~robots.nao.description.Joint` called ``name`` (a NAOqi name)."""
+    """The :class:`~dancebench.robots.nao.description.Joint` called ``name`` (a NAOqi name)."""
     try:
         return _BY_NAME[name]
     except KeyError:
-        from core.errors import RobotModelError
+        from dancebench.common.errors import RobotModelError
 
         raise RobotModelError(
             f"unknown NAO joint {name!r}; known joints: {', '.join(JOINT_NAMES)}"

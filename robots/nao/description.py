@@ -1,7 +1,7 @@
 """NAO H25 V5 as data: kinematic tree, limits, inertials and our own collision primitives.
 
 This module is the single source of truth for the robot. The URDF that PyBullet and DART load,
-the MuJoCo model and the numpy forward kinematics in :mod:`robots.nao.kinematics` are all
+the MuJoCo model and the numpy forward kinematics in :mod:`dancebench.robots.nao.kinematics` are all
 generated from these tables.
 
 Frames: every link frame is its parent joint's frame (URDF convention). The root link is

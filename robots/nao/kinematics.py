@@ -26,7 +26,7 @@ def resolve_mimic(q: Mapping[str, object], *, strict: bool = True) -> dict[str, 
         if leader in out and follower in out:
             gap = float(np.max(np.abs(out[leader] - out[follower]), initial=0.0))
             if strict and not gap <= 1e-9:
-                from core.errors import RobotModelError
+                from dancebench.common.errors import RobotModelError
 
                 raise RobotModelError(
                     f"{follower} must equal {leader} (one motor on NAO); they differ by up to "

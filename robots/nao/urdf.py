@@ -1,6 +1,6 @@
 """Generate the NAO URDF that PyBullet and DART load (and MuJoCo compiles through MjSpec).
 
-The file is produced from :mod:`robots.nao.description`; it has no meshes, only our own
+The file is produced from :mod:`dancebench.robots.nao.description`; it has no meshes, only our own
 primitive collision shapes, which double as visuals.
 """
 
@@ -12,7 +12,7 @@ from functools import cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from core.atomic import write_text
+from dancebench.common.atomic import write_text
 
 from .description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK, Shape
 

@@ -1,0 +1,201 @@
+"""Skeleton maps: which node of a motion-capture rig stands for each body-model label.
+
+A rig map is data, one TOML file per rig (this folder holds the bundled ones); supporting a new
+skeleton means writing a new file, not code. A file has ``name``, ``description``, ``unit``
+(``m``, ``cm``, ``mm``, ``in``, ``ft`` or ``arbitrary``) and a ``[labels]`` table mapping each
+label of :data:`dancebench.mocap.labels.LABELS` to an expression over node names:
+
+- ``"lShldr"``: the node itself;
+- ``"end(lFoot)"``: the End Site below a joint (node ``"lFoot/end"``, see
+:mod:`dancebench.mocap.bvh`);
+- ``"mid(a, b)"``: the midpoint of two expressions (they may nest).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.common.errors import SkeletonMapError
+from dancebench.mocap.bvh import END_SITE_SUFFIX
+from dancebench.mocap.labels import LABELS
+
+RIG_DIR = Path(__file__).parent
+UNITS = ("m", "cm", "mm", "in", "ft", "arbitrary")
+
+
+@dataclass(frozen=True)
+class Rig:
+    """One rig map.
+
+    Attributes:
+        name: Short rig name, e.g. "daz_cmu".
+        path: The TOML file it was read from.
+        description: One line for humans.
+        unit: Length unit of the rig's files, one of :data:`UNITS`.
+        labels: Label -> expression, as written in the file.
+    """
+
+    name: str
+    path: str
+    description: str
+    unit: str
+    labels: dict[str, str]
+
+    @property
+    def nodes(self) -> tuple[str, ...]:
+        """Every node name the map refers to, sorted."""
+        found: set[str] = set()
+        for expression in self.labels.values():
+            _walk(expression, found)
+        return tuple(sorted(found))
+
+    def missing(self, node_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+        """Nodes this map needs that ``node_names`` lacks."""
+        present = set(node_names)
+        return tuple(n for n in self.nodes if n not in present)
+
+    def evaluate(self, label: str, node_names, positions: np.ndarray) -> np.ndarray:
+        """Position of ``label`` from node positions of shape (frames, nodes, 3) -> (frames, 3)."""
+        index = {name: i for i, name in enumerate(node_names)}
+        return _evaluate(self.labels[label], index, positions)
+
+
+def _split_call(expression: str) -> tuple[str, list[str]] | None:
+    """``"mid(a, end(b))"`` -> ``("mid", ["a", "end(b)"])``; None for a plain name."""
+    expression = expression.strip()
+    head, paren, rest = expression.partition("(")
+    if not paren or head.strip() not in ("mid", "end") or not rest.endswith(")"):
+        return None
+    args, depth, start, body = [], 0, 0, rest[:-1]
+    for i, char in enumerate(body):
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        if char == "," and depth == 0:
+            args.append(body[start:i].strip())
+            start = i + 1
+    args.append(body[start:].strip())
+    return head.strip(), args
+
+
+def _walk(expression: str, found: set[str]) -> None:
+    call = _split_call(expression)
+    if call is None:
+        found.add(expression.strip())
+    elif call[0] == "end":
+        found.add(call[1][0] + END_SITE_SUFFIX)
+    else:
+        for argument in call[1]:
+            _walk(argument, found)
+
+
+def _evaluate(expression: str, index: dict[str, int], positions: np.ndarray) -> np.ndarray:
+    call = _split_call(expression)
+    if call is None:
+        return positions[:, index[expression.strip()]]
+    if call[0] == "end":
+        return positions[:, index[call[1][0] + END_SITE_SUFFIX]]
+    a, b = (_evaluate(argument, index, positions) for argument in call[1])
+    return 0.5 * (a + b)
+
+
+def load_rig(path: str | Path) -> Rig:
+    """Read and check one rig map file.
+
+    Raises:
+        SkeletonMapError: unreadable TOML, a missing key, an unknown unit, a label that is
+            not in the body model, a missing label, or a malformed expression.
+    """
+    path = str(path)
+    try:
+        with open(path, "rb") as file:
+            data = tomllib.load(file)
+    except OSError as error:
+        raise SkeletonMapError(f"{path}: cannot read rig map: {error.strerror}") from error
+    except tomllib.TOMLDecodeError as error:
+        raise SkeletonMapError(f"{path}: invalid TOML: {error}") from error
+    for key in ("name", "unit", "labels"):
+        if key not in data:
+            raise SkeletonMapError(f"{path}: rig map lacks the key {key!r}")
+    if data["unit"] not in UNITS:
+        raise SkeletonMapError(f"{path}: unit {data['unit']!r} is not one of {', '.join(UNITS)}")
+    labels = data["labels"]
+    unknown = sorted(set(labels) - set(LABELS))
+    missing = [label for label in LABELS if label not in labels]
+    if unknown or missing:
+        raise SkeletonMapError(
+            f"{path}: [labels] must map exactly {', '.join(LABELS)}; "
+            f"unknown: {unknown or 'none'}, missing: {missing or 'none'}"
+        )
+    for label, expression in labels.items():
+        call = _split_call(expression) if isinstance(expression, str) else ("?", [])
+        bad = not isinstance(expression, str) or not expression.strip()
+        if call is not None:
+            arity = {"mid": 2, "end": 1}.get(call[0])
+            bad = bad or len(call[1]) != arity or not all(call[1])
+        if bad:
+            raise SkeletonMapError(
+                f"{path}: label {label}: bad expression {expression!r}; "
+                "use a node name, end(<joint>) or mid(<a>, <b>)"
+            )
+    return Rig(
+        name=str(data["name"]),
+        path=path,
+        description=str(data.get("description", "")),
+        unit=data["unit"],
+        labels={label: labels[label] for label in LABELS},
+    )
+
+
+def bundled_rigs() -> tuple[Rig, ...]:
+    """Every rig map shipped in this folder, sorted by file name."""
+    return tuple(load_rig(path) for path in sorted(RIG_DIR.glob("*.toml")))
+
+
+def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | None = None) -> Rig:
+    """The first rig map (by file name) whose nodes all exist in ``node_names``.
+
+    Raises:
+        SkeletonMapError: no map fits; names each rig tried and the nodes it lacks.
+    """
+    rigs = bundled_rigs() if rigs is None else rigs
+    reports = []
+    for rig in rigs:
+        missing = rig.missing(node_names)
+        if not missing:
+            return rig
+        shown = ", ".join(missing[:6]) + (
+            f", ... ({len(missing)} in all)" if len(missing) > 6 else ""
+        )
+        reports.append(f"{rig.name} lacks {shown}")
+    raise SkeletonMapError(
+        f"{source}: skeleton matches no rig map ({'; '.join(reports)}); add a map file to {RIG_DIR}"
+    )
+
+
+def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skeleton") -> Rig:
+    """A rig map from a :class:`Rig`, a bundled rig name, a TOML path, or None (detect).
+
+    Raises:
+        SkeletonMapError: unknown rig name, or a map whose nodes the skeleton lacks.
+    """
+    if rig is None:
+        return detect_rig(joint_names, source)
+    if isinstance(rig, str) and not rig.endswith(".toml"):
+        named = {r.name: r for r in bundled_rigs()}
+        if rig not in named:
+            raise SkeletonMapError(
+                f"unknown rig {rig!r}; bundled rigs: {', '.join(named)} (or a path to a "
+                f".toml map like those in {RIG_DIR})"
+            )
+        rig = named[rig]
+    elif not isinstance(rig, Rig):
+        rig = load_rig(rig)
+    missing = rig.missing(joint_names)
+    if missing:
+        raise SkeletonMapError(
+            f"{source}: rig map {rig.name} needs nodes it lacks: {', '.join(missing)}"
+        )
+    return rig

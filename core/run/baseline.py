@@ -1,0 +1,184 @@
+"""CI similarity regression: a baseline of similarity and violation measures, and the check.
+
+A baseline is a JSON file ``{"schema", "made_from", "measures": {name: {"value", "better"}}}``
+where ``better`` is "lower", "higher" or "false" (a flag that should stay false, e.g. a
+fall). :func:`check` compares a run's metrics.json with it: a measure *regresses* when it
+is worse than the baseline by more than the tolerance, ``max(relative * |baseline|,
+absolute)``, with the absolute floor chosen by the measure's unit (:data:`ABSOLUTE`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dancebench.common.errors import DanceBenchError
+from dancebench.measures.agreement import flatten
+
+SCHEMA = 1
+DEFAULT_RELATIVE = 0.05
+ABSOLUTE = {  # unit suffix -> absolute tolerance floor (what run-to-run noise can move)
+    "_mm": 0.5,
+    "_fraction": 0.01,
+    "_frames": 2,
+    "_mean": 0.005,  # normalised similarities
+}
+
+#: backend-mode measures kept in a baseline, with which direction is better
+_BACKEND_MEASURES = {
+    "pose.eq16_mean_mm.arms": "lower",
+    "pose.eq16_mean_mm.legs": "lower",
+    "pose.eq16_mean_mm.total": "lower",
+    "pose.normalised_mean.total": "higher",
+    "pose.joint_position_error_mean_mm": "lower",
+    "limits_commanded.position_frames": "lower",
+    "limits_commanded.velocity_frames": "lower",
+    "limits_reached.position_frames": "lower",
+    "limits_reached.velocity_frames": "lower",
+    "self_collisions.frames": "lower",
+    "balance.fell": "false",
+    "balance.com_outside_fraction": "lower",
+    "balance.cop_outside_fraction": "lower",
+}
+
+
+class BaselineError(DanceBenchError):
+    """A baseline file that cannot be used (names the file and the problem)."""
+
+
+def extract(metrics: dict) -> dict[str, dict]:
+    """The baseline measures of a run's metrics.json document."""
+    out: dict[str, dict] = {}
+    rows = metrics.get("keyposes") or []
+    if rows:
+        for group in ("arms", "legs", "total"):
+            for column in ("adapted", "optimised"):
+                if all(column in r for r in rows):
+                    mean = sum(r[column][group] for r in rows) / len(rows)
+                    out[f"keyposes.{column}.{group}_mean_mm"] = {"value": round(mean, 6),
+                                                                "better": "lower"}  # fmt: skip
+    out["trajectory.limit_violations"] = {
+        "value": len(metrics["trajectory"]["limit_violations"]), "better": "lower"
+    }
+    for name, result in metrics["backends"].items():
+        for mode in ("kinematic", "dynamic"):
+            flat = flatten(result.get(mode) or {})
+            for key, better in _BACKEND_MEASURES.items():
+                if key in flat and flat[key] is not None:
+                    out[f"{name}.{mode}.{key}"] = {"value": flat[key], "better": better}
+    return out
+
+
+def make_baseline(metrics: dict) -> dict:
+    """A baseline document from a run's metrics.json document."""
+    inputs = metrics["inputs"]
+    return {
+        "schema": SCHEMA,
+        "made_from": {
+            "mocap": inputs["mocap"],
+            "seed": inputs["seed"],
+            "variability": inputs["variability"],
+            "meter": metrics["meter"],
+            "backends": inputs["backends"],
+            "modes": inputs["modes"],
+            "versions": metrics["versions"],
+        },
+        "measures": extract(metrics),
+    }
+
+
+def load_baseline(document: dict, path: str) -> dict[str, dict]:
+    """The measures of a parsed baseline file, validated."""
+    if not isinstance(document, dict) or document.get("schema") != SCHEMA:
+        raise BaselineError(f"{path}: not a dancebench baseline (schema {SCHEMA} expected)")
+    measures = document.get("measures")
+    if not isinstance(measures, dict) or not measures:
+        raise BaselineError(f"{path}: field 'measures' is missing or empty")
+    for name, entry in measures.items():
+        if not (isinstance(entry, dict) and "value" in entry and
+                entry.get("better") in ("lower", "higher", "false")):  # fmt: skip
+            raise BaselineError(f"{path}: measure {name!r} needs 'value' and 'better' "
+                                "(lower, higher or false)")  # fmt: skip
+        value = entry["value"]
+        numeric = isinstance(value, int | float) and not isinstance(value, bool)
+        if entry["better"] == "false" and not isinstance(value, bool):
+            raise BaselineError(f"{path}: measure {name!r}: value must be true or false, "
+                                f"got {value!r}")  # fmt: skip
+        if entry["better"] != "false" and not (numeric and math.isfinite(value)):
+            raise BaselineError(f"{path}: measure {name!r}: value must be a finite number, "
+                                f"got {value!r}")  # fmt: skip
+    return measures
+
+
+@dataclass(frozen=True)
+class Comparison:
+    name: str
+    baseline: object
+    current: object
+    better: str
+    tolerance: float
+    verdict: str  #: "ok", "improved", "regressed" or "missing"
+
+    @property
+    def change(self):
+        if isinstance(self.current, bool) or isinstance(self.baseline, bool):
+            return None
+        if isinstance(self.current, int | float) and isinstance(self.baseline, int | float):
+            return self.current - self.baseline
+        return None
+
+
+def _absolute(name: str) -> float:
+    for suffix, floor in ABSOLUTE.items():
+        if name.endswith(suffix):
+            return floor
+    return 0.0
+
+
+def check(
+    baseline: dict[str, dict], current: dict[str, dict], relative: float = DEFAULT_RELATIVE
+) -> list[Comparison]:
+    """Every baseline measure against the current run's."""
+    out = []
+    for name, entry in sorted(baseline.items()):
+        value, better = entry["value"], entry["better"]
+        if name not in current:
+            out.append(Comparison(name, value, None, better, 0.0, "missing"))
+            continue
+        now = current[name]["value"]
+        if better == "false":
+            verdict = "regressed" if (now and not value) else (
+                "improved" if (value and not now) else "ok")
+            out.append(Comparison(name, value, now, better, 0.0, verdict))
+            continue
+        tolerance = max(relative * abs(value), _absolute(name))
+        worse = now - value if better == "lower" else value - now
+        verdict = "regressed" if worse > tolerance else ("improved" if -worse > tolerance
+                                                         else "ok")  # fmt: skip
+        out.append(Comparison(name, value, now, better, tolerance, verdict))
+    return out
+
+
+def format_comparisons(rows: list[Comparison], *, everything: bool = False) -> str:
+    """A plain-text table (the regressions, or every row with ``everything``)."""
+    shown = [r for r in rows if everything or r.verdict in ("regressed", "missing")]
+    if not shown:
+        return ""
+    width = max(len(r.name) for r in shown)
+    lines = [f"{'measure':<{width}}  {'baseline':>12}  {'current':>12}  {'change':>10}  "
+             f"{'allowed':>9}  verdict"]  # fmt: skip
+    for r in shown:
+        change = "" if r.change is None else f"{r.change:+.4g}"
+        lines.append(
+            f"{r.name:<{width}}  {_cell(r.baseline):>12}  {_cell(r.current):>12}  "
+            f"{change:>10}  {r.tolerance:>9.4g}  {r.verdict}"
+        )
+    return "\n".join(lines)
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)

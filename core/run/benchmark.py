@@ -1,0 +1,298 @@
+"""The main job: one dance through every requested backend and mode, measured.
+
+:func:`run_benchmark` returns plain data (the ``metrics.json`` document, with the run-to-run
+varying numbers kept in its ``timings`` block) and the time series the report plots; writing
+them is :mod:`dancebench.report.results_folder`' job. A backend that is missing, raises or diverges
+is recorded with its status and reason; the other backends' results are complete regardless.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.common.progress import Progress
+from dancebench.measures.agreement import compare
+from dancebench.measures.recording import measures, timing
+from dancebench.retarget.kinematic_balance import kinematic_balance
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.run.pipeline import DanceInputs, meter_record, prepare_dance
+from dancebench.run.provenance import file_record, versions
+
+MODES = ("kinematic", "dynamic")
+#: ``--mode`` choices -> the modes they run
+MODE_CHOICES = {"kinematic": ("kinematic",), "dynamic": ("dynamic",), "both": MODES}
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RunResult:
+    metrics: dict  #: the metrics.json document
+    series: dict  #: name -> array, for the report's plots (series.npz)
+    dance: object  #: dancebench.run.pipeline.Dance
+
+
+def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_record) -> dict:
+    """What decides a run's numbers, as JSON data: the files (``describe_file`` of each), every
+    option of ``inputs``, the backends and the modes."""
+    from dataclasses import fields
+
+    record = {
+        "mocap": describe_file(inputs.mocap),
+        "beats": describe_file(inputs.meter.beats),
+        "fps": inputs.fps,
+        "bpm": inputs.meter.bpm,
+        "offset_s": inputs.meter.offset_s,
+        "beats_per_bar": inputs.meter.beats_per_bar,
+    }
+    # Every other option, so one added to DanceInputs is recorded (and keys sweep cases).
+    record.update({f.name: getattr(inputs, f.name) for f in fields(inputs)
+                   if f.name not in ("mocap", "fps", "meter")})  # fmt: skip
+    record.update(backends=list(backend_names), modes=list(modes))
+    return record
+
+
+def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
+    """The dance's (times (T,) [s], angles (T, 26) [rad]) in JOINT_NAMES order."""
+    angles = dance.trajectory.angles
+    return dance.trajectory.times, np.stack([angles[name] for name in JOINT_NAMES], axis=1)
+
+
+def keypose_series(dance) -> dict[str, np.ndarray]:
+    """The key-poses for the report's stick figures, each (n_poses, 3) [m]:
+    ``keyposes.human.<LABEL>`` (adapted to NAO, body frame, CHIP at the origin) and
+    ``keyposes.nao.<LABEL>`` (NAO's forward kinematics in the clamped key-pose angles the
+    trajectory dances, torso frame)."""
+    from dancebench.robots.nao.labels import robot_points
+
+    out = {f"keyposes.human.{k}": v for k, v in dance.keyposes.points.items()}
+    nao = robot_points(dance.trajectory.keypose_angles)
+    out.update({f"keyposes.nao.{k}": v for k, v in nao.items()})
+    return out
+
+
+def _violations(items) -> list[dict]:
+    out = []
+    for v in items:
+        record = {k: getattr(v, k) for k in v.__dataclass_fields__}
+        for key in ("frames", "intervals"):
+            if key in record:
+                record[f"n_{key}"] = len(record[key])
+                record[key] = list(record[key])[:50]  # the first ones; the count says how many
+        out.append({k: (round(x, 9) if isinstance(x, float) else x) for k, x in record.items()})
+    return out
+
+
+def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
+    """Run one backend in each mode: (status, reason, {mode: measures}, {mode: timing},
+    {mode: recording})."""
+    from dancebench import backends
+    from dancebench.backends.replay import play
+    from dancebench.common.errors import BackendNotFound
+
+    try:
+        engine = backends.make(name)
+    except BackendNotFound as missing:
+        return "unavailable", str(missing), {}, {}, {}
+    except Exception as error:  # an engine that cannot even load its model
+        return "failed", f"{type(error).__name__}: {error}", {}, {}, {}
+    status, reason, out, timings, recordings = "ok", None, {}, {}, {}
+    with engine:
+        for mode in modes:
+            progress.step(f"{name} {mode}")
+            try:
+                recording = play(engine, times, q, mode, progress=progress.update)
+            except Exception as error:  # an engine crash must not end the whole run
+                status, reason = "failed", f"{mode}: {type(error).__name__}: {error}"
+                continue
+            if recording.error is not None:
+                status, reason = "failed", f"{mode}: {recording.error}"
+            out[mode] = measures(recording)
+            timings[mode] = timing(recording)
+            recordings[mode] = recording
+    return status, reason, out, timings, recordings
+
+
+_SERIES_FIELDS = ("times", "q", "com", "cop", "foot_force", "base_position", "base_rotation")
+# Heaviest first, so that with two workers the slowest engine starts at once.
+_COST_ORDER = ("pybullet", "dart", "mujoco")
+
+
+def _engine_job(name: str, modes: Sequence[str], times, q, progress) -> tuple:
+    """One backend in every mode, reduced to picklable results: (status, reason, measures,
+    timings, {mode: (settings, series)})."""
+    status, reason, out, timings, recordings = _play(name, modes, times, q, progress)
+    reduced = {
+        mode: (rec.settings, {f: getattr(rec, f) for f in _SERIES_FIELDS})
+        for mode, rec in recordings.items()
+    }
+    return status, reason, out, timings, reduced
+
+
+_QUEUE = None  # a worker process's channel back to the parent's progress display
+
+
+def _worker_init(queue, parent: int) -> None:
+    global _QUEUE
+    _QUEUE = queue
+    _die_with(parent)
+
+
+def _die_with(parent: int) -> None:
+    """Have the kernel kill this worker when the run that started it dies (Linux), so a
+    killed run leaves no engine processes behind."""
+    import ctypes
+    import os
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (AttributeError, OSError):  # not Linux: the workers end when their pipe does
+        return
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+class _QueueProgress:
+    """Progress events of a worker, sent to the parent."""
+
+    def __init__(self, name: str) -> None:
+        self.name, self.label = name, ""
+
+    def step(self, label: str) -> None:
+        self.label = label
+        _QUEUE.put((self.name, label, 0, 1))
+
+    def update(self, done: int, total: int) -> None:
+        _QUEUE.put((self.name, self.label, done, total))
+
+
+def _worker_job(name, modes, times, q):
+    return _engine_job(name, modes, times, q, _QueueProgress(name))
+
+
+def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) -> dict:
+    """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
+    backend, so an engine that kills its process fails only itself."""
+    import multiprocessing
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    from queue import Empty
+
+    context = multiprocessing.get_context("fork")  # workers inherit the loaded modules
+    queue = context.Queue()
+    waiting = sorted(names, key=lambda n: _COST_ORDER.index(n) if n in _COST_ORDER else -1)
+    progress.step(f"engines: {', '.join(waiting)}, {min(jobs, len(waiting))} at a time")
+    results: dict = {}
+    running: dict = {}
+    try:
+        while waiting or running:
+            while waiting and len(running) < jobs:
+                name = waiting.pop(0)
+                executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
+                                               initargs=(queue, os.getpid()))  # fmt: skip
+                running[executor.submit(_worker_job, name, modes, times, q)] = (name, executor)
+            done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
+            try:
+                while True:
+                    progress.task(*queue.get_nowait())
+            except Empty:
+                pass
+            for future in done:
+                name, executor = running.pop(future)
+                try:
+                    results[name] = future.result()
+                except BrokenProcessPool:
+                    results[name] = ("failed", "the engine's process died (crashed)", {}, {}, {})
+                except Exception as error:
+                    results[name] = ("failed", f"{type(error).__name__}: {error}", {}, {}, {})
+                executor.shutdown(wait=True)
+                progress.task(name, "done", 1, 1)
+    finally:
+        for _, executor in running.values():
+            executor.shutdown(wait=False, cancel_futures=True)
+    return results
+
+
+def run_benchmark(
+    inputs: DanceInputs,
+    backend_names: Sequence[str],
+    modes: Sequence[str] = MODES,
+    *,
+    progress: Progress | None = None,
+    jobs: int = 1,
+) -> RunResult:
+    """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured.
+
+    ``jobs`` > 1 plays the backends in that many worker processes at once (one engine
+    instance per process). The numbers do not depend on it; an engine that crashes its
+    process is then recorded as failed instead of ending the run.
+    """
+    progress = progress or Progress(quiet=True)
+    start = time.perf_counter()
+    progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")
+    dance = prepare_dance(inputs)
+    pipeline_s = time.perf_counter() - start
+    times, q = trajectory_array(dance)
+    progress.note(
+        f"{inputs.mocap.name}: meter {dance.meter.source} {dance.meter.bpm:.1f} bpm, "
+        f"{len(times)} samples over {times[-1]:.2f} s"
+    )
+    per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
+    series.update(keypose_series(dance))
+    settings = {}
+    if jobs > 1 and len(backend_names) > 1:
+        played = _play_in_processes(backend_names, modes, times, q, progress, jobs)
+    else:
+        played = {name: _engine_job(name, modes, times, q, progress) for name in backend_names}
+    for name in backend_names:
+        status, reason, out, run_timings, recordings = played[name]
+        per_backend[name] = {"status": status, "reason": reason, **out}
+        timings[name] = run_timings
+        for mode, (rec_settings, rec_series) in recordings.items():
+            settings[name] = rec_settings
+            series.update({f"{name}.{mode}.{key}": value for key, value in rec_series.items()})
+        progress.note(f"{name}: {status}" + (f" ({reason})" if reason else ""))
+    agreement = {
+        mode: compare({n: r.get(mode) for n, r in per_backend.items() if mode in r}, mode)
+        for mode in modes
+    }
+    engine_step_s = sum(t[m]["step_s"] for t in timings.values() for m in t)
+    wall_s = time.perf_counter() - start
+    trajectory = dance.trajectory
+    metrics = {
+        "schema": SCHEMA_VERSION,
+        "inputs": inputs_record(inputs, backend_names, modes),
+        "versions": versions(),
+        "meter": meter_record(dance.meter),
+        "motion": {
+            "frames": dance.motion.n_frames,
+            "fps": dance.motion.fps,
+            "duration_s": round(float(dance.motion.duration_s), 9),
+            "trimmed_frames": dance.motion.trimmed_frames,
+        },
+        "fairness": {"backends": settings},
+        "keyposes": dance.table,
+        "trajectory": {
+            "rate_hz": trajectory.rate_hz,
+            "samples": len(times),
+            "duration_s": round(float(times[-1]), 9),
+            "limit_violations": _violations(trajectory.limit_violations),
+            "velocity_violations": _violations(trajectory.velocity_violations),
+        },
+        "kinematic_balance": kinematic_balance(times, q),
+        "backends": per_backend,
+        "agreement": agreement,
+        "timings": {
+            "pipeline_s": round(pipeline_s, 6),
+            "wall_s": round(wall_s, 6),
+            "engine_step_s": round(engine_step_s, 6),
+            "wall_over_engine_step": round(wall_s / engine_step_s, 6) if engine_step_s else None,
+            "backends": timings,
+        },
+    }
+    return RunResult(metrics, series, dance)

@@ -1,0 +1,150 @@
+"""The shared core pipeline, from a motion-capture file to a NAO dance trajectory.
+
+mocap -> body model (body frame) -> meter -> metrical classes -> TGA -> key-poses adapted to
+NAO (eqs. 1-5) -> joint angles (eqs. 6-15), limits reported and clamped -> beat-synchronous
+trajectory (sec. 3.3), plus the paper's Table 1 on the way. With ``retarget="optimised"`` the
+trajectory uses the similarity-optimised angles of :mod:`dancebench.refine.optimise` instead of the
+analytic ones; Table 1 has both either way. Every command that needs a dance
+(``keyposes``, ``run``, ``sweep``) goes through :func:`prepare_dance`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dancebench.common.errors import MeterError, RetargetError
+from dancebench.keyposes.adapt import adapt_to_nao
+from dancebench.keyposes.synthesis import segment_lengths
+from dancebench.keyposes.tga import build_tga
+from dancebench.meter.beats import Meter, meter_from_beat_file, meter_from_bpm, metrical_classes
+from dancebench.meter.tempo import estimate_meter
+from dancebench.mocap.body_model import body_points, to_body_frame
+from dancebench.mocap.load import load_motion
+from dancebench.refine.optimise import optimise_keyposes
+from dancebench.refine.post_steps import refined_keyposes
+from dancebench.retarget.similarity import keypose_table
+from dancebench.retarget.trajectory import dance_trajectory, keypose_trajectory
+
+
+@dataclass(frozen=True)
+class MeterOptions:
+    """Where the musical meter comes from: a beat file, a bpm grid, or (neither) the motion."""
+
+    beats: str | None = None  #: beat annotation file
+    bpm: float | None = None  #: tempo [beats/min] of a regular grid
+    offset_s: float | None = None  #: time of a downbeat of the bpm grid [s]
+    beats_per_bar: int = 2
+
+
+@dataclass(frozen=True)
+class DanceInputs:
+    """Everything that decides a dance: the same inputs give the same trajectory."""
+
+    mocap: Path
+    fps: float | None = None
+    meter: MeterOptions = field(default_factory=MeterOptions)
+    seed: int = 0
+    variability: float = 1.0
+    #: which joint angles the trajectory uses: "analytic" (eqs. 6-15) or "optimised"
+    retarget: str = "analytic"
+    #: balance-safe key-poses (dancebench.refine.balance), then self-collision repair of the arms
+    balance: bool = False
+    #: self-collision repair (dancebench.refine.collision_repair) of every retargeted joint,
+    #: without balance
+    repair_collisions: bool = False
+
+
+#: The retargeting methods :class:`DanceInputs` accepts.
+RETARGET_METHODS = ("analytic", "optimised")
+
+
+@dataclass(frozen=True)
+class Dance:
+    """The pipeline's products for one :class:`DanceInputs`."""
+
+    inputs: DanceInputs
+    motion: object  #: dancebench.mocap.load.Motion
+    meter: Meter
+    tga: object  #: dancebench.keyposes.tga.TGA
+    human_lengths: dict
+    keyposes: object  #: dancebench.keyposes.synthesis.KeyPoses, adapted to NAO (body frame, metres)
+    table: list  #: Table-1 rows (dancebench.retarget.similarity.keypose_table)
+    trajectory: object  #: dancebench.retarget.trajectory.DanceTrajectory
+    #: dancebench.refine.optimise.Retargeting of the key-poses (if computed)
+    retargeting: object = None
+    balance: object = None  #: dancebench.refine.balance.BalanceRefinement (with inputs.balance)
+    #: dancebench.refine.collision_repair.CollisionRepair (if asked)
+    collision_repair: object = None
+
+
+def meter_for(options: MeterOptions, motion) -> Meter:
+    """The meter ``options`` ask for, over ``motion``'s duration."""
+    if options.offset_s is not None and options.bpm is None:
+        raise MeterError("--offset sets the downbeat of a --bpm grid; give --bpm too")
+    if options.beats is not None and options.bpm is not None:
+        raise MeterError("give either --beats or --bpm, not both")
+    if options.beats is not None:
+        return meter_from_beat_file(options.beats, motion.duration_s, options.beats_per_bar)
+    if options.bpm is not None:
+        offset = 0.0 if options.offset_s is None else options.offset_s
+        return meter_from_bpm(options.bpm, offset, motion.duration_s, options.beats_per_bar)
+    return estimate_meter(motion, beats_per_bar=options.beats_per_bar)
+
+
+def _meter_source(options: MeterOptions) -> str:
+    if options.beats is not None:
+        return str(options.beats)
+    if options.bpm is not None:
+        return f"--bpm {options.bpm:g}"
+    return "the meter estimated from the motion"
+
+
+def meter_record(meter: Meter) -> dict:
+    """The meter as JSON data (the ``meter`` object of keyposes' and run's JSON)."""
+    return {
+        "source": meter.source,
+        "bpm": meter.bpm,
+        "offset_s": meter.offset_s,
+        "beats_per_bar": meter.beats_per_bar,
+        "confidence": meter.confidence,
+    }
+
+
+def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
+    """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input).
+
+    The optimised retargeting is computed when the trajectory or the table needs it.
+    """
+    if inputs.retarget not in RETARGET_METHODS:
+        raise RetargetError(
+            f"unknown retargeting {inputs.retarget!r}; choose one of {', '.join(RETARGET_METHODS)}"
+        )
+    motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
+    body = to_body_frame(body_points(motion))
+    meter = meter_for(inputs.meter, motion)
+    try:
+        classes, n_classes = metrical_classes(meter, motion.times)
+    except MeterError as error:  # say which meter: the grid is the user's choice
+        raise MeterError(f"{_meter_source(inputs.meter)}: {error}") from None
+    tga = build_tga(body, classes, n_classes, variability=inputs.variability)
+    lengths = segment_lengths(body)
+    keyposes = adapt_to_nao(tga, lengths, inputs.seed)
+    duration = float(motion.times[-1])
+    retargeting = None
+    if with_table or inputs.retarget == "optimised":
+        retargeting = optimise_keyposes(keyposes, meter, duration)
+    optimised = None if retargeting is None else retargeting.angles
+    table = keypose_table(tga, lengths, inputs.seed, optimised=optimised) if with_table else []
+    if inputs.retarget == "optimised":
+        trajectory = keypose_trajectory(retargeting.angles, meter, duration)
+    else:
+        trajectory = dance_trajectory(keyposes, meter, duration)
+    balance = repair = None
+    if inputs.balance or inputs.repair_collisions:
+        angles, balance, repair = refined_keyposes(
+            trajectory.keypose_angles, keyposes.points, meter, duration, balance=inputs.balance
+        )
+        trajectory = keypose_trajectory(angles, meter, duration, trajectory.limit_violations)
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting,
+                 balance, repair)  # fmt: skip

@@ -1,0 +1,81 @@
+"""The distribution installs one import package, ``dancebench``, and its command runs from a
+regular (non-editable) install: the wheel is built, installed into a fresh venv and used."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    try:  # build without downloading a build environment when this one can
+        from setuptools import __version__ as setuptools_version
+
+        recent = int(setuptools_version.split(".")[0]) >= 68
+    except ImportError:
+        recent = False
+    isolation = ["--no-build-isolation"] if recent else []
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", *isolation,
+                    "-w", str(out), str(ROOT)], check=True, capture_output=True)  # fmt: skip
+    (found,) = out.glob("dancebench-*.whl")
+    return found
+
+
+@pytest.fixture(scope="module")
+def installed(wheel, tmp_path_factory) -> Path:
+    """A fresh venv with only the wheel installed (its dependencies come from the test's
+    own environment through PYTHONPATH, which processes no .pth file: no editable finder)."""
+    env_dir = tmp_path_factory.mktemp("venv") / "env"
+    venv.create(env_dir, with_pip=True)
+    python = env_dir / "bin" / "python"
+    subprocess.run([python, "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
+                   check=True, capture_output=True)  # fmt: skip
+    return env_dir
+
+
+def _run(env_dir: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": sysconfig.get_paths()["purelib"]}
+    return subprocess.run(args, cwd=env_dir, env=env, capture_output=True, text=True)
+
+
+def test_the_wheel_holds_only_the_dancebench_package_and_its_data(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {name.split("/")[0] for name in names}
+    assert {t for t in top if not t.endswith(".dist-info")} == {"dancebench"}
+    for needed in ("dancebench/backends/mujoco_.py", "dancebench/robots/nao/description.py",
+                   "dancebench/data/cmu_60_05_salsa_lead.bvh", "dancebench/data/LICENSE",
+                   "dancebench/mocap/rigs/daz_cmu.toml", "dancebench/__main__.py"):  # fmt: skip
+        assert needed in names
+    assert not any(n.startswith(("core/", "backends/", "robots/")) for n in names)
+
+
+def test_the_installed_wheel_puts_only_dancebench_in_site_packages(installed):
+    (record,) = installed.glob("lib/python*/site-packages/dancebench-*.dist-info/RECORD")
+    tops = {line.split(",")[0].split("/")[0] for line in record.read_text().splitlines()}
+    assert {t for t in tops if not t.endswith(".dist-info") and t != ".."} == {"dancebench"}
+    site = record.parent.parent
+    for generic in ("core", "backends", "robots"):
+        assert not (site / generic).exists()
+
+
+def test_the_command_and_python_m_run_from_the_installed_wheel(installed):
+    version = _run(installed, str(installed / "bin" / "dancebench"), "--version")
+    assert version.returncode == 0, version.stderr
+    assert version.stdout.startswith("dancebench ")
+    where = _run(installed, str(installed / "bin" / "python"), "-c",
+                 "import dancebench.backends, dancebench.robots.nao as n; print(n.__file__)")
+    assert str(installed) in where.stdout, where.stderr
+    listing = _run(installed, str(installed / "bin" / "python"), "-m", "dancebench", "backends")
+    assert listing.returncode == 0, listing.stderr
+    assert "mujoco" in listing.stdout
