@@ -118,3 +118,24 @@ def test_the_layout_check_sees_a_backward_import(tmp_path):
     found = imports("dancebench.retarget.bad", path, set(modules()))
     assert "dancebench.report" in found
     assert RANK[stage("dancebench.report")] > RANK[stage("dancebench.retarget.bad")]
+
+
+def test_nothing_imports_the_folders_by_their_own_names():
+    """``core``, ``backends`` and ``robots`` are folders, not packages anyone imports: from the
+    repository root they would load a second copy of the code beside ``dancebench``."""
+    offenders = []
+    for folder in ("core", "backends", "robots", "tests", "bench"):
+        for path in (ROOT / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                names = []
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                    names = [node.module]
+                names += [a.args[0].value for a in [node] if isinstance(a, ast.Call)
+                          and getattr(a.func, "attr", "") == "importorskip"
+                          and a.args and isinstance(a.args[0], ast.Constant)]  # fmt: skip
+                for name in names:
+                    if str(name).split(".")[0] in ("core", "backends", "robots"):
+                        offenders.append(f"{path.relative_to(ROOT)}: {name}")
+    assert not offenders, "\n".join(offenders)
