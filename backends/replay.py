@@ -6,9 +6,11 @@ recording is plain arrays; :mod:`dancebench.measures.recording` turns it into th
 Kinematic mode teleports the joints to each commanded pose and reads the engine's own frames
 and self-collisions. Dynamic mode stands the robot in the first pose, lets it settle, then
 tracks the trajectory with the servos under gravity and contact, sampling the state at every
-trajectory sample. Self-collision is not simulated (fairness protocol), so in dynamic mode it is
-checked afterwards on the reached joint angles with the same engine's collision detector; that
-time is reported apart from the stepping.
+trajectory sample, and stops ``AFTER_FALL_S`` (1 s) after the robot has fallen (same definition as
+:func:`dancebench.common.balance.fall_index`): the rest of the dance would only describe a robot
+on the floor, and simulating it is wasted time. Self-collision is not simulated (fairness
+protocol), so in dynamic mode it is checked afterwards on the reached joint angles with the same
+engine's collision detector; that time is reported apart from the stepping.
 """
 
 from __future__ import annotations
@@ -19,15 +21,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dancebench.common import balance
 from dancebench.common.errors import BackendError
 from dancebench.common.rotations import quaternion_to_matrix
 from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES
 from dancebench.robots.nao.description import GEOMETRY
-from dancebench.robots.nao.kinematics import com_position, frame_positions, link_poses
+from dancebench.robots.nao.kinematics import com_position, frame_positions, link_poses, sole_corners
 
 from .base import FOOT_LINKS, Backend, validated_targets
 
 SETTLE_S = 0.5  # [s] dynamic mode: hold the first pose this long before the dance starts
+AFTER_FALL_S = 1.0  # [s] dynamic mode: simulated after a fall (shows it), then the replay stops
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,10 @@ class Recording:
     loop_seconds: float  #: wall time of the tick loop (dynamic: after reset and settling)
     settings: dict = field(default_factory=dict)  #: the fairness protocol as realised
     error: str | None = None  #: why the run stopped early, if it did
+    #: ticks of the commanded trajectory (> T when the replay stopped early)
+    commanded_ticks: int | None = None
+    #: [s] trajectory time at which a dynamic replay stopped after a fall (None: it did not)
+    stopped_after_fall_s: float | None = None
 
 
 def play(
@@ -66,12 +74,14 @@ def play(
     mode: str,
     *,
     settle_s: float = SETTLE_S,
+    after_fall_s: float | None = AFTER_FALL_S,
     progress: Callable[[int, int], None] | None = None,
 ) -> Recording:
     """Play trajectory ``q`` (T, 26) [rad] sampled at ``times`` (T,) [s] in ``mode``.
 
     Engine failures and divergence end the run early and are recorded in ``error``; they are
-    never raised. ``progress(done, total)`` is called now and then.
+    never raised. ``progress(done, total)`` is called now and then. ``after_fall_s`` [s]:
+    dynamic mode stops this long after a fall (None: plays the whole trajectory).
     """
     times = np.asarray(times, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -80,7 +90,7 @@ def play(
     if mode == "kinematic":
         return _play_kinematic(backend, times, q, progress)
     if mode == "dynamic":
-        return _play_dynamic(backend, times, q, settle_s, progress)
+        return _play_dynamic(backend, times, q, settle_s, after_fall_s, progress)
     raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
 
 
@@ -133,6 +143,7 @@ class _Log:
             cop=cop,
             self_collisions=tuple(self.collisions[:n]),
             settings=backend.settings(),
+            commanded_ticks=len(times),
             **extra,
         )
 
@@ -219,8 +230,27 @@ def _play_kinematic(backend, times, q, progress) -> Recording:
     )
 
 
-def _play_dynamic(backend, times, q, settle_s, progress) -> Recording:
+def standing_height(q0: np.ndarray) -> float:
+    """Torso origin height [m] over the floor when pose ``q0`` (26,) [rad] stands upright on its
+    lowest sole corner (what :meth:`Backend.reset` does)."""
+    corners = sole_corners(dict(zip(JOINT_NAMES, np.asarray(q0)[None].T, strict=True)))
+    return -min(float(c[..., 2].min()) for c in corners.values())
+
+
+def _fallen(sample, standing: float) -> bool:
+    """Fallen at this tick: :func:`dancebench.common.balance.fall_index` on one sample."""
+    w, x, y, z = sample.base_quaternion
+    norm = w * w + x * x + y * y + z * z
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y) / norm if norm > 0 else 1.0  # R[2, 2]
+    tilt = np.arccos(np.clip(cos_tilt, -1.0, 1.0))
+    return bool(tilt > balance.FALL_TILT or
+                sample.base_position[2] < balance.FALL_HEIGHT_RATIO * standing)  # fmt: skip
+
+
+def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Recording:
     log, n, error = _Log(len(times)), 0, None
+    stop_at, stopped = None, None
+    standing = standing_height(q[0])
     dt = backend.timestep
     substeps = np.diff(np.round(times / dt).astype(int), prepend=int(round(times[0] / dt)))
     step_seconds = 0.0
@@ -245,6 +275,14 @@ def _play_dynamic(backend, times, q, settle_s, progress) -> Recording:
             n = k + 1
             if progress and (n % every == 0 or n == len(q)):
                 progress(n, len(q))
+            if after_fall_s is not None:
+                if stop_at is None and _fallen(sample, standing):
+                    stop_at = times[k] + after_fall_s
+                if stop_at is not None and times[k] >= stop_at - 1e-9 and n < len(q):
+                    stopped = round(float(times[k]), 6)
+                    if progress:
+                        progress(len(q), len(q))
+                    break
     except BackendError as failure:
         error = str(failure)
     end = time.perf_counter()
@@ -269,6 +307,7 @@ def _play_dynamic(backend, times, q, settle_s, progress) -> Recording:
         n_steps=n_steps,
         loop_seconds=loop_seconds,
         error=error,
+        stopped_after_fall_s=stopped,
     )
 
 

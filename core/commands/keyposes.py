@@ -128,6 +128,11 @@ def run(args: argparse.Namespace) -> int:
         f"seed {args.seed}, variability {args.variability:g}: {len(rows)} key-poses at "
         "quarter-beat resolution; eq. 16 in mm, lower is more similar"
     )
+    from dancebench.run.warnings import dance_warnings, warning_lines
+
+    warnings = dance_warnings(dance)
+    for line in warning_lines(warnings):
+        print(line)
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
     print(f"the trajectory uses the {dance.inputs.retarget} angles")
     print("\n".join(format_table(rows)))
@@ -143,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         comparison = _compare_ik(dance)
         print("\n".join(format_comparison(comparison)))
     if args.json:
-        document = {"meter": meter_record(meter), "keyposes": rows}
+        document = {"meter": meter_record(meter), "warnings": warnings, "keyposes": rows}
         if comparison is not None:
             document["ik_comparison"] = comparison
         if balance is not None:

@@ -86,7 +86,9 @@ def run(args: argparse.Namespace) -> int:
 
 def summary(metrics: dict, out: Path) -> str:
     """A few lines a person reads at the end of a run."""
-    lines = [f"results: {out}"]
+    from dancebench.run.warnings import warning_lines
+
+    lines = [f"results: {out}", *(f"  {w}" for w in warning_lines(metrics.get("warnings") or []))]
     for name, result in metrics["backends"].items():
         if result["status"] != "ok":
             lines.append(f"  {name:<9} {result['status']}: {result['reason']}")
@@ -96,8 +98,9 @@ def summary(metrics: dict, out: Path) -> str:
             block = result.get(mode)
             if not block:
                 continue
-            pose = block["pose"]
-            text = f"{mode} eq16 total {pose['eq16_mean_mm']['total']:.1f} mm"
+            pose = block.get("pose")
+            text = (f"{mode} eq16 total {pose['eq16_mean_mm']['total']:.1f} mm" if pose
+                    else f"{mode}: no upright frame to measure")  # fmt: skip
             if mode == "dynamic":
                 balance = block["balance"]
                 if not balance["fell"]:
@@ -115,5 +118,7 @@ def summary(metrics: dict, out: Path) -> str:
     timings = metrics["timings"]
     if timings.get("wall_over_engine_step"):
         lines.append(f"  wall {timings['wall_s']:.1f} s = {timings['wall_over_engine_step']:.2f}"
-                     f" x the engines' own step time ({timings['engine_step_s']:.1f} s)")
+                     f" x the engines' own step time ({timings['engine_step_s']:.1f} s"
+                     + (", engines that completed" if timings.get("failed_engine_s") else "")
+                     + ")")
     return "\n".join(lines)

@@ -18,6 +18,18 @@ Balance definitions (dynamic mode):
   (:mod:`dancebench.common.balance`); margins and slip are taken over the frames before the fall;
 - *foot slip*: the largest horizontal travel of a sole centre during one contact phase.
 
+Frames measured: in dynamic mode the pose, limit and collision measures are taken over the
+frames while upright (before the fall, ``frames_measured``); a robot down from the first frame
+has none and those measures are None (n/a). In kinematic mode the pose measures compare the
+commanded labels with the labels read from the engine's own frame positions (what the engine
+does with the model), not the commanded angles read back through NAO's kinematics (which would
+be 0 mm by construction).
+
+Reached velocities beyond a limit by up to ``REACHED_VELOCITY_TOLERANCE`` are the engine's
+constraint residual, not counted. A reached velocity beyond its limit at a frame whose commanded
+velocity is within it is a *servo overshoot* (``velocity_overshoot_frames``): the servo, not the
+dance, went too fast.
+
 The engine-free balance of the commanded trajectory is
 :func:`dancebench.retarget.kinematic_balance.kinematic_balance`.
 """
@@ -31,8 +43,8 @@ from dancebench.common.numbers import finite_min_mm, fraction, mm
 from dancebench.retarget.limits import joint_limit_violations, velocity_violations
 from dancebench.retarget.similarity import normalised_similarity, similarity
 from dancebench.robots import nao
-from dancebench.robots.nao.kinematics import link_poses, sole_corners
-from dancebench.robots.nao.labels import robot_points
+from dancebench.robots.nao.kinematics import frame_positions, link_poses, sole_corners
+from dancebench.robots.nao.labels import _JOINT_FRAME, FOOT_POINT, robot_points
 
 CONTACT_FRACTION = 0.02  # of the weight: a foot carrying less is not in contact
 COP_WINDOW_S = 0.03  # [s] centred moving average of the centre of pressure
@@ -40,6 +52,9 @@ CONTACT_HEIGHT = 0.002  # [m] dynamic mode: a sole this close to the floor is on
 # [rad] Engines enforce joint limits softly (constraint or penalty); a reached angle within this
 # of a bound is the engine holding the limit, not a violation. Commanded angles: no tolerance.
 REACHED_LIMIT_TOLERANCE = 0.01
+# [rad/s] Likewise for reached velocities: DART's velocity constraints leave residuals of ~1e-8
+# rad/s; 0.05 rad/s is about 1 % of NAO's velocity limits (4.2-9.5 rad/s).
+REACHED_VELOCITY_TOLERANCE = 0.05
 FEET = ("LSole", "RSole")
 
 
@@ -47,22 +62,49 @@ def _angles(q: np.ndarray) -> dict[str, np.ndarray]:
     return dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
 
 
+def frame_labels(frames: np.ndarray, q_target: np.ndarray) -> dict[str, np.ndarray]:
+    """The body-model labels {label: (T, 3)} [m, torso frame] from frame positions (T, 28, 3)
+    in :data:`dancebench.robots.nao.FRAME_NAMES` order (an engine's own readout).
+
+    Every label but LFOOT/RFOOT is a frame (:mod:`dancebench.robots.nao.labels`). The foot
+    points lie 100 mm ahead on the sole, and the engines report no frame there: they are the
+    engine's sole frame plus 100 mm along the commanded foot's forward axis, made
+    perpendicular to the engine's own ankle-to-sole direction (so a foot the engine tilts moves
+    its point).
+    """
+    index = {name: k for k, name in enumerate(nao.FRAME_NAMES)}
+    out = {label: frames[:, index[j]] for label, j in _JOINT_FRAME.items()}
+    commanded = link_poses(_angles(q_target))
+    for side, link in (("L", "l_ankle"), ("R", "r_ankle")):
+        sole = frames[:, index[f"{side}Sole"]]
+        down = sole - frames[:, index[f"{side}AnkleRoll"]]
+        down /= np.maximum(np.linalg.norm(down, axis=1, keepdims=True), 1e-12)
+        forward = commanded[link][0][:, :, 0]
+        forward = forward - np.sum(forward * down, axis=1, keepdims=True) * down
+        forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-12)
+        out[f"{side}FOOT"] = sole + FOOT_POINT[0] * forward
+    out["CSH"] = 0.5 * (out["LSH"] + out["RSH"])
+    out["CHIP"] = 0.5 * (out["LHIP"] + out["RHIP"])
+    return out
+
+
 def pose_measures(q_target: np.ndarray, q_reached: np.ndarray, frames=None) -> dict:
     """Eq. 16 (mean and max over frames, mm), the normalised similarity (mean), and the mean
     joint-position error (mm) between target and reached poses.
 
     ``frames`` (T, 28, 3) [m], if given, are the reached frames as the engine reports them
-    (kinematic mode); the position error is then measured on them, against NAO's kinematics.
+    (kinematic mode): the reached labels and the position error are then measured on them,
+    against NAO's kinematics of the target angles.
     """
-    target, reached = robot_points(_angles(q_target)), robot_points(_angles(q_reached))
+    target = robot_points(_angles(q_target))
+    reached = (robot_points(_angles(q_reached)) if frames is None
+               else frame_labels(np.asarray(frames), q_target))  # fmt: skip
     neutral = robot_points({})
     s = similarity(target, reached)
     normalised = normalised_similarity(target, reached, {k: v[0] for k, v in neutral.items()})
     if frames is None:
         error = np.mean([np.linalg.norm(target[k] - reached[k], axis=1) for k in target], axis=0)
     else:
-        from dancebench.robots.nao.kinematics import frame_positions
-
         expected = frame_positions(_angles(q_target))
         error = np.mean(
             [np.linalg.norm(frames[:, i] - expected[name], axis=1)
@@ -78,13 +120,27 @@ def pose_measures(q_target: np.ndarray, q_reached: np.ndarray, frames=None) -> d
     }  # fmt: skip
 
 
+def commanded_speed(times: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Per frame and joint (T, 26) [rad/s]: the faster of the mean speeds over the sample
+    intervals either side of the frame (0 for a single frame)."""
+    if len(times) < 2:
+        return np.zeros_like(q)
+    speed = np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None]
+    padded = np.vstack([speed[:1], speed, speed[-1:]])
+    return np.maximum(padded[:-1], padded[1:])
+
+
 def limit_measures(
-    times: np.ndarray, q: np.ndarray, dq: np.ndarray | None = None, tolerance: float = 0.0
+    times: np.ndarray, q: np.ndarray, dq: np.ndarray | None = None, tolerance: float = 0.0,
+    velocity_tolerance: float = 0.0, q_commanded: np.ndarray | None = None,
 ) -> dict:
     """Position and velocity limit violations of a joint trajectory (T, 26).
 
     Velocities are the engine's (``dq``) when given, else finite differences of ``q``;
-    position overshoots up to ``tolerance`` [rad] are not counted.
+    position overshoots up to ``tolerance`` [rad] and velocity overshoots up to
+    ``velocity_tolerance`` [rad/s] are not counted. With ``q_commanded`` (and ``dq``), a
+    frame beyond a velocity limit whose commanded speed on that joint is within the limit
+    counts as a servo overshoot (``velocity_overshoot_frames``).
     """
     angles = _angles(q)
     position = joint_limit_violations(angles, tolerance)
@@ -100,12 +156,17 @@ def limit_measures(
     else:
         limits = np.array([nao.limits()[name][2] for name in nao.JOINT_NAMES])
         excess = np.abs(dq) - limits
-        speed_frames = sorted(np.flatnonzero((excess > 0).any(axis=1)).tolist())
+        beyond = excess > velocity_tolerance
+        speed_frames = sorted(np.flatnonzero(beyond.any(axis=1)).tolist())
         worst_speed = None
         if speed_frames:
             k, j = np.unravel_index(np.argmax(excess), excess.shape)
             worst_speed = (nao.JOINT_NAMES[j], float(excess[k, j]))
-    return {
+        if q_commanded is not None:
+            asked = commanded_speed(times, np.asarray(q_commanded)) <= limits
+            overshoot = (beyond & asked).any(axis=1)
+            overshoot_frames = int(overshoot.sum())
+    out = {
         "position_frames": len(bad_frames),
         "position_joints": sorted({v.joint for v in position}),
         "position_worst_joint": None if worst is None else worst.joint,
@@ -114,6 +175,9 @@ def limit_measures(
         "velocity_worst_joint": None if worst_speed is None else worst_speed[0],
         "velocity_worst_rad_s": 0.0 if worst_speed is None else round(worst_speed[1], 9),
     }
+    if dq is not None and q_commanded is not None:
+        out["velocity_overshoot_frames"] = overshoot_frames
+    return out
 
 
 def collision_measures(times: np.ndarray, collisions) -> dict:
@@ -128,7 +192,7 @@ def collision_measures(times: np.ndarray, collisions) -> dict:
             deepest = max(deepest, depth)
     return {
         "frames": len(hit),
-        "fraction": round(len(hit) / max(len(collisions), 1), 6),
+        "fraction": round(len(hit) / len(collisions), 6) if len(collisions) else None,
         "first_s": None if not hit else round(float(times[hit[0]]), 6),
         "pairs": dict(sorted(pairs.items())),
         "max_depth_mm": mm(deepest),
@@ -219,23 +283,38 @@ def timing(recording) -> dict:
     }
 
 
+def upright_frames(recording) -> int:
+    """Frames measured: all in kinematic mode; in dynamic mode those before the fall."""
+    if recording.mode != "dynamic" or not len(recording.times):
+        return len(recording.times)
+    first = sole_corners(_angles(recording.q_commanded[:1]))
+    standing = -min(float(c[..., 2].min()) for c in first.values())
+    fall = balance.fall_index(recording.base_rotation, recording.base_position[:, 2], standing)
+    return len(recording.times) if fall is None else fall
+
+
 def measures(recording) -> dict:
-    """Every measure of one recording, without the timings (see :func:`timing`)."""
+    """Every measure of one recording, without the timings (see :func:`timing`).
+
+    Pose, limit and collision measures are over the upright frames (``frames_measured``);
+    None when there is none (a robot down from the first frame).
+    """
+    n = upright_frames(recording)
+    times, q_cmd, q = recording.times[:n], recording.q_commanded[:n], recording.q[:n]
+    dynamic = recording.mode == "dynamic"
     out = {
         "frames": int(len(recording.times)),
+        "frames_measured": int(n),
         "error": recording.error,
-        "pose": pose_measures(
-            recording.q_commanded,
-            recording.q,
-            recording.frames if recording.mode == "kinematic" else None,
-        ) if len(recording.times) else None,
-        "limits_commanded": limit_measures(recording.times, recording.q_commanded),
+        "pose": pose_measures(q_cmd, q, None if dynamic else recording.frames[:n]) if n else None,
+        "limits_commanded": limit_measures(times, q_cmd) if n else None,
         "limits_reached": limit_measures(
-            recording.times, recording.q, recording.dq if recording.mode == "dynamic" else None,
-            REACHED_LIMIT_TOLERANCE,
-        ),
-        "self_collisions": collision_measures(recording.times, recording.self_collisions),
+            times, q, recording.dq[:n] if dynamic else None, REACHED_LIMIT_TOLERANCE,
+            REACHED_VELOCITY_TOLERANCE, q_cmd if dynamic else None,
+        ) if n else None,
+        "self_collisions": collision_measures(times, recording.self_collisions[:n]),
     }  # fmt: skip
-    if recording.mode == "dynamic":
+    if dynamic:
+        out["stopped_after_fall_s"] = recording.stopped_after_fall_s
         out["balance"] = dynamic_balance(recording)
     return out

@@ -131,10 +131,9 @@ def write_results(result, out_dir: str | Path, *, started: float | None = None) 
         metrics["timings"]["report_s"] = round(float(written["render_s"]), 6)
     if started is not None:
         metrics["timings"]["wall_s"] = round(time.perf_counter() - started, 6)
-        step = metrics["timings"]["engine_step_s"]
-        metrics["timings"]["wall_over_engine_step"] = (
-            round(metrics["timings"]["wall_s"] / step, 6) if step else None
-        )
+        from dancebench.run.benchmark import wall_over_step
+
+        metrics["timings"]["wall_over_engine_step"] = wall_over_step(metrics["timings"])
     write_text(out / "metrics.json", _json(metrics))
     return out
 

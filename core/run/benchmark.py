@@ -21,6 +21,7 @@ from dancebench.retarget.kinematic_balance import kinematic_balance
 from dancebench.robots.nao import JOINT_NAMES
 from dancebench.run.pipeline import DanceInputs, meter_record, prepare_dance
 from dancebench.run.provenance import file_record, versions
+from dancebench.run.warnings import dance_warnings
 
 MODES = ("kinematic", "dynamic")
 #: ``--mode`` choices -> the modes they run
@@ -126,10 +127,48 @@ def _engine_job(name: str, modes: Sequence[str], times, q, progress) -> tuple:
     timings, {mode: (settings, series)})."""
     status, reason, out, timings, recordings = _play(name, modes, times, q, progress)
     reduced = {
-        mode: (rec.settings, {f: getattr(rec, f) for f in _SERIES_FIELDS})
+        mode: (rec.settings, {**{f: getattr(rec, f) for f in _SERIES_FIELDS},
+                              **collision_series(rec.self_collisions)})
         for mode, rec in recordings.items()
-    }
+    }  # fmt: skip
     return status, reason, out, timings, reduced
+
+
+def collision_series(collisions) -> dict[str, np.ndarray]:
+    """Per-frame self-collisions as two flat arrays for series.npz (no pickles):
+    ``collision_frames`` (K,) int, the 0-based frame of each colliding pair, and
+    ``collision_pairs`` (K,) str, ``"link_a|link_b"``."""
+    frames = [k for k, found in enumerate(collisions) for _ in found]
+    pairs = [f"{a}|{b}" for found in collisions for a, b, _ in found]
+    return {"collision_frames": np.asarray(frames, dtype=np.int64),
+            "collision_pairs": np.asarray(pairs, dtype=str)}  # fmt: skip
+
+
+def covered(intervals) -> float:
+    """Total length [s] of the union of ``(start, end)`` intervals."""
+    total, reach = 0.0, -np.inf
+    for start, end in sorted(intervals):
+        if end > reach:
+            total += end - max(start, reach)
+            reach = end
+    return total
+
+
+def failed_engine_s(spans: dict, per_backend: dict) -> float:
+    """Wall time [s] during which only engines that did not complete (status not ok) ran:
+    ``spans`` are each backend's job ``(start, end)`` [s]. Sequential or in parallel, the rest
+    of the wall time is the pipeline, the completed engines and the harness."""
+    done = [span for n, span in spans.items() if per_backend[n]["status"] == "ok"]
+    return max(0.0, covered(spans.values()) - covered(done))
+
+
+def wall_over_step(timings: dict) -> float | None:
+    """The run's wall time over the engines' own step time, over the engines that completed:
+    ``(wall_s - failed_engine_s) / engine_step_s`` (None when no completed engine stepped)."""
+    step = timings.get("engine_step_s")
+    if not step:
+        return None
+    return round((timings["wall_s"] - timings.get("failed_engine_s", 0.0)) / step, 6)
 
 
 _QUEUE = None  # a worker process's channel back to the parent's progress display
@@ -174,9 +213,10 @@ def _worker_job(name, modes, times, q):
     return _engine_job(name, modes, times, q, _QueueProgress(name))
 
 
-def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) -> dict:
+def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, origin: float):
     """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
-    backend, so an engine that kills its process fails only itself."""
+    backend, so an engine that kills its process fails only itself. Returns the results and
+    each backend's ``(start, end)`` [s after ``origin``, a perf_counter time]."""
     import multiprocessing
     import os
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -189,6 +229,8 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
     progress.step(f"engines: {', '.join(waiting)}, {min(jobs, len(waiting))} at a time")
     results: dict = {}
     running: dict = {}
+    begun: dict = {}
+    spans: dict = {}
     try:
         while waiting or running:
             while waiting and len(running) < jobs:
@@ -196,6 +238,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
                 executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
                                                initargs=(queue, os.getpid()))  # fmt: skip
                 running[executor.submit(_worker_job, name, modes, times, q)] = (name, executor)
+                begun[name] = time.perf_counter() - origin
             done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
             try:
                 while True:
@@ -204,6 +247,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
                 pass
             for future in done:
                 name, executor = running.pop(future)
+                spans[name] = (begun[name], time.perf_counter() - origin)
                 try:
                     results[name] = future.result()
                 except BrokenProcessPool:
@@ -215,7 +259,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
     finally:
         for _, executor in running.values():
             executor.shutdown(wait=False, cancel_futures=True)
-    return results
+    return results, spans
 
 
 def run_benchmark(
@@ -246,9 +290,13 @@ def run_benchmark(
     series.update(keypose_series(dance))
     settings = {}
     if jobs > 1 and len(backend_names) > 1:
-        played = _play_in_processes(backend_names, modes, times, q, progress, jobs)
+        played, spans = _play_in_processes(backend_names, modes, times, q, progress, jobs, start)
     else:
-        played = {name: _engine_job(name, modes, times, q, progress) for name in backend_names}
+        played, spans = {}, {}
+        for name in backend_names:
+            begun = time.perf_counter() - start
+            played[name] = _engine_job(name, modes, times, q, progress)
+            spans[name] = (begun, time.perf_counter() - start)
     for name in backend_names:
         status, reason, out, run_timings, recordings = played[name]
         per_backend[name] = {"status": status, "reason": reason, **out}
@@ -261,7 +309,8 @@ def run_benchmark(
         mode: compare({n: r.get(mode) for n, r in per_backend.items() if mode in r}, mode)
         for mode in modes
     }
-    engine_step_s = sum(t[m]["step_s"] for t in timings.values() for m in t)
+    engine_step_s = sum(t[m]["step_s"] for n, t in timings.items() for m in t
+                        if per_backend[n]["status"] == "ok")  # fmt: skip
     wall_s = time.perf_counter() - start
     trajectory = dance.trajectory
     metrics = {
@@ -285,14 +334,17 @@ def run_benchmark(
             "velocity_violations": _violations(trajectory.velocity_violations),
         },
         "kinematic_balance": kinematic_balance(times, q),
+        "warnings": dance_warnings(dance),
         "backends": per_backend,
         "agreement": agreement,
         "timings": {
             "pipeline_s": round(pipeline_s, 6),
             "wall_s": round(wall_s, 6),
             "engine_step_s": round(engine_step_s, 6),
-            "wall_over_engine_step": round(wall_s / engine_step_s, 6) if engine_step_s else None,
+            "failed_engine_s": round(failed_engine_s(spans, per_backend), 6),
+            "wall_over_engine_step": None,
             "backends": timings,
         },
     }
+    metrics["timings"]["wall_over_engine_step"] = wall_over_step(metrics["timings"])
     return RunResult(metrics, series, dance)
