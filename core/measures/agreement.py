@@ -14,6 +14,8 @@ from collections.abc import Mapping
 KINEMATIC_TOLERANCES = {  # measure-name suffix -> allowed spread across engines
     "_mm": 0.01,
     "max_depth_mm": 3.0,
+    # 1 - s / s(neutral): 0.01 mm of eq. 16 over a neutral-pose distance of ~100 mm or more
+    "normalised_mean": 1e-4,
 }
 DEPTH_TOLERANCE_MM = KINEMATIC_TOLERANCES["max_depth_mm"]
 
@@ -31,10 +33,15 @@ def flatten(tree: Mapping, prefix: str = "") -> dict[str, object]:
 
 
 def _tolerance(name: str) -> float:
-    if name.endswith("max_depth_mm"):
+    # a group of a measure (``pose.eq16_mean_mm.arms``) has the measure's unit
+    parts = name.split(".")
+    measure = parts[-2] if len(parts) > 1 and parts[-1] in ("arms", "legs", "total") else name
+    if measure.endswith("max_depth_mm"):
         return KINEMATIC_TOLERANCES["max_depth_mm"]
-    if name.endswith("_mm"):
+    if measure.endswith("_mm"):
         return KINEMATIC_TOLERANCES["_mm"]
+    if measure.endswith("normalised_mean"):
+        return KINEMATIC_TOLERANCES["normalised_mean"]
     return 0.0
 
 

@@ -31,6 +31,7 @@ def write_report(metrics: dict, series: dict, out_dir: str | Path) -> dict:
     Returns ``{"markdown", "html", "plots", "render_s"}``: the paths written and the time
     [s] the figures took (stated in the report too; see its Timings section).
     """
+    from dancebench.report.animation import animation_data, payload
     from dancebench.report.html import render_html
     from dancebench.report.markdown import PLOTS_DIR, render_markdown
     from dancebench.report.plots import render_plots
@@ -40,7 +41,9 @@ def write_report(metrics: dict, series: dict, out_dir: str | Path) -> dict:
     start = time.perf_counter()
     plots = render_plots(metrics, series)
     render_s = time.perf_counter() - start
-    blocks = report_blocks(metrics, plots, render_s)
+    animation = animation_data(metrics, series)
+    blocks = report_blocks(metrics, plots, render_s,
+                           None if animation is None else payload(animation))
     plot_dir = out / PLOTS_DIR
     for name in plots.missing:  # a figure this run cannot draw must not show a former run's
         (plot_dir / f"{name}.png").unlink(missing_ok=True)

@@ -65,10 +65,10 @@ def measures_png(metrics: dict, backends: list[str], modes: list[str]) -> bytes 
             for b, v in enumerate(values):
                 if v is None and not all(x is None for x in values):
                     ax.text(0, g + (b - (len(backends) - 1) / 2) * bar, " n/a", va="center",
-                            fontsize=6, color="#555555")  # fmt: skip
+                            fontsize=8, color="#555555")  # fmt: skip
             if all(v is None for v in values):
                 ax.text(0, g, " n/a (no upright frame or not measured)", va="center",
-                        fontsize=7, color="#555555")  # fmt: skip
+                        fontsize=8, color="#555555")  # fmt: skip
         if panel == "upright":  # few bars, and "0 s" is easy to miss: say each value
             for b, (v, *_) in enumerate(missing):
                 if v is not None:
@@ -77,7 +77,7 @@ def measures_png(metrics: dict, backends: list[str], modes: list[str]) -> bytes 
         if panel == "upright" and duration:
             ax.axvline(duration, color="#555555", lw=0.8, ls="--")
             ax.text(duration, len(groups) - 0.5, "dance length ", ha="right", va="top",
-                    fontsize=6, color="#555555")  # fmt: skip
+                    fontsize=8, color="#555555")  # fmt: skip
             high = max(high, duration)
         if low == high:
             high = 1.0

@@ -48,7 +48,14 @@ class Image:
     caption: str
 
 
-Block = Heading | Paragraph | Bullets | Table | Image
+@dataclass(frozen=True)
+class Animation:
+    """The animated 3-D view (:mod:`dancebench.report.player`); report.md says where it is."""
+
+    payload: dict  #: :func:`dancebench.report.animation.payload`
+
+
+Block = Heading | Paragraph | Bullets | Table | Image | Animation
 
 INLINE = re.compile(r"`([^`]+)`|\*\*([^*]+)\*\*")
 

@@ -23,9 +23,9 @@ class Headline:
 
 
 HEADLINE: tuple[Headline, ...] = (
-    Headline("pose.eq16_mean_mm.total", "eq. 16 total, mean", "mm", "similarity"),
-    Headline("pose.eq16_mean_mm.arms", "eq. 16 arms, mean", "mm", "similarity"),
-    Headline("pose.eq16_mean_mm.legs", "eq. 16 legs, mean", "mm", "similarity"),
+    Headline("pose.eq16_mean_mm.total", "pose error total, mean", "mm", "similarity"),
+    Headline("pose.eq16_mean_mm.arms", "pose error arms, mean", "mm", "similarity"),
+    Headline("pose.eq16_mean_mm.legs", "pose error legs, mean", "mm", "similarity"),
     Headline(
         "pose.joint_position_error_mean_mm", "joint position error, mean", "mm", "similarity"
     ),  # fmt: skip
@@ -39,6 +39,8 @@ HEADLINE: tuple[Headline, ...] = (
     Headline("self_collisions.percent", "frames in self-collision", "%", "frames"),
     Headline("limits_reached.position_percent", "frames beyond position limits", "%", "frames"),
     Headline("limits_reached.velocity_percent", "frames beyond velocity limits", "%", "frames"),
+    Headline("limits_reached.velocity_overshoot_percent", "of which servo overshoot", "%",
+             "frames", ("dynamic",)),
     Headline("self_collisions.max_depth_mm", "deepest self-penetration", "mm", "depth"),
     Headline("balance.upright_s", "time upright", "s", "upright", ("dynamic",), "higher"),
     Headline(
@@ -62,7 +64,7 @@ HEADLINE: tuple[Headline, ...] = (
 )
 
 PANELS = {  # panel -> (title, unit) of the bar chart's axes, in drawing order
-    "similarity": ("Pose error (eq. 16 mean, joint positions)", "mm"),
+    "similarity": ("Pose error (eq. 16, mean) and joint position error", "mm"),
     "frames": ("Frames with a problem", "% of frames"),
     "balance": ("Balance (dynamic)", "mm"),
     "upright": ("Time upright (dynamic)", "s"),
@@ -115,15 +117,22 @@ def value(block: dict | None, key: str, duration_s: float | None = None) -> floa
     if key == "self_collisions.percent":
         fraction = _path(block, "self_collisions.fraction")
         return None if fraction is None else 100.0 * fraction
-    if key.endswith("_percent"):
-        return _percent(_path(block, key.replace("_percent", "_frames")), frames)
+    if key.endswith("_percent"):  # of the frames measured (upright), as the counts are
+        measured = block.get("frames_measured", frames)
+        return _percent(_path(block, key.replace("_percent", "_frames")), measured)
     found = _path(block, key)
     return float(found) if isinstance(found, int | float) and not isinstance(found, bool) else None
 
 
 def percent(fraction: float | None) -> str:
-    """A fraction as a whole percentage, ``n/a`` for None."""
-    return "n/a" if fraction is None else f"{100 * fraction:.0f} %"
+    """A fraction as a percentage, ``n/a`` for None: whole percent, but never "0 %" or
+    "100 %" for a share that is not exactly that (0.4 % reads as 0.4 %, not 0 %)."""
+    if fraction is None:
+        return "n/a"
+    value = 100 * fraction
+    if value == 0 or value == 100 or 1 <= value <= 99:
+        return f"{value:.0f} %"
+    return f"{value:.2g} %" if value < 1 else f"{value:.3g} %"
 
 
 def fmt(number: float | None, unit: str = "") -> str:

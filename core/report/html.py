@@ -1,8 +1,13 @@
 """report.html: the report's blocks as one self-contained page.
 
-Self-contained means a single file that shows everything offline: the style sheet is inline
-and every figure is a PNG data URI. Nothing is fetched (no scripts, fonts, links or images
-from elsewhere), so the file can be mailed, archived or opened on a lab machine as it is.
+Self-contained means a single file that shows everything offline: the style sheet and the
+scripts are inline and every figure is a PNG data URI. Nothing is fetched (no scripts, fonts,
+links or images from elsewhere), so the file can be mailed, archived or opened on a lab machine
+as it is.
+
+Any screen: long words (file names) wrap; a table wider than the page scrolls sideways inside
+its box, with shadows at the hidden edge and a "scroll sideways" cue when it does; on a phone a
+figure is shown at a legible width and scrolls the same way.
 """
 
 from __future__ import annotations
@@ -10,12 +15,26 @@ from __future__ import annotations
 import base64
 import html
 
-from dancebench.report.document import INLINE, Block, Bullets, Heading, Image, Paragraph, Table
+from dancebench.report.document import (
+    INLINE,
+    Animation,
+    Block,
+    Bullets,
+    Heading,
+    Image,
+    Paragraph,
+    Table,
+)
+from dancebench.report.player import CSS as PLAYER_CSS
+from dancebench.report.player import player_html
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
-       max-width: 1000px; margin: 2em auto; padding: 0 1em; color: #1a1a1a; line-height: 1.45; }
+       max-width: 1000px; margin: 2em auto; padding: 0 1em; color: #1a1a1a; line-height: 1.45;
+       overflow-wrap: anywhere; }
 h1 { font-size: 1.7em; margin-bottom: 0.2em; }
+p, li, h1, h2, h3 { overflow-wrap: anywhere; }
+td, th { overflow-wrap: normal; }
 h2 { font-size: 1.3em; border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 2em; }
 h3 { font-size: 1.08em; margin-top: 1.4em; }
 table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.78em; }
@@ -27,11 +46,38 @@ code { font-family: ui-monospace, Menlo, Consolas, monospace; font-size: 0.9em;
        background: #f2f2f2; padding: 0 0.2em; border-radius: 3px; }
 figure { margin: 1em 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
+.figure-wrap { overflow-x: auto; }
+@media (max-width: 720px) {
+  body { margin: 1em auto; }
+  .figure-wrap img { width: 760px; max-width: none; }
+  .figure-wrap + .cue { display: block; }
+}
 figcaption { font-size: 0.85em; color: #555; }
 nav { background: #f7f7f7; padding: 0.5em 1em; border-radius: 4px; font-size: 0.9em;
       display: flex; flex-wrap: wrap; gap: 0.2em 1.2em; }
-.table-wrap { overflow-x: auto; }
+.table-wrap { overflow-x: auto; max-width: 100%;
+  background: linear-gradient(to right, #fff 30%, rgba(255,255,255,0)),
+              linear-gradient(to left, #fff 30%, rgba(255,255,255,0)) 100% 0,
+              radial-gradient(farthest-side at 0 50%, rgba(0,0,0,.25), rgba(0,0,0,0)),
+              radial-gradient(farthest-side at 100% 50%, rgba(0,0,0,.25), rgba(0,0,0,0)) 100% 0;
+  background-repeat: no-repeat; background-size: 40px 100%, 40px 100%, 14px 100%, 14px 100%;
+  background-attachment: local, local, scroll, scroll; }
+.cue { display: none; font-size: 0.78em; color: #8a4b00; margin: 0.2em 0; }
+.table-wrap.scrolls + .cue { display: block; }
 """
+
+CUE_SCRIPT = """
+(function () {
+  function mark() {
+    document.querySelectorAll(".table-wrap").forEach(function (box) {
+      box.classList.toggle("scrolls", box.scrollWidth > box.clientWidth + 1);
+    });
+  }
+  mark();
+  window.addEventListener("resize", mark);
+})();
+"""
+CUE = '<p class="cue">\u21c6 scroll sideways inside the box for more</p>'
 
 
 def _inline(text: str) -> str:
@@ -57,15 +103,16 @@ def _table(t: Table) -> str:
     rows = "".join(f"<tr>{cells('td', row)}</tr>" for row in t.rows)
     return (
         f'<div class="table-wrap"><table><thead><tr>{cells("th", t.header)}</tr></thead>'
-        f"<tbody>{rows}</tbody></table></div>"
+        f"<tbody>{rows}</tbody></table></div>{CUE}"
     )
 
 
 def _image(block: Image, png: bytes) -> str:
     data = base64.b64encode(png).decode("ascii")
-    return (f'<figure id="{block.name}"><img alt="{html.escape(block.title)}" '
-            f'src="data:image/png;base64,{data}"><figcaption><strong>{html.escape(block.title)}'
-            f"</strong>. {_inline(block.caption)}</figcaption></figure>")  # fmt: skip
+    return (f'<figure id="{block.name}"><div class="figure-wrap"><img alt="'
+            f'{html.escape(block.title)}" src="data:image/png;base64,{data}"></div>{CUE}'
+            f"<figcaption><strong>{html.escape(block.title)}</strong>. "
+            f"{_inline(block.caption)}</figcaption></figure>")  # fmt: skip
 
 
 def render_html(blocks: list[Block], images: dict[str, bytes]) -> str:
@@ -88,10 +135,11 @@ def render_html(blocks: list[Block], images: dict[str, bytes]) -> str:
             body.append(_table(block))
         elif isinstance(block, Image):
             body.append(_image(block, images[block.name]))
+        elif isinstance(block, Animation):
+            body.append(player_html(block.payload))
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
-        f"<title>{html.escape(title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
-        + "\n".join(body)
-        + "\n</body>\n</html>\n"
+        f"<title>{html.escape(title)}</title>\n<style>{STYLE}{PLAYER_CSS}</style>\n</head>\n"
+        "<body>\n" + "\n".join(body) + f"\n<script>{CUE_SCRIPT}</script>\n</body>\n</html>\n"
     )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dancebench.report.document import Block, Bullets, Heading, Image, Paragraph, Table
+from dancebench.report.document import Animation, Block, Bullets, Heading, Image, Paragraph, Table
 
 PLOTS_DIR = "plots"
 
@@ -32,6 +32,9 @@ def render_markdown(blocks: list[Block]) -> str:
             out.append("\n".join(f"- {item}" for item in block.items))
         elif isinstance(block, Table):
             out.append(_table(block))
+        elif isinstance(block, Animation):
+            out.append("*The animated view of NAO dancing is in report.html; `dancebench video "
+                       "RUN_DIR` renders it as an MP4.*")
         elif isinstance(block, Image):
             out.append(f"![{block.title}]({PLOTS_DIR}/{block.name}.png)\n\n*{block.caption}*")
     return "\n\n".join(out) + "\n"

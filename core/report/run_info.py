@@ -21,6 +21,11 @@ def timing_blocks(metrics: dict, render_s: float | None) -> list:
             f"functions {fmt(step, 's')} (pipeline {fmt(timings.get('pipeline_s'), 's')}); "
             f"ratio **{fmt(ratio)}** (the target, at most {WALL_TARGET}, is set for the "
             f"default run: all three engines, both modes).")  # fmt: skip
+    failed = timings.get("failed_engine_s")
+    if failed:
+        text += (f" The ratio is over the engines that completed: the {fmt(failed, 's')} "
+                 "during which only engines that failed ran are left out of the wall time, as "
+                 "their step time is left out of the engines' time.")  # fmt: skip
     if render_s is not None and wall is not None and step:
         text += (
             f" Drawing this report's figures took {render_s:.2f} s, which these numbers do "

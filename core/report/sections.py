@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from dancebench.report import agreement_words, verdict
-from dancebench.report.document import Bullets, Heading, Image, Paragraph, table
+from dancebench.report import agreement_words, dance_words, verdict
+from dancebench.report.document import Animation, Bullets, Heading, Image, Paragraph, table
 from dancebench.report.headline import HEADLINE, fmt, percent, value
 from dancebench.report.plots import Plots, measured_backends
 from dancebench.report.run_info import input_blocks, timing_blocks
@@ -37,26 +37,40 @@ def _not_measured(metrics: dict) -> list:
     return [Paragraph("Not (fully) measured:"), Bullets(tuple(rows))] if rows else []
 
 
+def warning_blocks(metrics: dict) -> list:
+    """The run's warnings (:mod:`dancebench.run.warnings`), each with its fix."""
+    warnings = metrics.get("warnings") or []
+    if not warnings:
+        return []
+    return [Bullets(tuple(f"**Warning**: {w['message']}. Fix: {w['fix']}." for w in warnings))]
+
+
 def overview(metrics: dict) -> list:
     inputs, meter = metrics.get("inputs") or {}, metrics.get("meter") or {}
     mocap = (inputs.get("mocap") or {}).get("name", "?")
-    duration = (metrics.get("trajectory") or {}).get("duration_s")
+    trajectory = metrics.get("trajectory") or {}
+    duration = trajectory.get("duration_s")
     backends = list(metrics["backends"])
     modes = list(inputs.get("modes", []))
     intro = (f"`{mocap}`, seed {inputs.get('seed')}, meter {meter.get('source')} at "
              f"{fmt(meter.get('bpm'))} bpm: {fmt(duration, 's')} of dance at "
-             f"{fmt((metrics.get('trajectory') or {}).get('rate_hz'))} Hz, played by NAO in "
+             f"{fmt(trajectory.get('rate_hz'))} Hz, played by NAO in "
              f"{', '.join(backends) or 'no backend'}, {' and '.join(modes)} mode"
              f"{'s' if len(modes) > 1 else ''}.")  # fmt: skip
     if len(modes) == 1:
         intro += " Only this mode was run; the other's sections say so."
     if len(backends) == 1:
         intro += " Only one backend was run: the cross-engine comparison needs two."
-    blocks = [Heading(1, f"dancebench report: {mocap}"), Paragraph(intro),
+    blocks = [Heading(1, f"dancebench report: {mocap}"), *warning_blocks(metrics),
+              Paragraph(dance_words.dance_sentence(inputs)), Paragraph(intro),
               Heading(2, "Can NAO dance it?"), Paragraph(verdict.overall(metrics))]  # fmt: skip
     blocks.append(Bullets(tuple(verdict.backend_sentence(n, r, duration)
                                 for n, r in metrics["backends"].items())))  # fmt: skip
+    rows = metrics.get("keyposes") or []
+    said = [dance_words.similarity_sentence(rows, inputs), dance_words.legs_sentence(trajectory)]
+    blocks += [Paragraph(t) for t in said if t]
     blocks.append(Paragraph(verdict.commanded_sentence(metrics)))
+    blocks.append(Paragraph(dance_words.EQ16_DEFINITION))
     kinematic = (metrics.get("agreement") or {}).get("kinematic") or {}
     if kinematic.get("agree") is False:
         blocks.append(
@@ -66,6 +80,36 @@ def overview(metrics: dict) -> list:
             )
         )
     return blocks
+
+
+MODE_NOTES = {
+    "kinematic": "Kinematic mode checks the engines' models and their self-collision "
+    "detection: every commanded pose is set (not driven), and the pose measures compare the "
+    "commanded pose with the positions of the joint frames the engine itself reports, so an "
+    "engine that loaded the model wrongly shows a pose error here.",
+    "dynamic": "Dynamic mode: gravity, floor contact and servos tracking the commanded angles. "
+    "Pose, limit and self-collision measures are taken over the frames while NAO is upright "
+    "(before a fall; n/a when it was down from the first frame). A reached angle counts as "
+    "beyond its limit when more than 0.01 rad beyond it, a reached speed when more than "
+    "0.05 rad/s beyond its limit (less is the engine holding the limit); a servo overshoot is "
+    "a frame beyond a velocity limit where the commanded speed is within it: the servo, not "
+    "the dance, went too fast.",
+}
+
+
+def _measured_frames(metrics: dict, names: list[str]) -> str:
+    parts = []
+    for name in names:
+        block = metrics["backends"][name].get("dynamic")
+        if not isinstance(block, dict):
+            continue
+        measured, frames = block.get("frames_measured"), block.get("frames")
+        text = f"{name} {measured if measured is not None else frames} of {frames}"
+        stopped = block.get("stopped_after_fall_s")
+        if stopped is not None:
+            text += f" (replay stopped at {fmt(stopped, 's')}, 1 s after the fall)"
+        parts.append(text)
+    return "Frames measured (upright) of the frames simulated: " + "; ".join(parts) + "."
 
 
 def measures_section(metrics: dict, plots: Plots) -> list:
@@ -84,10 +128,10 @@ def measures_section(metrics: dict, plots: Plots) -> list:
             if mode in h.modes
         ]
         if names:
-            blocks += [
-                Heading(3, f"{mode.capitalize()} mode"),
-                table(("measure", "unit", *names), rows, "ll" + "r" * len(names)),
-            ]
+            blocks += [Heading(3, f"{mode.capitalize()} mode"), Paragraph(MODE_NOTES[mode]),
+                       table(("measure", "unit", *names), rows, "ll" + "r" * len(names))]
+            if mode == "dynamic":
+                blocks.append(Paragraph(_measured_frames(metrics, names)))
     if "dynamic" not in metrics["inputs"]["modes"]:
         blocks.append(Paragraph("Dynamic mode was not run: no balance, tracking or fall measures."))
     return blocks
@@ -180,10 +224,17 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
     mean = {c: {g: sum(r[c][g] for r in rows) / len(rows) for g in GROUPS} for c in comparisons}
     body.append(["mean"] + [fmt(mean[c][g]) for c, g in columns])
     text = (
-        "eq. 16 in mm between each adapted key-pose and NAO's pose: from the angles "
-        "extracted from it (adapted), NAO's neutral pose (neutral), and the angles extracted "
-        "from the key-pose synthesised without adaptation (non-adapted). Lower is closer."
+        "Pose error (eq. 16, defined under Can NAO dance it?) in mm between each adapted "
+        "key-pose and NAO's pose: from the angles extracted from it (adapted, the paper's "
+        "method), NAO's neutral pose (neutral), and the angles extracted from the key-pose "
+        "synthesised without adaptation (non-adapted). Lower is closer."
     )
+    if "danced" in comparisons:
+        text += (" Danced: the key-poses the trajectory actually dances, after every "
+                 "refinement of this run (see the top of the report).")  # fmt: skip
+    else:
+        column = dance_words.danced_column(rows, metrics.get("inputs") or {})
+        text += f" The trajectory dances the {column.replace('_', '-')} key-poses."
     if "optimised" in comparisons:
         text += (
             " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
@@ -258,10 +309,23 @@ def agreement_section(metrics: dict) -> list:
     return blocks
 
 
-def report_blocks(metrics: dict, plots: Plots, render_s: float | None) -> list:
-    """Every block of the report, in order."""
+def watch_section(animation: dict | None) -> list:
+    blocks = [Heading(2, "Watch NAO dance")]
+    if animation is None:
+        return blocks + [Paragraph("The run has no trajectory to show.")]
+    return blocks + [Paragraph(
+        "Left, the commanded dance (torso held upright, lowest sole on the floor); then what "
+        "each engine's NAO did with it (dynamic mode, placed by its recorded torso pose; "
+        "kinematic mode when that is all the run has). `dancebench video` renders the same as "
+        "an MP4."), Animation(animation)]  # fmt: skip
+
+
+def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
+                  animation: dict | None = None) -> list:
+    """Every block of the report, in order; ``animation``: the 3-D view's payload."""
     return [
         *overview(metrics),
+        *watch_section(animation),
         *measures_section(metrics, plots),
         *balance_section(metrics, plots),
         *joints_section(metrics, plots),

@@ -14,20 +14,29 @@ import io
 
 DPI = 96  # [dots/inch] screen resolution: WIDTH_IN wide is 960 pixels, the page's width
 WIDTH_IN = 10.0  # [inch] every figure's width; heights vary
-BACKEND_COLOURS = {"pybullet": "#1f77b4", "mujoco": "#d62728", "dart": "#2ca02c"}
-OTHER_COLOURS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
+# Okabe & Ito's colour-blind-safe palette (2008): blue, vermillion and bluish green stay three
+# distinct colours under deuteranopia and protanopia (tab:red and tab:green both become olive).
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
+             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
+             "purple": "#CC79A7"}  # fmt: skip
+BACKEND_COLOURS = {"pybullet": OKABE_ITO["blue"], "mujoco": OKABE_ITO["vermillion"],
+                   "dart": OKABE_ITO["green"]}  # fmt: skip
+OTHER_COLOURS = (OKABE_ITO["purple"], OKABE_ITO["orange"], OKABE_ITO["sky"], "#7f7f7f")
 COMMANDED_COLOUR = "#222222"
-HUMAN_COLOURS = ("#1f4e9c", "#7fa7e0")  # left, right side of the adapted human key-pose
-NAO_COLOURS = ("#c2410c", "#f4a261")  # left, right side of NAO's key-pose
-COMPARISON_COLOURS = {"adapted": "#1f77b4", "neutral": "#9e9e9e", "non_adapted": "#ff7f0e",
-                      "optimised": "#2ca02c"}  # fmt: skip
+HUMAN_COLOURS = (OKABE_ITO["blue"], OKABE_ITO["sky"])  # left, right side of the human key-pose
+NAO_COLOURS = (OKABE_ITO["vermillion"], OKABE_ITO["orange"])  # left, right side of NAO's
+COMPARISON_COLOURS = {"adapted": OKABE_ITO["blue"], "neutral": "#9e9e9e",
+                      "non_adapted": OKABE_ITO["orange"], "optimised": OKABE_ITO["green"],
+                      "danced": OKABE_ITO["purple"]}  # fmt: skip
 RC = {
-    "font.size": 8,
-    "axes.titlesize": 9,
-    "axes.labelsize": 8,
-    "xtick.labelsize": 7,
-    "ytick.labelsize": 7,
-    "legend.fontsize": 7,
+    # at 960 px a figure's 9-pt text is 12 px; on a phone report.html shows it 760 px wide
+    # (scrolling sideways), so it never drops below 9 px
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "legend.fontsize": 8,
     "axes.spines.top": False,
     "axes.spines.right": False,
     "path.simplify_threshold": 0.5,  # fewer vertices to rasterise on dense time series

@@ -23,8 +23,8 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
         if isinstance(kinematic, dict) and kinematic.get("pose"):
             pose = kinematic["pose"]["eq16_mean_mm"]["total"]
             return head + (
-                f"kinematic mode only: reaches the commanded poses within eq. 16 "
-                f"{fmt(pose, 'mm')}; no dynamic run, so balance is not known."
+                f"kinematic mode only: its model reaches the commanded poses within a pose "
+                f"error of {fmt(pose, 'mm')}; no dynamic run, so balance is not known."
             )
         return head + "no measures."
     parts = []
@@ -39,26 +39,34 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
             f"stays upright for the whole dance; CoM margin at least "
             f"{fmt(balance.get('com_margin_min_mm'), 'mm')}"
         )
+    frames = dynamic.get("frames_measured", dynamic.get("frames")) or 0
+    while_up = "" if not balance.get("fell") else " while upright"
+    if not frames:
+        parts.append("no upright frame, so no pose, limit or self-collision measure")
     collisions = dynamic.get("self_collisions") or {}
     if collisions.get("frames"):
         parts.append(
-            f"self-collides in {percent(collisions.get('fraction'))} of frames "
+            f"self-collides in {_frames(collisions['frames'], frames)}{while_up} "
             f"(deepest {fmt(collisions.get('max_depth_mm'), 'mm')})"
         )
     limits = dynamic.get("limits_reached") or {}
-    frames = dynamic.get("frames") or 0
     if limits.get("position_frames"):
-        parts.append(f"beyond a position limit in {percent(limits['position_frames'] / frames)} "
-                     f"of frames (worst {limits['position_worst_joint']} by "
-                     f"{fmt(limits['position_worst_rad'], 'rad')})")  # fmt: skip
+        parts.append(f"goes beyond a position limit by more than 0.01 rad in "
+                     f"{_frames(limits['position_frames'], frames)}{while_up} (worst "
+                     f"{limits['position_worst_joint']}, "
+                     f"{fmt(limits['position_worst_rad'], 'rad')} beyond)")  # fmt: skip
     pose = (dynamic.get("pose") or {}).get("eq16_mean_mm", {})
     if pose:
-        parts.append(
-            f"tracks the commanded poses within eq. 16 {fmt(pose.get('total'), 'mm')} (total, mean)"
-        )
+        parts.append(f"tracks the commanded poses{while_up} with a pose error of "
+                     f"{fmt(pose.get('total'), 'mm')} (total, mean)")  # fmt: skip
     danced = balance and not balance.get("fell") and not collisions.get("frames")
     verdict = "dances it: " if danced else "does not dance it: "
     return head + verdict + "; ".join(parts) + "."
+
+
+def _frames(count: int, of: int) -> str:
+    """``count`` frames of ``of`` as words and a percentage that agree with each other."""
+    return f"{count} of {of} frames ({percent(count / of)})" if of else f"{count} frames"
 
 
 def overall(metrics: dict) -> str:
@@ -73,7 +81,15 @@ def overall(metrics: dict) -> str:
     upright = [n for n, d in dynamic.items() if not (d.get("balance") or {}).get("fell")]
     clean = [n for n in upright if not (dynamic[n].get("self_collisions") or {}).get("frames")]
     if clean:
-        return f"NAO dances it upright and without self-collision in {', '.join(clean)}."
+        inputs = metrics.get("inputs") or {}
+        what = "the refined dance" if inputs.get("balance") or inputs.get("retarget") == \
+            "optimised" or inputs.get("repair_collisions") else "it"
+        text = f"NAO dances {what} upright and without self-collision in {', '.join(clean)}."
+        if inputs.get("balance"):
+            text += (" The legs were changed for balance (both soles on the floor), so this "
+                     "says little about the human dance's leg movement; see the similarity "
+                     "below.")  # fmt: skip
+        return text
     if upright:
         return (
             f"NAO stays upright in {', '.join(upright)} but collides with itself; in no "

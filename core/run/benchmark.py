@@ -66,10 +66,16 @@ def keypose_series(dance) -> dict[str, np.ndarray]:
     """The key-poses for the report's stick figures, each (n_poses, 3) [m]:
     ``keyposes.human.<LABEL>`` (adapted to NAO, body frame, CHIP at the origin) and
     ``keyposes.nao.<LABEL>`` (NAO's forward kinematics in the clamped key-pose angles the
-    trajectory dances, torso frame)."""
+    trajectory dances, torso frame); ``keyposes.times`` [s] and ``keyposes.classes`` (0-based
+    key-pose index): when the trajectory reaches each key-pose."""
+    from dancebench.retarget.trajectory import keypose_schedule
     from dancebench.robots.nao.labels import robot_points
 
     out = {f"keyposes.human.{k}": v for k, v in dance.keyposes.points.items()}
+    # when each key-pose is reached (the report's timeline ticks), within the dance
+    times, classes, _ = keypose_schedule(dance.meter, float(dance.trajectory.times[-1]))
+    inside = (times >= 0) & (times <= dance.trajectory.times[-1] + 1e-9)
+    out["keyposes.times"], out["keyposes.classes"] = times[inside], classes[inside]
     nao = robot_points(dance.trajectory.keypose_angles)
     out.update({f"keyposes.nao.{k}": v for k, v in nao.items()})
     return out

@@ -1,0 +1,192 @@
+"""The data of the report's animated 3-D view, and of ``dancebench video``: NAO as a stick
+figure, one per link with geometry, in the commanded dance and in each engine's reached motion.
+
+:func:`animation_data` turns a run's series (``series.npz``) and metrics into plain arrays,
+resampled at :data:`FPS`: per panel the world positions of :data:`POINTS` [m, z-up] and, per
+frame, which links collide. :func:`payload` packs them for report.html (int16 millimetres and
+uint16 link masks, base64), where :mod:`dancebench.report.player` draws them.
+
+Placement: the commanded dance stands with its torso upright and its lowest sole on the floor
+(as every engine's reset does); an engine's motion is placed by its recorded torso pose
+(dynamic mode; kinematic mode has no motion of its own, so the engine's kinematic panel shows
+the commanded poses with that engine's self-collisions).
+"""
+
+from __future__ import annotations
+
+import base64
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.description import FOOT_HEIGHT
+from dancebench.robots.nao.kinematics import link_poses, sole_corners
+
+FPS = 25.0  # [frames/s] of the view: smooth enough, a quarter of the data of 100 Hz
+
+# (name, link whose frame it is in, offset in that frame [m])
+_POINTS = (
+    ("HEAD", "Head", (0.0, 0.0, 0.0)),
+    ("NECK", "Neck", (0.0, 0.0, 0.0)),
+    ("TORSO", "torso", (0.0, 0.0, 0.0)),
+    ("LSH", "LBicep", (0.0, 0.0, 0.0)),
+    ("RSH", "RBicep", (0.0, 0.0, 0.0)),
+    ("LELB", "LForeArm", (0.0, 0.0, 0.0)),
+    ("RELB", "RForeArm", (0.0, 0.0, 0.0)),
+    ("LWR", "l_wrist", (0.0, 0.0, 0.0)),
+    ("RWR", "r_wrist", (0.0, 0.0, 0.0)),
+    ("LTIP", "l_wrist", (0.06, 0.0, 0.0)),
+    ("RTIP", "r_wrist", (0.06, 0.0, 0.0)),
+    ("LHIP", "LThigh", (0.0, 0.0, 0.0)),
+    ("RHIP", "RThigh", (0.0, 0.0, 0.0)),
+    ("LKNEE", "LTibia", (0.0, 0.0, 0.0)),
+    ("RKNEE", "RTibia", (0.0, 0.0, 0.0)),
+    ("LANK", "l_ankle", (0.0, 0.0, 0.0)),
+    ("RANK", "r_ankle", (0.0, 0.0, 0.0)),
+    ("LHEEL", "l_ankle", (-0.05, 0.0, -FOOT_HEIGHT)),
+    ("RHEEL", "r_ankle", (-0.05, 0.0, -FOOT_HEIGHT)),
+    ("LTOE", "l_ankle", (0.11, 0.0, -FOOT_HEIGHT)),
+    ("RTOE", "r_ankle", (0.11, 0.0, -FOOT_HEIGHT)),
+)
+POINTS = tuple(p[0] for p in _POINTS)
+#: the links with collision geometry, in bit order of the collision masks
+LINKS = ("torso", "Head", "LBicep", "RBicep", "LForeArm", "RForeArm", "l_wrist", "r_wrist",
+         "LThigh", "RThigh", "LTibia", "RTibia", "l_ankle", "r_ankle")  # fmt: skip
+_SEGMENTS = (  # (point a, point b, link drawn)
+    ("NECK", "TORSO", "torso"), ("NECK", "LSH", "torso"), ("NECK", "RSH", "torso"),
+    ("TORSO", "LHIP", "torso"), ("TORSO", "RHIP", "torso"), ("LHIP", "RHIP", "torso"),
+    ("NECK", "HEAD", "Head"),
+    ("LSH", "LELB", "LBicep"), ("LELB", "LWR", "LForeArm"), ("LWR", "LTIP", "l_wrist"),
+    ("RSH", "RELB", "RBicep"), ("RELB", "RWR", "RForeArm"), ("RWR", "RTIP", "r_wrist"),
+    ("LHIP", "LKNEE", "LThigh"), ("LKNEE", "LANK", "LTibia"), ("LANK", "LHEEL", "l_ankle"),
+    ("LANK", "LTOE", "l_ankle"), ("LHEEL", "LTOE", "l_ankle"),
+    ("RHIP", "RKNEE", "RThigh"), ("RKNEE", "RANK", "RTibia"), ("RANK", "RHEEL", "r_ankle"),
+    ("RANK", "RTOE", "r_ankle"), ("RHEEL", "RTOE", "r_ankle"),
+)  # fmt: skip
+#: (index a, index b, link index, left side?) of every segment drawn
+SEGMENTS = tuple((POINTS.index(a), POINTS.index(b), LINKS.index(link),
+                  a.startswith("L") or b.startswith("L")) for a, b, link in _SEGMENTS)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Panel:
+    name: str  #: "commanded" or a backend name
+    label: str  #: what the reader is told it shows
+    points: np.ndarray  #: (F, len(POINTS), 3) [m] world, z-up
+    colliding: np.ndarray  #: (F,) uint16 bit mask over LINKS
+    fall_s: float | None  #: [s] when it fell, if it did
+    end_s: float  #: [s] last time recorded (earlier than the dance when the replay stopped)
+
+
+@dataclass(frozen=True)
+class Animation:
+    times: np.ndarray  #: (F,) [s] the view's clock
+    panels: tuple[Panel, ...]
+    keypose_times: np.ndarray  #: [s] when a key-pose is reached
+    keypose_classes: np.ndarray  #: which key-pose (0-based) at each of those times
+
+
+def points_at(q: np.ndarray, base_position=None, base_rotation=None) -> np.ndarray:
+    """:data:`POINTS` (T, P, 3) [m] of NAO in angles ``q`` (T, 26) [rad]; in the world when a
+    torso pose is given (positions (T, 3), rotations (T, 3, 3)), else standing: torso
+    upright at x = y = 0 with its lowest sole corner on the floor."""
+    angles = dict(zip(JOINT_NAMES, np.asarray(q).T, strict=True))
+    poses = link_poses(angles)
+    local = np.stack([poses[link][1] + poses[link][0] @ np.asarray(offset)
+                      for _, link, offset in _POINTS], axis=1)  # fmt: skip
+    if base_position is None:
+        lowest = np.min([c[..., 2].min(axis=1) for c in sole_corners(angles).values()], axis=0)
+        return local + np.stack([np.zeros_like(lowest), np.zeros_like(lowest), -lowest], 1)[
+            :, None, :
+        ]
+    return np.asarray(base_position)[:, None, :] + np.einsum(
+        "tij,tpj->tpi", np.asarray(base_rotation), local
+    )
+
+
+def collision_masks(series: dict, prefix: str, n: int) -> np.ndarray:
+    """(n,) uint16: per recorded frame, the bit mask of :data:`LINKS` in a colliding pair."""
+    masks = np.zeros(n, dtype=np.uint16)
+    frames = series.get(f"{prefix}.collision_frames")
+    pairs = series.get(f"{prefix}.collision_pairs")
+    if frames is None or pairs is None:
+        return masks
+    for frame, pair in zip(np.asarray(frames), np.asarray(pairs), strict=True):
+        for link in str(pair).split("|"):
+            if link in LINKS and 0 <= frame < n:
+                masks[frame] |= np.uint16(1 << LINKS.index(link))
+    return masks
+
+
+def _resample(times: np.ndarray, source_times: np.ndarray) -> np.ndarray:
+    """Index into ``source_times`` of the last sample at or before each of ``times``."""
+    index = np.searchsorted(source_times, times + 1e-9, side="right") - 1
+    return np.clip(index, 0, len(source_times) - 1)
+
+
+def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation | None:
+    """The view's panels from a run's ``metrics`` and ``series`` (None without a trajectory)."""
+    if "times" not in series or "q_commanded" not in series or not len(series["times"]):
+        return None
+    times_cmd = np.asarray(series["times"])
+    q_cmd = np.asarray(series["q_commanded"])
+    clock = np.arange(0.0, float(times_cmd[-1]) + 1e-9, 1.0 / fps)
+    at = _resample(clock, times_cmd)
+    names = [n for n in metrics.get("backends", {}) if f"{n}.kinematic.times" in series
+             or f"{n}.dynamic.times" in series]  # fmt: skip
+    kinematic = next((n for n in names if f"{n}.kinematic.times" in series), None)
+    commanded_masks = (collision_masks(series, f"{kinematic}.kinematic", len(times_cmd))
+                       if kinematic else np.zeros(len(times_cmd), np.uint16))  # fmt: skip
+    label = "commanded" + (f" (self-collisions as {kinematic} detects them)" if kinematic else "")
+    panels = [Panel("commanded", label, points_at(q_cmd[at]), commanded_masks[at], None,
+                    float(times_cmd[-1]))]  # fmt: skip
+    for name in names:
+        mode = "dynamic" if f"{name}.dynamic.times" in series else "kinematic"
+        prefix = f"{name}.{mode}"
+        source = np.asarray(series[f"{prefix}.times"])
+        if not len(source):
+            continue
+        index = _resample(clock, source)
+        q = np.asarray(series[f"{prefix}.q"])[index]
+        if mode == "dynamic":
+            points = points_at(q, np.asarray(series[f"{prefix}.base_position"])[index],
+                               np.asarray(series[f"{prefix}.base_rotation"])[index])  # fmt: skip
+        else:
+            points = points_at(q)
+        block = (metrics["backends"][name].get(mode) or {}) if mode == "dynamic" else {}
+        fall = (block.get("balance") or {}).get("fall_time_s") if block else None
+        fell = bool((block.get("balance") or {}).get("fell")) if block else False
+        panels.append(Panel(name, f"{name}, {mode} mode", points,
+                            collision_masks(series, prefix, len(source))[index],
+                            fall if fell else None, float(source[-1])))  # fmt: skip
+    kp_times = np.asarray(series.get("keyposes.times", np.zeros(0)), dtype=float)
+    kp_classes = np.asarray(series.get("keyposes.classes", np.zeros(0)), dtype=int)
+    return Animation(clock, tuple(panels), kp_times, kp_classes)
+
+
+def _b64(array: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(array).astype("<" + array.dtype.str[1:])
+                            .tobytes()).decode("ascii")  # fmt: skip
+
+
+def payload(animation: Animation) -> dict:
+    """JSON-ready data for report.html's player (points as int16 mm, masks as uint16)."""
+    return {
+        "fps": FPS if len(animation.times) < 2
+        else round(1.0 / float(animation.times[1] - animation.times[0]), 6),
+        "frames": int(len(animation.times)),
+        "points": list(POINTS),
+        "links": list(LINKS),
+        "segments": [list(map(int, s[:3])) + [bool(s[3])] for s in SEGMENTS],
+        "keyposes": [[round(float(t), 4), int(c) + 1] for t, c in
+                     zip(animation.keypose_times, animation.keypose_classes, strict=True)],
+        "panels": [{
+            "name": p.name,
+            "label": p.label,
+            "fall_s": p.fall_s,
+            "end_s": round(p.end_s, 6),
+            "points": _b64(np.round(p.points * 1e3).clip(-32767, 32767).astype(np.int16)),
+            "colliding": _b64(p.colliding.astype(np.uint16)),
+        } for p in animation.panels],
+    }  # fmt: skip

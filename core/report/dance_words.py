@@ -1,0 +1,115 @@
+"""Which dance a run danced, in words, and what the refinement gave up or gained.
+
+From ``metrics.json``'s ``inputs`` (``dance`` "refined" | "paper" when the run records it;
+``retarget``, ``balance``, ``repair_collisions``), Table 1 (``keyposes``; the ``danced``
+column when the run has it) and ``trajectory`` (``legs_motion_ratio``,
+``single_support_kept`` when recorded). Runs without the newer fields read correctly: the
+options alone name the dance, and the similarity comes from the columns that exist.
+"""
+
+from __future__ import annotations
+
+from dancebench.report.headline import fmt
+
+GROUPS = ("arms", "legs", "total")
+
+#: what eq. 16 is, said once where it first appears (the report's first section)
+EQ16_DEFINITION = (
+    "**Pose error** (eq. 16 of the paper) compares two poses by their shape: for every pair "
+    "of body points (head, shoulders, elbows, hands, hips, knees, ankles, feet) it takes the "
+    "difference between the pair's distance in one pose and in the other, and adds these up, "
+    "in mm; 0 mm means every distance agrees, lower is closer. **arms** sums the pairs within "
+    "the arms (15 pairs), **legs** within the legs (28), **total** every pair of the whole body "
+    "(136): the pairs between arms, legs, head and trunk are in the total only, which is why "
+    "total is far more than arms + legs."
+)
+
+
+def _mean(rows: list[dict], column: str) -> dict | None:
+    if not rows or not all(isinstance(r.get(column), dict) for r in rows):
+        return None
+    return {g: sum(r[column][g] for r in rows) / len(rows) for g in GROUPS}
+
+
+def refinements(inputs: dict) -> list[str]:
+    """The options that change the paper's dance, in words."""
+    out = []
+    if inputs.get("retarget") == "optimised":
+        out.append("joint angles optimised for similarity within NAO's limits (instead of the "
+                   "paper's analytic extraction, eqs. 6-15)")  # fmt: skip
+    if inputs.get("balance"):
+        out.append("legs made balance-safe (both soles flat on the floor, the centre of mass "
+                   "and ZMP inside the feet)")  # fmt: skip
+    if inputs.get("balance") or inputs.get("repair_collisions"):
+        out.append("self-colliding poses moved to the nearest collision-free ones")
+    return out
+
+
+def dance_name(inputs: dict) -> str:
+    """A short name: "the paper's dance" or "the refined dance"."""
+    dance = inputs.get("dance")
+    if dance is None:
+        dance = "refined" if refinements(inputs) else "paper"
+    return "the paper's dance" if dance == "paper" else "the refined dance"
+
+
+def dance_sentence(inputs: dict) -> str:
+    """Which dance NAO danced, in words a reader knows."""
+    changes = refinements(inputs)
+    name = dance_name(inputs)
+    if not changes:
+        return (f"**Danced: {name}**: key-poses retargeted onto NAO with the paper's analytic "
+                "method (eqs. 6-15), clamped to its joint limits, no refinement.")  # fmt: skip
+    return f"**Danced: {name}**, beyond the paper: " + "; ".join(changes) + "."
+
+
+def danced_column(rows: list[dict], inputs: dict) -> str:
+    """Table 1's column holding the key-poses the trajectory danced (``danced`` if present)."""
+    if rows and all("danced" in r for r in rows):
+        return "danced"
+    if inputs.get("retarget") == "optimised" and rows and all("optimised" in r for r in rows):
+        return "optimised"
+    return "adapted"
+
+
+def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
+    """What the refinement gave up or gained in similarity against the paper's angles."""
+    paper = _mean(rows, "adapted")
+    if paper is None:
+        return None
+    column = danced_column(rows, inputs)
+    danced = _mean(rows, column)
+    if column == "adapted":
+        if inputs.get("balance") or inputs.get("repair_collisions"):
+            return ("The refinement's effect on similarity is not in this run's Table 1 (it "
+                    "has no danced column); the paper's angles score "
+                    f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses).")
+        return (f"The key-poses danced are the paper's: {fmt(paper['total'], 'mm')} pose error "
+                f"(total), {fmt(paper['arms'], 'mm')} arms, {fmt(paper['legs'], 'mm')} legs, "
+                "mean over the key-poses.")  # fmt: skip
+    parts = []
+    for group in GROUPS:
+        change = danced[group] - paper[group]
+        relative = f" ({100 * change / paper[group]:+.0f} %)" if paper[group] else ""
+        parts.append(f"{group} {fmt(paper[group])} → {fmt(danced[group])} mm{relative}")
+    total = danced["total"] - paper["total"]
+    verb = "gains" if total < 0 else "gives up"
+    return (f"Against the paper's analytic angles, the danced key-poses' pose error (mean over "
+            f"the key-poses) goes {'; '.join(parts)}: the refinement {verb} "
+            f"{fmt(abs(total), 'mm')} of similarity in total.")  # fmt: skip
+
+
+def legs_sentence(trajectory: dict) -> str | None:
+    """How much the danced legs still move, when the run records it."""
+    ratio = trajectory.get("legs_motion_ratio")
+    kept = trajectory.get("single_support_kept")
+    parts = []
+    if ratio is not None:
+        parts.append(f"the legs move {100 * ratio:.0f} % as much as in the paper's dance")
+    if kept is not None:
+        parts.append("its single-support (one-foot) phases are kept" if kept
+                     else "its single-support (one-foot) phases are not kept")  # fmt: skip
+    if not parts:
+        return None
+    text = "; ".join(parts)
+    return text[0].upper() + text[1:] + "."
