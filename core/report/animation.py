@@ -96,10 +96,7 @@ def points_at(q: np.ndarray, base_position=None, base_rotation=None) -> np.ndarr
     local = np.stack([poses[link][1] + poses[link][0] @ np.asarray(offset)
                       for _, link, offset in _POINTS], axis=1)  # fmt: skip
     if base_position is None:
-        lowest = np.min([c[..., 2].min(axis=1) for c in sole_corners(angles).values()], axis=0)
-        return local + np.stack([np.zeros_like(lowest), np.zeros_like(lowest), -lowest], 1)[
-            :, None, :
-        ]
+        base_position, base_rotation = standing_base(q)
     return np.asarray(base_position)[:, None, :] + np.einsum(
         "tij,tpj->tpi", np.asarray(base_rotation), local
     )
@@ -125,8 +122,34 @@ def _resample(times: np.ndarray, source_times: np.ndarray) -> np.ndarray:
     return np.clip(index, 0, len(source_times) - 1)
 
 
-def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation | None:
-    """The view's panels from a run's ``metrics`` and ``series`` (None without a trajectory)."""
+@dataclass(frozen=True)
+class PanelState:
+    """One panel's robot on the view's clock: what a renderer poses."""
+
+    name: str
+    label: str
+    q: np.ndarray  #: (F, 26) [rad]
+    base_position: np.ndarray  #: (F, 3) [m] torso origin, world
+    base_rotation: np.ndarray  #: (F, 3, 3) torso orientation, world
+    colliding: np.ndarray  #: (F,) uint16 bit mask over LINKS
+    fall_s: float | None
+    end_s: float
+
+
+def standing_base(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Torso pose (positions (T, 3), rotations (T, 3, 3)) standing NAO upright in ``q``
+    (T, 26) at x = y = 0 with its lowest sole corner on the floor."""
+    angles = dict(zip(JOINT_NAMES, np.asarray(q).T, strict=True))
+    lowest = np.min([c[..., 2].min(axis=1) for c in sole_corners(angles).values()], axis=0)
+    position = np.zeros((len(lowest), 3))
+    position[:, 2] = -lowest
+    return position, np.broadcast_to(np.eye(3), (len(lowest), 3, 3)).copy()
+
+
+def panel_states(metrics: dict, series: dict, fps: float = FPS):
+    """``(clock (F,) [s], [PanelState])``: the commanded dance, then each engine's motion
+    (dynamic mode when recorded, else kinematic), resampled at ``fps``. None without a
+    trajectory."""
     if "times" not in series or "q_commanded" not in series or not len(series["times"]):
         return None
     times_cmd = np.asarray(series["times"])
@@ -139,8 +162,8 @@ def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation |
     commanded_masks = (collision_masks(series, f"{kinematic}.kinematic", len(times_cmd))
                        if kinematic else np.zeros(len(times_cmd), np.uint16))  # fmt: skip
     label = "commanded" + (f" (self-collisions as {kinematic} detects them)" if kinematic else "")
-    panels = [Panel("commanded", label, points_at(q_cmd[at]), commanded_masks[at], None,
-                    float(times_cmd[-1]))]  # fmt: skip
+    panels = [PanelState("commanded", label, q_cmd[at], *standing_base(q_cmd[at]),
+                         commanded_masks[at], None, float(times_cmd[-1]))]  # fmt: skip
     for name in names:
         mode = "dynamic" if f"{name}.dynamic.times" in series else "kinematic"
         prefix = f"{name}.{mode}"
@@ -150,19 +173,30 @@ def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation |
         index = _resample(clock, source)
         q = np.asarray(series[f"{prefix}.q"])[index]
         if mode == "dynamic":
-            points = points_at(q, np.asarray(series[f"{prefix}.base_position"])[index],
-                               np.asarray(series[f"{prefix}.base_rotation"])[index])  # fmt: skip
+            base = (np.asarray(series[f"{prefix}.base_position"])[index],
+                    np.asarray(series[f"{prefix}.base_rotation"])[index])  # fmt: skip
         else:
-            points = points_at(q)
-        block = (metrics["backends"][name].get(mode) or {}) if mode == "dynamic" else {}
-        fall = (block.get("balance") or {}).get("fall_time_s") if block else None
-        fell = bool((block.get("balance") or {}).get("fell")) if block else False
-        panels.append(Panel(name, f"{name}, {mode} mode", points,
-                            collision_masks(series, prefix, len(source))[index],
-                            fall if fell else None, float(source[-1])))  # fmt: skip
+            base = standing_base(q)
+        block = metrics["backends"][name].get(mode) if mode == "dynamic" else None
+        balance = (block or {}).get("balance") or {}
+        fall = balance.get("fall_time_s") if balance.get("fell") else None
+        panels.append(PanelState(name, f"{name}, {mode} mode", q, *base,
+                                 collision_masks(series, prefix, len(source))[index], fall,
+                                 float(source[-1])))  # fmt: skip
+    return clock, panels
+
+
+def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation | None:
+    """The view's panels from a run's ``metrics`` and ``series`` (None without a trajectory)."""
+    states = panel_states(metrics, series, fps)
+    if states is None:
+        return None
+    clock, panels = states
+    drawn = tuple(Panel(p.name, p.label, points_at(p.q, p.base_position, p.base_rotation),
+                        p.colliding, p.fall_s, p.end_s) for p in panels)  # fmt: skip
     kp_times = np.asarray(series.get("keyposes.times", np.zeros(0)), dtype=float)
     kp_classes = np.asarray(series.get("keyposes.classes", np.zeros(0)), dtype=int)
-    return Animation(clock, tuple(panels), kp_times, kp_classes)
+    return Animation(clock, drawn, kp_times, kp_classes)
 
 
 def _b64(array: np.ndarray) -> str:

@@ -1,0 +1,47 @@
+"""``dancebench video RUN_DIR``: the report's side-by-side 3-D view of NAO as an MP4.
+
+The commanded dance and each engine's reached motion, rendered headless on the CPU by
+PyBullet's TinyRenderer and encoded with the ffmpeg of imageio-ffmpeg
+(pip install 'dancebench[video]').
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from dancebench.commands.options import writable_file
+from dancebench.common.errors import DanceBenchError
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "video", help="render a run's commanded and reached motion side by side as an MP4",
+        description=__doc__.split("\n\n", 1)[1],
+    )  # fmt: skip
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="a results folder of `dancebench run`")
+    parser.add_argument("--out", metavar="FILE.mp4", help="the video (default RUN_DIR/dance.mp4)")
+    parser.add_argument("--size", metavar="WxH", default="1280x400",
+                        help="video size in pixels, shared by the panels (default 1280x400)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dancebench.common.progress import Progress
+    from dancebench.report.video import parse_size, render_video
+
+    size = parse_size(args.size)
+    run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise DanceBenchError(f"{run_dir}: not a folder; RUN_DIR must be a results folder")
+    out = Path(args.out) if args.out else run_dir / "dance.mp4"
+    if out.suffix.lower() != ".mp4":
+        raise DanceBenchError(f"--out {out}: the video is an MP4; give a name ending in .mp4")
+    writable_file("--out", str(out))
+    progress = Progress(quiet=args.quiet)
+    progress.step("rendering")
+    result = render_video(run_dir, out, size, progress.update)
+    print(f"wrote {out}: {result['frames']} frames at {result['fps']:g} fps, "
+          f"{size[0]}x{size[1]}, panels {', '.join(result['panels'])}")
+    return 0

@@ -1,0 +1,130 @@
+"""``dancebench video``: the report's 3-D view as an MP4, rendered headless on the CPU.
+
+The same panels as report.html (:func:`dancebench.report.animation.panel_states`: the
+commanded dance, then each engine's reached motion), side by side, each posed and drawn by
+PyBullet's TinyRenderer (:mod:`dancebench.backends.pybullet_render`), links red while they
+collide, labelled with the panel's name and the time; encoded by the ffmpeg that
+``imageio-ffmpeg`` ships (``pip install 'dancebench[video]'``). One video frame per view frame
+(:data:`dancebench.report.animation.FPS`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.common.errors import DanceBenchError
+from dancebench.report.animation import FPS, LINKS, panel_states
+from dancebench.report.style import BACKEND_COLOURS, OTHER_COLOURS
+
+DEFAULT_SIZE = (1280, 400)  # [px] the whole video; each panel gets an equal share of the width
+INSTALL = "pip install 'dancebench[video]'"
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WxH"`` -> (W, H), both even (H.264 in yuv420p), at least 16 px."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise DanceBenchError(f"--size must be WIDTHxHEIGHT in pixels, e.g. 1280x400, got "
+                              f"{text!r}") from None  # fmt: skip
+    if width < 16 or height < 16 or width % 2 or height % 2:
+        raise DanceBenchError(f"--size {text}: width and height must be even and at least 16 px")
+    return width, height
+
+
+def load_run(run_dir: Path) -> tuple[dict, dict]:
+    """``metrics.json`` and ``series.npz`` of a results folder (a one-line error if not one)."""
+    import json
+
+    metrics_file, series_file = run_dir / "metrics.json", run_dir / "series.npz"
+    for path in (metrics_file, series_file):
+        if not path.is_file():
+            raise DanceBenchError(f"{path}: not found; RUN_DIR must be a finished results "
+                                  "folder of `dancebench run`")  # fmt: skip
+    try:
+        metrics = json.loads(metrics_file.read_text())
+        with np.load(series_file) as data:
+            series = {k: data[k] for k in data.files}
+    except (ValueError, OSError) as error:
+        raise DanceBenchError(f"{run_dir}: unreadable results ({error})") from None
+    return metrics, series
+
+
+def _colour(name: str, order: list[str]) -> str:
+    if name == "commanded":
+        return "#333333"
+    return BACKEND_COLOURS.get(name) or OTHER_COLOURS[order.index(name) % len(OTHER_COLOURS)]
+
+
+def _label(image: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    for k, (text, colour) in enumerate(lines):
+        draw.text((6, 4 + 13 * k), text, fill=colour)
+    return np.asarray(picture)
+
+
+def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None) -> dict:
+    """Write the MP4 of ``run_dir`` to ``out`` (atomically); returns ``{"frames", "size",
+    "fps", "panels"}``. ``progress(done, total)`` is called as frames are rendered."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise DanceBenchError(f"dancebench video needs imageio-ffmpeg: {INSTALL}") from None
+    from dancebench.backends.pybullet_render import Renderer
+    from dancebench.common.errors import BackendNotFound
+
+    metrics, series = load_run(run_dir)
+    states = panel_states(metrics, series, FPS)
+    if states is None:
+        raise DanceBenchError(f"{run_dir / 'series.npz'}: no trajectory (times, q_commanded)")
+    clock, panels = states
+    width, height = size
+    share = (width // len(panels)) // 2 * 2
+    widths = [share] * (len(panels) - 1) + [width - share * (len(panels) - 1)]
+    if min(widths) < 16:
+        raise DanceBenchError(f"--size {width}x{height}: too narrow for {len(panels)} panels")
+    order = [p.name for p in panels]
+    try:
+        renderers = [Renderer(w, height) for w in widths]
+    except BackendNotFound as missing:
+        raise DanceBenchError(str(missing)) from None
+    part = out.with_name(f".{out.name}.part.mp4")
+    writer = imageio_ffmpeg.write_frames(str(part), (width, height), fps=FPS, codec="libx264",
+                                         pix_fmt_out="yuv420p", macro_block_size=1,
+                                         ffmpeg_log_level="error")  # fmt: skip
+    writer.send(None)
+    try:
+        for k, t in enumerate(clock):
+            tiles = []
+            for panel, renderer in zip(panels, renderers, strict=True):
+                renderer.pose(panel.q[k], panel.base_position[k], panel.base_rotation[k])
+                hit = [LINKS[b] for b in range(len(LINKS)) if int(panel.colliding[k]) >> b & 1]
+                renderer.colour(_colour(panel.name, order), hit)
+                target = panel.base_position[k] * np.array([1.0, 1.0, 0.0]) + [0, 0, 0.28]
+                lines = [(panel.name, (20, 20, 20)), (f"{t:5.2f} s", (60, 60, 60))]
+                if panel.fall_s is not None and t >= panel.fall_s:
+                    lines.append((f"fell at {panel.fall_s:.2f} s", (213, 94, 0)))
+                if t > panel.end_s + 1e-6:
+                    lines.append((f"replay stopped at {panel.end_s:.2f} s", (90, 90, 90)))
+                if hit:
+                    lines.append(("self-collision", (228, 0, 58)))
+                tiles.append(_label(renderer.picture(target), lines))
+            writer.send(np.ascontiguousarray(np.hstack(tiles)))
+            if progress is not None:
+                progress(k + 1, len(clock))
+        writer.close()
+        os.replace(part, out)
+    except BaseException:
+        writer.close()
+        part.unlink(missing_ok=True)
+        raise
+    finally:
+        for renderer in renderers:
+            renderer.close()
+    return {"frames": len(clock), "size": (width, height), "fps": FPS, "panels": order}
