@@ -27,6 +27,11 @@ from dancebench.sweep.case import ERROR_FILE, METRICS_FILE, case_state, read_jso
 from dancebench.sweep.definition import Case, number_text
 
 COMMANDED = "commanded"  # the "backend" of the engine-free kinematic balance
+KEYPOSES = "keyposes"  # the "mode" of the per-case key-pose similarity rows of summary.csv
+#: Table 1 columns whose mean over the key-poses a case reports: the paper's analytic angles,
+#: the similarity-optimised ones, and the key-poses the trajectory danced (when recorded)
+KEYPOSE_COLUMNS = ("adapted", "optimised", "danced")
+GROUPS = ("arms", "legs", "total")
 N_WORST = 3  # worst cases shown per backend and measure
 
 
@@ -38,25 +43,26 @@ class Headline:
     label: str
     unit: str
     worse: str  #: "high" or "low": which end is the bad one
+    scale: float = 1.0  #: shown value = stored value x scale (fractions shown as %)
 
 
 HEADLINES = (
-    Headline("pose.eq16_mean_mm.total", "eq. 16 mean, total", "mm", "high"),
+    Headline("pose.eq16_mean_mm.total", "pose error (eq. 16) mean, total", "mm", "high"),
     Headline("pose.joint_position_error_max_mm", "joint position error, max", "mm", "high"),
     Headline("limits_reached.position_frames", "frames past a position limit", "frames", "high"),
     Headline("limits_reached.velocity_frames", "frames past a velocity limit", "frames", "high"),
-    Headline("self_collisions.fraction", "self-colliding frames", "fraction", "high"),
+    Headline("self_collisions.fraction", "self-colliding frames", "%", "high", 100.0),
     Headline("self_collisions.max_depth_mm", "deepest self-collision", "mm", "high"),
     Headline("balance.fell", "fell", "cases", "high"),
     Headline("balance.fall_time_s", "time of the fall", "s", "low"),
     Headline("balance.com_margin_min_mm", "CoM margin to the support, min", "mm", "low"),
-    Headline("balance.cop_outside_fraction", "CoP outside the support", "fraction", "high"),
+    Headline("balance.cop_outside_fraction", "CoP outside the support", "%", "high", 100.0),
     Headline("balance.torso_tilt_max_rad", "torso tilt, max", "rad", "high"),
 )
 COMMANDED_HEADLINES = (
     Headline("zmp_margin_min_mm", "ZMP margin to the support, min", "mm", "low"),
-    Headline("zmp_outside_fraction", "ZMP outside the support", "fraction", "high"),
-    Headline("com_outside_fraction", "CoM outside the support", "fraction", "high"),
+    Headline("zmp_outside_fraction", "ZMP outside the support", "%", "high", 100.0),
+    Headline("com_outside_fraction", "CoM outside the support", "%", "high", 100.0),
 )
 
 
@@ -92,6 +98,14 @@ def gather(out_dir: Path, cases: list[Case]) -> list[CaseResult]:
     return results
 
 
+def keypose_means(metrics: dict | None) -> dict[str, dict[str, float]]:
+    """``{column: {group: mean pose error [mm]}}`` over a case's key-poses (Table 1), for the
+    :data:`KEYPOSE_COLUMNS` every row has."""
+    rows = (metrics or {}).get("keyposes") or []
+    return {c: {g: round(sum(r[c][g] for r in rows) / len(rows), 6) for g in GROUPS}
+            for c in KEYPOSE_COLUMNS if rows and all(isinstance(r.get(c), dict) for r in rows)}
+
+
 def _cell(value):
     return json.dumps(value) if isinstance(value, dict | list) else value
 
@@ -119,6 +133,9 @@ def summary_rows(results: list[CaseResult]) -> list[list]:
                     rows.append([*head, name, mode, key, _cell(value)])
         for key, value in flatten(metrics["kinematic_balance"]).items():
             rows.append([*head, "", COMMANDED, key, _cell(value)])
+        for column, means in keypose_means(metrics).items():
+            for group, value in means.items():
+                rows.append([*head, "", KEYPOSES, f"{column}.{group}_mean_mm", value])
         for mode, block in metrics["agreement"].items():
             rows.append([*head, "", mode, "agreement.agree", _cell(block.get("agree"))])
     return rows
@@ -178,10 +195,16 @@ def sections(results: list[CaseResult]) -> list[tuple[str, list[str], list[tuple
     modes = list(dict.fromkeys(m for r in results for m in r.case.modes))
     backends = list(dict.fromkeys(b for r in results for b in r.case.backends))
     out = []
+
+    def scaled(h: Headline, entries: list[tuple]) -> list[tuple]:
+        return [(v if isinstance(v, bool) else v * h.scale, r) for v, r in entries]
+
     for mode in modes:
-        rows = [(h, {b: values(results, mode, b, h.path) for b in backends}) for h in HEADLINES]
+        rows = [(h, {b: scaled(h, values(results, mode, b, h.path)) for b in backends})
+                for h in HEADLINES]  # fmt: skip
         out.append((f"{mode} mode", backends, [r for r in rows if any(r[1].values())], mode))
-    rows = [(h, {COMMANDED: values(results, "", COMMANDED, h.path)}) for h in COMMANDED_HEADLINES]
+    rows = [(h, {COMMANDED: scaled(h, values(results, "", COMMANDED, h.path))})
+            for h in COMMANDED_HEADLINES]  # fmt: skip
     out.append(("commanded trajectory (no engine)", [COMMANDED],
                 [r for r in rows if any(r[1].values())], COMMANDED))  # fmt: skip
     return out
@@ -202,14 +225,25 @@ def tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]
             [f"{h.label} [{h.unit}]", *(worst_cell(per[b], h.worse) for b in backends)]
             for h, per in rows]))  # fmt: skip
     modes = list(dict.fromkeys(m for r in results for m in r.case.modes))
+    means = [keypose_means(r.metrics) for r in results]
+    columns = [c for c in KEYPOSE_COLUMNS if any(c in m for m in means)]
+    if columns:
+        out.append(("key-pose similarity: distributions (mean pose error over a case's "
+                    "key-poses, eq. 16; seeds and variabilities change it)",
+                    ["Table 1 column", *GROUPS],
+                    [[f"{c} [mm]", *(distribution_text([(m[c][g], None) for m in means
+                                                        if c in m]) for g in GROUPS)]
+                     for c in columns]))  # fmt: skip
     case_rows = []
-    for r in results:
+    for r, m in zip(results, means, strict=True):
         agree = [_agree_text(r, mode) for mode in modes]
         wall = r.metrics["timings"].get("wall_s") if r.metrics else None
-        case_rows.append([Link(r.case.folder, r.link), r.state, *agree,
+        similarity = [show(m[c]["total"]) if c in m else "-" for c in columns]
+        case_rows.append([Link(r.case.folder, r.link), r.state, *similarity, *agree,
                           "-" if wall is None else f"{wall:.1f}"])  # fmt: skip
-    out.append(("cases", ["case", "status", *(f"{m}: engines agree" for m in modes),
-                          "wall [s]"], case_rows))  # fmt: skip
+    out.append(("cases", ["case", "status", *(f"key-poses {c} total [mm]" for c in columns),
+                          *(f"{m}: engines agree" for m in modes), "wall [s]"],
+                case_rows))  # fmt: skip
     failed = [[r.case.folder, r.error or ""] for r in results if r.state == "failed"]
     if failed:
         out.append(("failed cases (run the sweep again to retry them)", ["case", "error"], failed))
