@@ -55,7 +55,8 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
-    assert set(document) == {"meter", "keyposes"}
+    assert set(document) == {"meter", "warnings", "keyposes"}
+    assert all(set(w) == {"kind", "message", "fix"} for w in document["warnings"])
     assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence"}
     assert document["meter"]["source"] == "estimated"
     assert document["meter"]["beats_per_bar"] == 2

@@ -70,8 +70,12 @@ def test_report_files_and_plots_are_written(full):
 def test_html_is_self_contained_and_embeds_every_plot(full):
     _, out, _, html = full
     lowered = html.lower()
-    for external in ("http://", "https://", "<script", "<link", "@import", "url(", "//cdn"):
+    for external in ("http://", "https://", "<link", "@import", "url(", "//cdn", "fetch(",
+                     "xmlhttprequest", "import("):
         assert external not in lowered, external
+    # scripts are inline (the 3-D view, the scroll cue), never loaded from a file or a server
+    scripts = re.findall(r"<script[^>]*>", lowered)
+    assert scripts and not any("src=" in tag for tag in scripts)
     sources = re.findall(r'src="([^"]*)"', html)
     assert len(sources) == len(PLOTS) and all(s.startswith("data:image/png;base64,")
                                               for s in sources)  # fmt: skip
@@ -108,12 +112,14 @@ def test_agreement_section_says_where_engines_agree_and_differ(full):
     assert result.metrics["agreement"]["kinematic"]["agree"]
     assert f"All {len(names)} engines" in kinematic and "agree on all" in kinematic
     assert "Nothing forces the engines to agree in dynamic mode" in dynamic
-    # The pose measure on which the engines differ most is said in words, with every value.
+    # The pose or balance measure on which the engines differ most is said in words, with
+    # every value (this clip falls at once, so pose measures may all be n/a).
     measures = result.metrics["agreement"]["dynamic"]["measures"]
     relative = {}
     for key, entry in measures.items():
         values = list(entry["values"].values())
-        if key.startswith("pose.") and all(isinstance(v, float) for v in values):
+        if (key.startswith(("pose.", "balance.")) and key != "balance.weight_N"
+                and all(isinstance(v, float) for v in values) and any(values)):
             relative[key] = (max(values) - min(values)) / max(abs(v) for v in values)
     worst = max(relative, key=relative.get)
     assert relative[worst] > 0.05
@@ -137,7 +143,7 @@ def test_a_kinematic_disagreement_is_said_as_a_bug(full, tmp_path):
     assert "**Warning: the engines disagree in kinematic mode" in markdown
     section = markdown.split("### Kinematic mode")[-1].split("### Dynamic mode")[0]
     assert "**The engines disagree in kinematic mode**" in section
-    assert "eq. 16 legs, mean:" in section and "| **no** |" in section
+    assert "pose error legs, mean:" in section and "| **no** |" in section
 
 
 def test_failed_and_unavailable_backends_appear_with_their_reason(full):

@@ -109,8 +109,11 @@ def test_a_failing_backend_is_recorded_and_the_others_complete(monkeypatch):
     assert per["diverging"]["status"] == "failed"
     assert "diverging" in per["diverging"]["reason"]
     assert per["mujoco"]["status"] == "ok"
-    assert per["mujoco"]["dynamic"]["frames"] == len(result.series["times"])
-    assert per["crashing"]["dynamic"]["frames"] < per["mujoco"]["dynamic"]["frames"]
+    mujoco, ticks = per["mujoco"]["dynamic"], len(result.series["times"])
+    # the whole dance, or up to 1 s after a fall (this clip falls at once)
+    stopped = mujoco["stopped_after_fall_s"]
+    assert mujoco["frames"] == (ticks if stopped is None else round(stopped * 100) + 1)
+    assert per["crashing"]["dynamic"]["frames"] < ticks
 
 
 class _KilledMuJoCo(MuJoCoBackend):

@@ -1,0 +1,193 @@
+"""What the report tells a reader at a glance: which dance, what the refinement cost, the
+warnings, numbers that agree with their words, and the timing ratio over completed engines."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from dancebench.cli import main
+from dancebench.data import clips
+from dancebench.report import write_report
+from dancebench.report.animation import LINKS, POINTS, animation_data, payload
+from dancebench.report.dance_words import dance_sentence, danced_column, similarity_sentence
+from dancebench.report.headline import percent
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.labels import robot_points
+from dancebench.run.benchmark import covered, failed_engine_s, wall_over_step
+from dancebench.run.warnings import (
+    MIN_CLASS_FRAMES,
+    MIN_METER_CONFIDENCE,
+    class_frame_warnings,
+    meter_warnings,
+)
+
+SHORT = next(c for c in clips() if "05_03" in c.name)
+
+
+def _row(pose, adapted, optimised=None, danced=None):
+    row = {"pose": pose, "adapted": dict(zip(("arms", "legs", "total"), adapted, strict=True)),
+           "neutral": {"arms": 900.0, "legs": 900.0, "total": 9000.0},
+           "non_adapted": {"arms": 800.0, "legs": 800.0, "total": 8000.0}}  # fmt: skip
+    if optimised:
+        row["optimised"] = dict(zip(("arms", "legs", "total"), optimised, strict=True))
+    if danced:
+        row["danced"] = dict(zip(("arms", "legs", "total"), danced, strict=True))
+    return row
+
+
+def test_the_dance_is_named_from_the_options_with_or_without_inputs_dance():
+    paper = {"retarget": "analytic", "balance": False, "repair_collisions": False}
+    assert "the paper's dance" in dance_sentence(paper)
+    assert "no refinement" in dance_sentence(paper)
+    refined = {"retarget": "optimised", "balance": True, "repair_collisions": False}
+    text = dance_sentence(refined)
+    assert "the refined dance" in text and "optimised" in text and "balance-safe" in text
+    assert "self-colliding poses moved" in text  # balance implies the repair
+    # issue 13's field decides the name when present
+    assert "the paper's dance" in dance_sentence({**refined, "dance": "paper"})
+    assert "the refined dance" in dance_sentence({**paper, "dance": "refined"})
+
+
+def test_the_similarity_given_up_is_worked_out_from_table_1():
+    rows = [_row(1, (100, 200, 1000), (80, 150, 700), (90, 400, 1500)),
+            _row(2, (120, 220, 1200), (70, 160, 800), (110, 420, 1700))]  # fmt: skip
+    inputs = {"retarget": "optimised", "balance": True}
+    assert danced_column(rows, inputs) == "danced"
+    text = similarity_sentence(rows, inputs)
+    # total: paper mean 1100, danced mean 1600: +500 mm (+45 %), given up
+    assert "total 1100 → 1600 mm (+45 %)" in text and "gives up 500 mm" in text
+    assert "legs 210 → 410 mm (+95 %)" in text
+    # without the danced column (today's metrics): the optimised angles are what is danced
+    old = [{k: v for k, v in r.items() if k != "danced"} for r in rows]
+    assert danced_column(old, {"retarget": "optimised"}) == "optimised"
+    gained = similarity_sentence(old, {"retarget": "optimised"})
+    assert "total 1100 → 750 mm (-32 %)" in gained and "gains 350 mm" in gained
+    # balance without a danced column: said, not invented
+    plain = [{k: v for k, v in r.items() if k not in ("danced", "optimised")} for r in rows]
+    assert "no danced column" in similarity_sentence(plain, {"balance": True})
+
+
+def test_percentages_never_contradict_their_counts():
+    assert percent(3 / 720) == "0.42 %"  # not "0 %" for 3 frames
+    assert percent(0.0) == "0 %" and percent(1.0) == "100 %"
+    assert percent(0.995) == "99.5 %"  # not "100 %" for a share short of it
+    assert percent(0.5) == "50 %" and percent(None) == "n/a"
+
+
+def test_warnings_thresholds():
+    assert meter_warnings(MIN_METER_CONFIDENCE, "estimated") == []
+    low = meter_warnings(0.12, "estimated")
+    assert len(low) == 1 and "0.12" in low[0]["message"]
+    for option in ("--audio", "--beats", "--bpm"):
+        assert option in low[0]["fix"]
+    assert class_frame_warnings([MIN_CLASS_FRAMES] * 8) == []
+    thin = class_frame_warnings([9, 9, 4, 9, 2, 9, 9, 9])
+    assert len(thin) == 1 and "2 of 8" in thin[0]["message"] and "fewest 2" in thin[0]["message"]
+    assert "longer clip" in thin[0]["fix"]
+
+
+def test_a_short_clip_warns_in_the_terminal_and_the_json(tmp_path, capsys):
+    out = tmp_path / "table.json"
+    assert main(["keyposes", "--mocap", str(SHORT), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    document = json.loads(out.read_text())
+    kinds = [w["kind"] for w in document["warnings"]]
+    assert "few_class_frames" in kinds  # 3.6 s at ~94 bpm: 2-3 frames per class
+    assert "warning: " in printed and "longer clip" in printed
+    # the same clip played three times over (a longer dance) has enough frames per class
+    text = SHORT.read_text()
+    header, motion = text.split("MOTION", 1)
+    lines = motion.strip().splitlines()
+    frames = lines[2:]
+    longer = tmp_path / "longer.bvh"
+    longer.write_text(header + "MOTION\nFrames: " + str(3 * len(frames)) + "\n" + lines[1]
+                      + "\n" + "\n".join(frames * 3) + "\n")  # fmt: skip
+    assert main(["keyposes", "--mocap", str(longer), "--json", str(out)]) == 0
+    capsys.readouterr()
+    assert "few_class_frames" not in [w["kind"] for w in json.loads(out.read_text())["warnings"]]
+
+
+def test_timing_ratio_is_over_the_engines_that_completed():
+    assert covered([(0, 2), (1, 4), (6, 7)]) == pytest.approx(5.0)
+    ok = {"status": "ok"}
+    bad = {"status": "failed"}
+    # sequential: a ran 0-1 s, b (failed) 1-3 s: 2 s of only-failed time
+    assert failed_engine_s({"a": (0, 1), "b": (1, 3)}, {"a": ok, "b": bad}) == pytest.approx(2)
+    # in parallel, b's time under a's does not count twice
+    assert failed_engine_s({"a": (0, 2), "b": (1, 4)}, {"a": ok, "b": bad}) == pytest.approx(2)
+    assert failed_engine_s({"a": (0, 2), "b": (1, 4)}, {"a": ok, "b": ok}) == 0
+    timings = {"wall_s": 10.0, "engine_step_s": 4.0, "failed_engine_s": 2.0}
+    assert wall_over_step(timings) == pytest.approx(2.0)  # (10 - 2) / 4, not 10 / 4
+    assert wall_over_step({**timings, "engine_step_s": 0.0}) is None
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("truth") / "run"
+    assert main(["run", "--mocap", str(SHORT), "--backends", "mujoco", "--out", str(out),
+                 "--quiet", "--jobs", "1"]) == 0  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    with np.load(out / "series.npz") as data:
+        series = {k: data[k] for k in data.files}
+    return out, metrics, series
+
+
+def test_warnings_and_the_dance_are_at_the_top_of_the_report(run):
+    out, metrics, _ = run
+    assert [w["kind"] for w in metrics["warnings"]] == ["few_class_frames"]
+    markdown = (out / "report.md").read_text()
+    top = markdown.split("## Can NAO dance it?")[0]
+    assert "**Warning**:" in top and "--beats" in top and "longer clip" in top
+    assert "**Danced: the paper's dance**" in top
+    # eq. 16 explained once, in plain words, before any table uses it
+    first = markdown.index("eq. 16")
+    assert "**Pose error** (eq. 16 of the paper)" in markdown[first - 20 : first + 30]
+    assert "far more than arms + legs" in markdown[: markdown.index("| measure |")]
+    assert "checks the engines' models and their self-collision detection" in markdown
+
+
+def test_a_refined_run_with_a_danced_column_says_what_it_cost(run, tmp_path):
+    _, metrics, series = run
+    refined = copy.deepcopy(metrics)
+    refined["inputs"].update(dance="refined", retarget="optimised", balance=True)
+    for row in refined["keyposes"]:
+        row["danced"] = {g: 2 * row["adapted"][g] for g in ("arms", "legs", "total")}
+    refined["trajectory"]["legs_motion_ratio"] = 0.25
+    refined["trajectory"]["single_support_kept"] = False
+    write_report(refined, series, tmp_path)
+    markdown = (tmp_path / "report.md").read_text()
+    top = markdown.split("## Watch NAO dance")[0]
+    assert "**Danced: the refined dance**" in top and "balance-safe" in top
+    assert "(+100 %)" in top and "gives up" in top  # twice the paper's error in each group
+    assert "The legs move 25 % as much" in top and "not kept" in top
+    assert "| pose |" in markdown and "danced total |" in markdown  # Table 1's danced column
+
+
+def test_the_view_shows_nao_s_own_kinematics(run):
+    _, metrics, series = run
+    animation = animation_data(metrics, series)
+    commanded = animation.panels[0]
+    assert commanded.name == "commanded" and [p.name for p in animation.panels[1:]] == ["mujoco"]
+    k = 10
+    t = animation.times[k]
+    index = int(np.searchsorted(series["times"], t + 1e-9) - 1)
+    q = series["q_commanded"][index]
+    labels = robot_points(dict(zip(JOINT_NAMES, q[:, None], strict=True)))
+    drawn = commanded.points[k]
+    # same shape as NAO's forward kinematics (the stand only translates it)
+    for a, b in (("HEAD", "LHIP"), ("LSH", "RKNEE"), ("LELB", "RANK")):
+        want = np.linalg.norm(labels[a if a != "LHIP" else "LHIP"][0] - labels[b][0])
+        got = np.linalg.norm(drawn[POINTS.index(a)] - drawn[POINTS.index(b)])
+        assert got == pytest.approx(want, abs=1e-9)
+    assert drawn[:, 2].min() == pytest.approx(-0.0, abs=1e-3) or drawn[:, 2].min() > -1e-3
+    data = payload(animation)
+    assert data["frames"] == len(animation.times) and data["links"] == list(LINKS)
+    fell = metrics["backends"]["mujoco"]["dynamic"]["balance"]
+    assert data["panels"][1]["fall_s"] == (fell["fall_time_s"] if fell["fell"] else None)
+    # colliding links of the commanded dance, as mujoco's kinematic mode found them
+    hit = metrics["backends"]["mujoco"]["kinematic"]["self_collisions"]["frames"]
+    assert (commanded.colliding != 0).any() == bool(hit)
