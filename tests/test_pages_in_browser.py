@@ -72,7 +72,8 @@ def test_the_report_s_3d_view_plays(browser, pages):
     first = browser.evaluate(CANVAS_JS)
     browser.drain(1.0)
     second = browser.evaluate(CANVAS_JS)
-    assert len(first) == len(second) == 3 and all(a != b for a, b in zip(first, second))
+    assert len(first) == len(second) == 3
+    assert all(a != b for a, b in zip(first, second, strict=True))
     clock = browser.evaluate("document.querySelector('#nao-player .clock').textContent")
     assert clock.endswith(" s") and float(clock.split()[0]) > 0.5
     ticks = browser.evaluate("document.querySelectorAll('#nao-player .tick:not(.fall)').length")

@@ -29,9 +29,10 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from dancebench.common.progress import Progress
-    from dancebench.report.video import parse_size, render_video
+    from dancebench.report.video import parse_size, render_video, require_extra
 
     size = parse_size(args.size)
+    require_extra()
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
         raise DanceBenchError(f"{run_dir}: not a folder; RUN_DIR must be a results folder")

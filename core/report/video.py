@@ -69,6 +69,18 @@ def _label(image: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
     return np.asarray(picture)
 
 
+def require_extra():
+    """Raise the one-line error naming the extra when imageio-ffmpeg or PyBullet is missing."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise DanceBenchError(f"dancebench video needs imageio-ffmpeg: {INSTALL}") from None
+    from dancebench.backends.pybullet_render import pybullet
+
+    if pybullet is None:
+        raise DanceBenchError(f"dancebench video renders with PyBullet: {INSTALL}")
+
+
 def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None) -> dict:
     """Write the MP4 of ``run_dir`` to ``out`` (atomically); returns ``{"frames", "size",
     "fps", "panels"}``. ``progress(done, total)`` is called as frames are rendered."""
