@@ -66,9 +66,11 @@ def test_the_similarity_given_up_is_worked_out_from_table_1():
     assert danced_column(old, {"retarget": "optimised"}) == "optimised"
     gained = similarity_sentence(old, {"retarget": "optimised"})
     assert "total 1100 → 750 mm (-32 %)" in gained and "gains 350 mm" in gained
-    # balance without a danced column: said, not invented
-    plain = [{k: v for k, v in r.items() if k not in ("danced", "optimised")} for r in rows]
-    assert "no danced column" in similarity_sentence(plain, {"balance": True})
+    # balance without a danced column: said, not invented (the optimised angles are not what
+    # was danced once the legs were made balance-safe)
+    assert danced_column(old, {"retarget": "optimised", "balance": True}) is None
+    said = similarity_sentence(old, {"retarget": "optimised", "balance": True})
+    assert "no danced column" in said and "gains" not in said and "1100 mm" in said
 
 
 def test_percentages_never_contradict_their_counts():

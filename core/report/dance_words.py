@@ -63,10 +63,14 @@ def dance_sentence(inputs: dict) -> str:
     return f"**Danced: {name}**, beyond the paper: " + "; ".join(changes) + "."
 
 
-def danced_column(rows: list[dict], inputs: dict) -> str:
-    """Table 1's column holding the key-poses the trajectory danced (``danced`` if present)."""
+def danced_column(rows: list[dict], inputs: dict) -> str | None:
+    """Table 1's column holding the key-poses the trajectory danced: ``danced`` if present,
+    else the one the options name; None when a refinement changed the poses after it (balance,
+    collision repair) and the table has no danced column."""
     if rows and all("danced" in r for r in rows):
         return "danced"
+    if inputs.get("balance") or inputs.get("repair_collisions"):
+        return None
     if inputs.get("retarget") == "optimised" and rows and all("optimised" in r for r in rows):
         return "optimised"
     return "adapted"
@@ -78,15 +82,16 @@ def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
     if paper is None:
         return None
     column = danced_column(rows, inputs)
-    danced = _mean(rows, column)
+    if column is None:
+        return ("What the refinement gave up or gained in similarity is not in this run's "
+                "Table 1 (it has no danced column; `dancebench keyposes --balance --json` "
+                "reports it); the paper's analytic angles score "
+                f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses).")
     if column == "adapted":
-        if inputs.get("balance") or inputs.get("repair_collisions"):
-            return ("The refinement's effect on similarity is not in this run's Table 1 (it "
-                    "has no danced column); the paper's angles score "
-                    f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses).")
         return (f"The key-poses danced are the paper's: {fmt(paper['total'], 'mm')} pose error "
                 f"(total), {fmt(paper['arms'], 'mm')} arms, {fmt(paper['legs'], 'mm')} legs, "
                 "mean over the key-poses.")  # fmt: skip
+    danced = _mean(rows, column)
     parts = []
     for group in GROUPS:
         change = danced[group] - paper[group]

@@ -234,7 +234,9 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
                  "refinement of this run (see the top of the report).")  # fmt: skip
     else:
         column = dance_words.danced_column(rows, metrics.get("inputs") or {})
-        text += f" The trajectory dances the {column.replace('_', '-')} key-poses."
+        text += (" The trajectory dances key-poses refined after these (balance, collision "
+                 "repair), which this table does not have." if column is None else
+                 f" The trajectory dances the {column.replace('_', '-')} key-poses.")
     if "optimised" in comparisons:
         text += (
             " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
