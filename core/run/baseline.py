@@ -129,6 +129,10 @@ class Comparison:
 
 
 def _absolute(name: str) -> float:
+    # a group of a measure (``...eq16_mean_mm.arms``) has the measure's unit
+    parts = name.split(".")
+    if len(parts) > 1 and parts[-1] in ("arms", "legs", "total"):
+        name = ".".join(parts[:-1])
     for suffix, floor in ABSOLUTE.items():
         if name.endswith(suffix):
             return floor
