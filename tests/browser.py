@@ -55,8 +55,9 @@ class Browser:
         self._next_id = 0
         self.events: list[dict] = []
         target = self.call("Target.createTarget", {"url": "about:blank"})["targetId"]
-        self._session = self.call("Target.attachToTarget", {"targetId": target,
-                                                            "flatten": True})["sessionId"]
+        self._session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True})[
+            "sessionId"
+        ]
         for domain in ("Runtime", "Log", "Network", "Page"):
             self.call(f"{domain}.enable", session=True)
 
@@ -64,7 +65,7 @@ class Browser:
     def _send(self, message: dict) -> None:
         data = json.dumps(message).encode() + b"\0"
         while data:
-            data = data[os.write(self._to_browser, data):]
+            data = data[os.write(self._to_browser, data) :]
 
     def _receive(self, deadline: float) -> dict:
         while b"\0" not in self._buffer:
@@ -145,8 +146,7 @@ class Browser:
             method, params = event["method"], event.get("params", {})
             if method == "Runtime.exceptionThrown":
                 out.append(str(params.get("exceptionDetails", {}).get("exception", params)))
-            elif method == "Runtime.consoleAPICalled" and params.get("type") in ("error",
-                                                                                "assert"):
+            elif method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "assert"):
                 out.append(" ".join(str(a.get("value", a)) for a in params.get("args", [])))
             elif method == "Log.entryAdded" and params["entry"].get("level") == "error":
                 out.append(params["entry"].get("text", ""))

@@ -59,8 +59,10 @@ def test_page_is_clean_self_contained_and_fits(browser, pages, name, width, tmp_
     browser.screenshot(tmp_path / f"{name}-{width}.png")  # kept by pytest for a look
     if width == 390:
         # the wide tables scroll inside their box, and say so
-        cues = browser.evaluate("Array.from(document.querySelectorAll('.table-wrap.scrolls'))"
-                                ".map(b => getComputedStyle(b.nextElementSibling).display)")
+        cues = browser.evaluate(
+            "Array.from(document.querySelectorAll('.table-wrap.scrolls'))"
+            ".map(b => getComputedStyle(b.nextElementSibling).display)"
+        )
         assert cues and all(display == "block" for display in cues)
 
 
@@ -83,7 +85,9 @@ def test_the_report_s_3d_view_plays(browser, pages):
     paused = browser.evaluate(CANVAS_JS)
     browser.drain(0.5)
     assert browser.evaluate(CANVAS_JS) == paused
-    browser.evaluate("(() => { const s = document.querySelector('#nao-player input');"
-                     " s.value = '3'; s.dispatchEvent(new Event('input')); })()")
+    browser.evaluate(
+        "(() => { const s = document.querySelector('#nao-player input');"
+        " s.value = '3'; s.dispatchEvent(new Event('input')); })()"
+    )
     assert browser.evaluate(CANVAS_JS) != paused
     assert browser.errors() == []

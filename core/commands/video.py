@@ -21,8 +21,12 @@ def register(subparsers) -> None:
     )  # fmt: skip
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a results folder of `dancebench run`")
     parser.add_argument("--out", metavar="FILE.mp4", help="the video (default RUN_DIR/dance.mp4)")
-    parser.add_argument("--size", metavar="WxH", default="1280x400",
-                        help="video size in pixels, shared by the panels (default 1280x400)")
+    parser.add_argument(
+        "--size",
+        metavar="WxH",
+        default="1280x400",
+        help="video size in pixels, shared by the panels (default 1280x400)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(func=run)
 
@@ -43,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(quiet=args.quiet)
     progress.step("rendering")
     result = render_video(run_dir, out, size, progress.update)
-    print(f"wrote {out}: {result['frames']} frames at {result['fps']:g} fps, "
-          f"{size[0]}x{size[1]}, panels {', '.join(result['panels'])}")
+    print(
+        f"wrote {out}: {result['frames']} frames at {result['fps']:g} fps, "
+        f"{size[0]}x{size[1]}, panels {', '.join(result['panels'])}"
+    )
     return 0

@@ -112,7 +112,7 @@ def keypose_similarity_png(rows: list[dict]) -> bytes | None:
                 bar * 0.92,
                 color=COMPARISON_COLOURS.get(name, "#7f7f7f"),
             )
-        ax.set_title(f"{group}: eq. 16 per key-pose", y=1.0)
+        ax.set_title(f"{group}: pose error per key-pose", y=1.0)
         ax.set_xticks(poses)
         ax.set_xlabel("key-pose")
         ax.set_yticks(_ticks(0.0, max(max(row[c][group] for c in comparisons) for row in rows)))

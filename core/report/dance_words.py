@@ -83,10 +83,12 @@ def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
         return None
     column = danced_column(rows, inputs)
     if column is None:
-        return ("What the refinement gave up or gained in similarity is not in this run's "
-                "Table 1 (it has no danced column; `dancebench keyposes --balance --json` "
-                "reports it); the paper's analytic angles score "
-                f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses).")
+        return (
+            "What the refinement gave up or gained in similarity is not in this run's "
+            "Table 1 (it has no danced column; `dancebench keyposes --balance --json` "
+            "reports it); the paper's analytic angles score "
+            f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses)."
+        )
     if column == "adapted":
         return (f"The key-poses danced are the paper's: {fmt(paper['total'], 'mm')} pose error "
                 f"(total), {fmt(paper['arms'], 'mm')} arms, {fmt(paper['legs'], 'mm')} legs, "

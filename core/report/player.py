@@ -192,7 +192,7 @@ def player_html(payload: dict) -> str:
         '<input type="range" min="0" value="0" step="1" aria-label="time">'
         '<span class="clock">0.00 s</span></div><div class="ticks"></div>'
         '<p class="legend">Stick figures: one line per link; the left side solid, the right '
-        "side lighter; <strong style=\"color:#E4003A\">red</strong> links collide with another "
+        'side lighter; <strong style="color:#E4003A">red</strong> links collide with another '
         "link at that moment. Ticks K1, K2, ...: the key-poses (Table 1's pose numbers). Drag a "
         "figure to turn the camera.</p>"
         f'<script type="application/json" id="nao-player-data">{data}</script>'

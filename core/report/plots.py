@@ -97,9 +97,9 @@ def render_plots(metrics: dict, series: dict) -> Plots:
         add(
             "keypose_similarity",
             "Similarity per key-pose (Table 1)",
-            "eq. 16 [mm] between each adapted key-pose and NAO's pose from the extracted angles "
-            "(adapted), NAO's neutral pose (neutral), and the angles extracted from key-poses "
-            "synthesised without adaptation (non-adapted). Lower is more similar.",
+            "Pose error (eq. 16) [mm] between each adapted key-pose and NAO's pose from the "
+            "extracted angles (adapted), NAO's neutral pose (neutral), and the angles extracted "
+            "from key-poses synthesised without adaptation (non-adapted). Lower is more similar.",
             bars.keypose_similarity_png(rows),
             "the run has no key-pose table",
         )
