@@ -182,10 +182,10 @@ def test_the_view_shows_nao_s_own_kinematics(run):
     drawn = commanded.points[k]
     # same shape as NAO's forward kinematics (the stand only translates it)
     for a, b in (("HEAD", "LHIP"), ("LSH", "RKNEE"), ("LELB", "RANK")):
-        want = np.linalg.norm(labels[a if a != "LHIP" else "LHIP"][0] - labels[b][0])
+        want = np.linalg.norm(labels[a][0] - labels[b][0])
         got = np.linalg.norm(drawn[POINTS.index(a)] - drawn[POINTS.index(b)])
         assert got == pytest.approx(want, abs=1e-9)
-    assert drawn[:, 2].min() == pytest.approx(-0.0, abs=1e-3) or drawn[:, 2].min() > -1e-3
+    assert drawn[:, 2].min() > -1e-3  # stood on the floor: no point below it
     data = payload(animation)
     assert data["frames"] == len(animation.times) and data["links"] == list(LINKS)
     fell = metrics["backends"]["mujoco"]["dynamic"]["balance"]
