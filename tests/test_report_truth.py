@@ -193,3 +193,18 @@ def test_the_view_shows_nao_s_own_kinematics(run):
     # colliding links of the commanded dance, as mujoco's kinematic mode found them
     hit = metrics["backends"]["mujoco"]["kinematic"]["self_collisions"]["frames"]
     assert (commanded.colliding != 0).any() == bool(hit)
+
+
+def test_a_servo_overshoot_is_said_as_one():
+    from dancebench.report.verdict import backend_sentence
+
+    dynamic = {"frames": 400, "frames_measured": 300, "pose": None,
+               "limits_reached": {"position_frames": 3, "position_worst_joint": "RShoulderPitch",
+                                  "position_worst_rad": 0.0157, "velocity_frames": 20,
+                                  "velocity_overshoot_frames": 12},
+               "self_collisions": {"frames": 0},
+               "balance": {"fell": True, "fall_time_s": 3.0}}  # fmt: skip
+    text = backend_sentence("mujoco", {"status": "ok", "dynamic": dynamic}, 4.0)
+    assert "overshoot a velocity limit the command stays within in 12 of 300 frames (4 %)" in text
+    # the count and the share agree (3 of 300 frames is 1 %, never "0 % of frames")
+    assert "in 3 of 300 frames (1 %) while upright (worst RShoulderPitch, 0.0157 rad" in text

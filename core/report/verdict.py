@@ -55,6 +55,11 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
                      f"{_frames(limits['position_frames'], frames)}{while_up} (worst "
                      f"{limits['position_worst_joint']}, "
                      f"{fmt(limits['position_worst_rad'], 'rad')} beyond)")  # fmt: skip
+    overshoot = limits.get("velocity_overshoot_frames")
+    if overshoot:
+        parts.append(f"its servos overshoot a velocity limit the command stays within in "
+                     f"{_frames(overshoot, frames)}{while_up} (a servo overshoot, not the "
+                     "dance asking too much)")  # fmt: skip
     pose = (dynamic.get("pose") or {}).get("eq16_mean_mm", {})
     if pose:
         parts.append(f"tracks the commanded poses{while_up} with a pose error of "
