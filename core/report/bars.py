@@ -73,7 +73,7 @@ def measures_png(metrics: dict, backends: list[str], modes: list[str]) -> bytes 
             for b, (v, *_) in enumerate(missing):
                 if v is not None:
                     ax.text(v, (b - (len(backends) - 1) / 2) * bar, f" {v:.2f} s", va="center",
-                            fontsize=7)  # fmt: skip
+                            fontsize=8)  # fmt: skip
         if panel == "upright" and duration:
             ax.axvline(duration, color="#555555", lw=0.8, ls="--")
             ax.text(duration, len(groups) - 0.5, "dance length ", ha="right", va="top",
