@@ -20,7 +20,10 @@ def test_labels_are_the_papers_in_order():
 
 def test_every_bundled_rig_maps_every_label():
     rigs = bundled_rigs()
-    assert [rig.name for rig in rigs] == ["cc_base", "daz_cmu"]
+    assert [rig.name for rig in rigs] == [
+        "bandai_namco", "cc_base", "cgspeed_max", "cgspeed_mb", "daz_cmu", "lafan1", "mixamo",
+        "perfume",
+    ]
     for rig in rigs:
         assert tuple(rig.labels) == LABELS
 
@@ -123,7 +126,7 @@ def test_an_unmappable_skeleton_names_missing_joints_and_rigs_tried(tmp_path):
     assert message.startswith(str(clip))
     assert "cc_base lacks CC_Base_" in message and "daz_cmu lacks " in message
     assert "lShldr" in message or "in all" in message
-    with pytest.raises(SkeletonMapError, match="unknown rig 'nao'; bundled rigs: cc_base, daz_cmu"):
+    with pytest.raises(SkeletonMapError, match="unknown rig 'nao'; bundled rigs: bandai_namco, cc_base, "):
         body_points(motion, rig="nao")
     with pytest.raises(SkeletonMapError, match="needs nodes it lacks: "):
         body_points(load_motion(data.default_clip()), rig="cc_base")
@@ -149,9 +152,26 @@ def test_bad_rig_files_are_refused(tmp_path, edit, match):
         load_rig(rig_file)
 
 
-def test_detection_takes_the_first_rig_that_fits():
-    names = bundled_rigs()[1].nodes + ("extra",)
-    assert detect_rig(names).name == "daz_cmu"
+def test_detection_takes_the_rig_that_explains_most_of_the_skeleton():
+    rigs = {rig.name: rig for rig in bundled_rigs()}
+
+    def skeleton(name):  # every joint of the rig, and the End Sites its map reads
+        return rigs[name].joints + tuple(n for n in rigs[name].nodes if n.endswith("/end"))
+
+    daz = skeleton("daz_cmu")
+    assert detect_rig(daz + ("extra",)).name == "daz_cmu"
+    # a skeleton both maps fit: the one whose joints make up more of it wins, either way
+    cc = rigs["cc_base"].nodes
+    assert detect_rig(daz + cc).name == "daz_cmu"  # 43 daz joints, 15 CC ones
+    assert detect_rig(skeleton("cc_base") + rigs["daz_cmu"].nodes).name == "cc_base"
+    # Biped names fit both the 3dsMax release and Perfume: Perfume's Chest3/Chest4 decide
+    assert detect_rig(skeleton("perfume")).name == "perfume"
+    assert detect_rig(skeleton("cgspeed_max")).name == "cgspeed_max"
+    # LaFAN1 is Mixamo's names less fingers, with LeftToe for LeftToeBase
+    assert detect_rig(skeleton("lafan1")).name == "lafan1"
+    assert detect_rig(skeleton("mixamo")).name == "mixamo"
+    # prefixes are ignored
+    assert detect_rig(tuple("mixamorig7:" + n for n in skeleton("mixamo"))).name == "mixamo"
 
 
 # --- body-centred frame -------------------------------------------------------------------

@@ -96,10 +96,13 @@ def test_salsa_is_normalised_to_the_stated_height_and_cc_uses_centimetres():
     np.testing.assert_allclose(raw_metres.positions, cc.positions * 100, rtol=1e-12)
 
 
-def test_cc_root_offset_puts_the_head_joint_about_162_cm_high():
+def test_cc_root_offset_is_added_and_the_head_joint_stands_about_150_cm_high():
     cc = loaded("cmu_05_03_modern_dance_cc.bvh")
+    assert cc.root_translation == "offset"
     head = cc.joint("CC_Base_Head")[:, 2]
-    assert 1.55 <= np.median(head) <= 1.66  # without the root OFFSET it would be ~0.57 m
+    # 1.48 m once grounded (the file's floor is 9 cm under the soles); without the root
+    # OFFSET the head would be ~0.57 m above the file's floor
+    assert 1.42 <= np.median(head) <= 1.60
 
 
 def test_frame_rate_comes_from_the_header_or_the_override():
@@ -123,7 +126,11 @@ def test_auto_trim_drops_the_salsa_rest_pose_ramp_and_nothing_else():
         assert motion.trimmed_frames == expected, name
     trimmed, full = loaded("cmu_60_05_salsa_lead.bvh", trim_frames="auto"), loaded(CLIPS[2])
     scale = trimmed.metres_per_unit / full.metres_per_unit
-    np.testing.assert_allclose(trimmed.positions, full.positions[4:] * scale, rtol=1e-12)
+    # each is grounded on its own frames: compare them before grounding
+    lift = np.array([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(trimmed.positions + trimmed.ground_shift_m * lift,
+                               (full.positions[4:] + full.ground_shift_m * lift) * scale,
+                               rtol=1e-12, atol=1e-12)  # fmt: skip
     # trimmed frames keep their times, so a beat file written for the whole clip still fits
     assert trimmed.times[0] == pytest.approx(4 / 120)
     assert trimmed.duration_s == full.duration_s

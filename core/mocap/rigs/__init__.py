@@ -2,13 +2,25 @@
 
 A rig map is data, one TOML file per rig (this folder holds the bundled ones); supporting a new
 skeleton means writing a new file, not code. A file has ``name``, ``description``, ``unit``
-(``m``, ``cm``, ``mm``, ``in``, ``ft`` or ``arbitrary``) and a ``[labels]`` table mapping each
-label of :data:`dancebench.mocap.labels.LABELS` to an expression over node names:
+(``m``, ``cm``, ``mm``, ``in``, ``ft``, ``asf`` = CMU's ASF length unit, ``auto`` = from the
+body's size, or ``arbitrary`` = normalise to a stated height), optionally ``joints`` (every
+joint name the rig defines, so detection can tell how much of a skeleton the map explains)
+and a ``[labels]`` table mapping each label of :data:`dancebench.mocap.labels.LABELS` to an
+expression over node names:
 
 - ``"lShldr"``: the node itself;
 - ``"end(lFoot)"``: the End Site below a joint (node ``"lFoot/end"``, see
 :mod:`dancebench.mocap.bvh`);
 - ``"mid(a, b)"``: the midpoint of two expressions (they may nest).
+
+Node names are matched as written or without a namespace prefix (``mixamorig:Hips``,
+``mixamorig7:Hips`` and ``Beta:Hips`` all answer to ``Hips``), so one map serves every
+prefix an exporter puts in front.
+
+Detection (:func:`detect_rig`) scores every map that fits (all its nodes exist) by how much of
+the skeleton it explains: the share of the skeleton's joints that are in the map's ``joints``,
+then the share of the map's ``joints`` found in the skeleton. The best one wins; when none
+fits, :mod:`dancebench.mocap.auto_rig` maps the skeleton from its topology and names.
 """
 
 from __future__ import annotations
@@ -24,7 +36,7 @@ from dancebench.mocap.bvh import END_SITE_SUFFIX
 from dancebench.mocap.labels import LABELS
 
 RIG_DIR = Path(__file__).parent
-UNITS = ("m", "cm", "mm", "in", "ft", "arbitrary")
+UNITS = ("m", "cm", "mm", "in", "ft", "asf", "auto", "arbitrary")
 
 
 @dataclass(frozen=True)
@@ -37,6 +49,9 @@ class Rig:
         description: One line for humans.
         unit: Length unit of the rig's files, one of :data:`UNITS`.
         labels: Label -> expression, as written in the file.
+        joints: Every joint name the rig defines (empty: only those the labels use).
+        confidence: How sure the mapping is, 0-1 (1 for a map file; the automatic mapper's
+            own estimate otherwise).
     """
 
     name: str
@@ -44,6 +59,8 @@ class Rig:
     description: str
     unit: str
     labels: dict[str, str]
+    joints: tuple[str, ...] = ()
+    confidence: float = 1.0
 
     @property
     def nodes(self) -> tuple[str, ...]:
@@ -54,14 +71,50 @@ class Rig:
         return tuple(sorted(found))
 
     def missing(self, node_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
-        """Nodes this map needs that ``node_names`` lacks."""
-        present = set(node_names)
+        """Nodes this map needs that ``node_names`` lacks (prefixes ignored)."""
+        present = node_index(node_names)
         return tuple(n for n in self.nodes if n not in present)
 
     def evaluate(self, label: str, node_names, positions: np.ndarray) -> np.ndarray:
         """Position of ``label`` from node positions of shape (frames, nodes, 3) -> (frames, 3)."""
-        index = {name: i for i, name in enumerate(node_names)}
-        return _evaluate(self.labels[label], index, positions)
+        return _evaluate(self.labels[label], node_index(node_names), positions)
+
+    def label_nodes(self, label: str, node_names) -> tuple[int, ...]:
+        """Indices of the nodes ``label``'s expression reads."""
+        found: set[str] = set()
+        _walk(self.labels[label], found)
+        index = node_index(node_names)
+        return tuple(sorted(index[name] for name in found))
+
+    def explains(self, node_names) -> tuple[float, float]:
+        """(share of the skeleton's joints this rig defines, share of the rig's joints present).
+
+        End Sites do not count; prefixes are ignored.
+        """
+        joints = [strip_prefix(n) for n in node_names if END_SITE_SUFFIX not in n]
+        known = set(self.joints) or set(self.nodes)
+        hits = sum(1 for name in joints if name in known)
+        present = set(joints)
+        return hits / max(len(joints), 1), len(known & present) / max(len(known), 1)
+
+
+def strip_prefix(name: str) -> str:
+    """A node name without its namespace prefix: ``"mixamorig7:Hips"`` -> ``"Hips"``; End
+    Sites keep their suffix (``"mixamorig:Head/end"`` -> ``"Head/end"``)."""
+    head, slash, tail = name.partition("/")
+    return head.rsplit(":", 1)[-1].rsplit("|", 1)[-1] + slash + tail
+
+
+def node_index(node_names) -> dict[str, int]:
+    """Name -> node index, each node also under its name without a prefix when that is unique."""
+    index = {name: i for i, name in enumerate(node_names)}
+    stripped: dict[str, list[int]] = {}
+    for i, name in enumerate(node_names):
+        stripped.setdefault(strip_prefix(name), []).append(i)
+    for name, nodes in stripped.items():
+        if len(nodes) == 1:
+            index.setdefault(name, nodes[0])
+    return index
 
 
 def _split_call(expression: str) -> tuple[str, list[str]] | None:
@@ -140,12 +193,16 @@ def load_rig(path: str | Path) -> Rig:
                 f"{path}: label {label}: bad expression {expression!r}; "
                 "use a node name, end(<joint>) or mid(<a>, <b>)"
             )
+    joints = data.get("joints", [])
+    if not isinstance(joints, list) or not all(isinstance(j, str) and j for j in joints):
+        raise SkeletonMapError(f"{path}: joints must be a list of joint names")
     return Rig(
         name=str(data["name"]),
         path=path,
         description=str(data.get("description", "")),
         unit=data["unit"],
         labels={label: labels[label] for label in LABELS},
+        joints=tuple(joints),
     )
 
 
@@ -155,19 +212,21 @@ def bundled_rigs() -> tuple[Rig, ...]:
 
 
 def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | None = None) -> Rig:
-    """The first rig map (by file name) whose nodes all exist in ``node_names``.
+    """The rig map that best explains the skeleton (see the module docstring).
 
     Raises:
         SkeletonMapError: no map fits; names each rig tried and the nodes it lacks.
     """
     rigs = bundled_rigs() if rigs is None else rigs
+    fitting = [rig for rig in rigs if not rig.missing(node_names)]
+    if fitting:
+        # max() keeps the first of equals, so ties go to the file name order
+        return max(fitting, key=lambda rig: rig.explains(node_names))
     reports = []
     for rig in rigs:
         missing = rig.missing(node_names)
-        if not missing:
-            return rig
-        shown = ", ".join(missing[:6]) + (
-            f", ... ({len(missing)} in all)" if len(missing) > 6 else ""
+        shown = ", ".join(missing[:3]) + (
+            f", ... ({len(missing)} in all)" if len(missing) > 3 else ""
         )
         reports.append(f"{rig.name} lacks {shown}")
     raise SkeletonMapError(
@@ -183,6 +242,8 @@ def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skelet
     """
     if rig is None:
         return detect_rig(joint_names, source)
+    if isinstance(rig, str) and not rig.endswith(".toml") and rig == "auto":
+        raise SkeletonMapError("rig 'auto' needs the motion: use dancebench.mocap.load")
     if isinstance(rig, str) and not rig.endswith(".toml"):
         named = {r.name: r for r in bundled_rigs()}
         if rig not in named:
