@@ -7,4 +7,4 @@ line.
 """
 
 # Order here is the order in `dancebench --help`.
-COMMAND_MODULES = ("run", "sweep", "keyposes", "check", "backends", "export_robot")
+COMMAND_MODULES = ("run", "sweep", "keyposes", "check", "rig", "backends", "export_robot")

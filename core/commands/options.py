@@ -10,8 +10,8 @@ from dancebench.run.pipeline import RETARGET_METHODS
 
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:
-    """``--mocap``, the meter options, ``--fps``, ``--seed``, ``--variability`` and
-    ``--retarget``."""
+    """``--mocap``, the meter options, ``--rig``, ``--fps``, ``--seed``, ``--variability``
+    and ``--retarget``."""
     if mocap:
         parser.add_argument(
             "--mocap", metavar="PATH",
@@ -29,6 +29,12 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
     meter.add_argument(
         "--beats-per-bar", type=int, default=2, metavar="N", help="beats in a bar (default 2)"
     )
+    parser.add_argument(
+        "--rig", metavar="NAME|FILE.toml",
+        help="rig map of the clip's skeleton: a bundled one (see 'dancebench rig FILE'), "
+        "'auto' for the automatic mapper, or your own map file (default: the map that "
+        "explains the skeleton best)",
+    )  # fmt: skip
     parser.add_argument("--fps", type=float, help="frame rate [1/s] overriding the file's")
     parser.add_argument(
         "--seed", type=int, default=0, help="seed of the key-pose synthesis (default 0)"

@@ -99,15 +99,21 @@ class _Mapper:
         self.names, self.parents = list(names), list(parents)
         self.words = [tokens(n.split("/")[0]) for n in names]
         self.end = [END_SITE_SUFFIX in n for n in names]
-        self.median = np.median(positions, axis=0)  # (nodes, 3) in file axes
-        size = np.ptp(self.median, axis=0).max()
+        step = max(1, positions.shape[0] // 200)  # distances are rigid: a sample will do
+        self.positions = np.asarray(positions, dtype=float)[::step]  # file axes
+        extent = self.positions - self.positions[:, :1]
+        size = np.linalg.norm(extent, axis=2).max()
         self.distinct = DISTINCT_SHARE * (size if size > 0 else 1.0)
+
+    def distance(self, a, b) -> float:
+        """Median over frames of the distance between two nodes (file units)."""
+        return float(np.median(np.linalg.norm(self.positions[:, a] - self.positions[:, b], axis=1)))
 
     def usable(self, j):
         return not self.end[j] and not (SKIP & set(self.words[j]))
 
     def far(self, a, b):
-        return np.linalg.norm(self.median[a] - self.median[b]) > self.distinct
+        return self.distance(a, b) > self.distinct
 
     def find(self, keys, where, exclude=()):
         """Shallowest usable joint of side ``where`` with a token in ``keys``."""
@@ -135,14 +141,18 @@ class _Mapper:
         return min(pool, key=lambda j: len(_ancestors(self.parents, j))) if pool else None
 
     def toe(self, ankle):
+        """The foot's node index, a toe joint or else the ankle's End Site."""
         below = _descendants(self.parents, ankle)
         named = [j for j in below if not self.end[j] and TOE & set(self.words[j])]
         if named:
-            return self.names[min(named, key=lambda j: len(_ancestors(self.parents, j)))]
+            return min(named, key=lambda j: len(_ancestors(self.parents, j)))
         ends = [j for j in below if self.end[j] and self.parents[j] == ankle]
-        if ends:
-            return f"end({self.names[ankle]})"
-        return None
+        return ends[0] if ends else None
+
+    def expression(self, node):
+        if self.end[node]:
+            return f"end({self.names[self.parents[node]]})"
+        return self.names[node]
 
 
 def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
@@ -174,8 +184,8 @@ def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
                 found[s + "SH"] = shoulder
             if (wrist := m.distal(elbow, WRIST)) is not None:
                 found[s + "HND"] = wrist
-    head = m.find({"head"}, None) if m.find({"head"}, None) is not None else None
-    labels = {k: (v if isinstance(v, str) else names[v]) for k, v in found.items()}
+    head = m.find({"head"}, None)
+    labels = {k: m.expression(v) for k, v in found.items()}
     if head is not None:
         labels["HEAD"] = _head_expression(m, head)
     if "LHIP" in labels and "RHIP" in labels:
@@ -186,13 +196,12 @@ def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
         if (spine := _mid_spine(m, found)) is not None:
             labels["MSP"] = names[spine]
     missing = [label for label in LABELS if label not in labels]
-    checks = _sanity(m, found)
+    checks = _sanity(m, found, head)
     confidence = (len(LABELS) - len(missing)) / len(LABELS) * (sum(checks) / len(checks))
     if missing or confidence < MIN_CONFIDENCE:
         placed = f"could not place {', '.join(missing)}" if missing else "labels placed"
         raise SkeletonMapError(
-            f"{source}: skeleton matches no rig map and the automatic mapper is not sure enough "
-            f"(confidence {confidence:.2f} < {MIN_CONFIDENCE}): {placed}; give --rig FILE.toml"
+            f"{source}: the automatic mapper is not sure enough (confidence {confidence:.2f} < {MIN_CONFIDENCE}): {placed}; give --rig FILE.toml"
         )
     return Rig(
         name="auto",
@@ -206,6 +215,9 @@ def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
 
 def _head_expression(m: _Mapper, head: int) -> str:
     below = _descendants(m.parents, head)
+    eyes = {side(m.words[j]): j for j in below if "eye" in m.words[j] and not m.end[j]}
+    if eyes.keys() >= {"L", "R"}:
+        return f"mid({m.names[eyes['L']]}, {m.names[eyes['R']]})"
     tips = [j for j in below if m.parents[j] == head and (m.end[j] or {"top", "headtop", "end"}
             & set(m.words[j])) and m.far(j, head)]  # fmt: skip
     if not tips:
@@ -222,29 +234,40 @@ def _mid_spine(m: _Mapper, found) -> int | None:
     chain = [j for j in chain if m.usable(j) or not m.end[j]]
     if not chain:
         return None
-    chip = (m.median[found["LHIP"]] + m.median[found["RHIP"]]) / 2
-    csh = (m.median[found["LSH"]] + m.median[found["RSH"]]) / 2
-    middle = (chip + csh) / 2
-    return min(chain, key=lambda j: np.linalg.norm(m.median[j] - middle))
+    p = m.positions
+    middle = (p[:, found["LHIP"]] + p[:, found["RHIP"]] + p[:, found["LSH"]] + p[:, found["RSH"]]) / 4
+    return min(chain, key=lambda j: np.median(np.linalg.norm(p[:, j] - middle, axis=1)))
 
 
-def _sanity(m: _Mapper, found) -> list[bool]:
-    """Checks that fail on a wrong assignment: equal left and right segment lengths, and each
-    limb joint farther from the pelvis than the one before it."""
-    def length(a, b):
-        return np.linalg.norm(m.median[found[a]] - m.median[found[b]])
-
+def _sanity(m: _Mapper, found, head) -> list[bool]:
+    """Checks that fail on a wrong assignment: equal left and right segment lengths; each limb
+    joint below the one before it; the shoulders on the hips' sides; the toes forward."""
     checks = []
     for proximal, distal in (("HIP", "KNEE"), ("KNEE", "ANK"), ("SH", "ELB"), ("ELB", "HND")):
         keys = ("L" + proximal, "L" + distal, "R" + proximal, "R" + distal)
-        if all(k in found and not isinstance(found[k], str) for k in keys):
-            left, right = length(keys[0], keys[1]), length(keys[2], keys[3])
+        if all(k in found for k in keys):
+            left = m.distance(found[keys[0]], found[keys[1]])
+            right = m.distance(found[keys[2]], found[keys[3]])
             checks.append(bool(abs(left - right) <= 0.25 * max(left, right)))
     for s in ("L", "R"):
         for chain in (("HIP", "KNEE", "ANK"), ("SH", "ELB", "HND")):
             keys = [s + c for c in chain]
-            if all(k in found and not isinstance(found[k], str) for k in keys):
+            if all(k in found for k in keys):
                 ok = all(found[b] in _descendants(m.parents, found[a])
                          for a, b in zip(keys, keys[1:], strict=False))  # fmt: skip
                 checks.append(ok)
+    if head is not None and {"LHIP", "RHIP", "LANK", "RANK"} <= found.keys():
+        p = m.positions
+        up = p[:, head] - (p[:, found["LANK"]] + p[:, found["RANK"]]) / 2
+        up /= np.linalg.norm(up, axis=1, keepdims=True)
+        left = p[:, found["LHIP"]] - p[:, found["RHIP"]]
+        left -= np.sum(left * up, axis=1, keepdims=True) * up
+        forward = np.cross(left, up)  # x = y cross z in the body frame
+        if {"LSH", "RSH"} <= found.keys():
+            across = np.sum((p[:, found["LSH"]] - p[:, found["RSH"]]) * left, axis=1)
+            checks.append(bool(np.median(across) > 0))
+        for s in ("L", "R"):
+            if s + "FOOT" in found:
+                toes = np.sum((p[:, found[s + "FOOT"]] - p[:, found[s + "ANK"]]) * forward, axis=1)
+                checks.append(bool(np.median(toes) > 0))
     return checks or [False]

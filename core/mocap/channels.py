@@ -5,7 +5,8 @@ BVH files disagree. The CC rig's root channels are relative to its OFFSET (0, 10
 OFFSET again, constant (adding them doubles every bone). A non-root joint whose position
 channels stay within :data:`RESTATE_TOLERANCE` of its OFFSET over the clip restates it: its
 OFFSET is then dropped and the channels alone place it. Every other joint adds them, which
-is the format's own rule.
+is the format's own rule. The same holds for a root whose channels never move (Bandai-Namco's
+all-zero ``joint_Root``): the joint that really carries the translation is below it.
 """
 
 from __future__ import annotations
@@ -21,14 +22,17 @@ RESTATE_TOLERANCE = 1e-3
 def restated_offsets(bvh: BvhFile) -> np.ndarray:
     """Per node, True when its position channels restate its OFFSET (see the module).
 
+    A non-root joint whose channels restate its OFFSET has the OFFSET dropped; so has a root
+    (the values are the same either way).
+
     Returns:
-        Shape (nodes,), bool. The root and joints whose channels move are never restating.
+        Shape (nodes,), bool. Joints whose channels move are never restating.
     """
     result = np.zeros(len(bvh.names), dtype=bool)
     for j, channels in enumerate(bvh.channels):
         columns = [bvh.channel_start[j] + k for k, c in enumerate(channels)
                    if c in POSITION_CHANNELS]  # fmt: skip
-        if j == 0 or not columns:
+        if not columns:
             continue
         axes = ["XYZ".index(c[0]) for c in channels if c in POSITION_CHANNELS]
         values = bvh.motion[:, columns]

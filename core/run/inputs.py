@@ -65,4 +65,11 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         retarget=getattr(args, "retarget", "analytic"),
         balance=getattr(args, "balance", False),
         repair_collisions=getattr(args, "repair_collisions", False),
+        rig=_rig_choice(getattr(args, "rig", None)),
     )
+
+
+def _rig_choice(rig: str | None) -> str | None:
+    from dancebench.mocap.rigs import check_rig_choice
+
+    return None if rig is None else check_rig_choice(rig)

@@ -53,6 +53,8 @@ class DanceInputs:
     #: self-collision repair (dancebench.refine.collision_repair) of every retargeted joint,
     #: without balance
     repair_collisions: bool = False
+    #: rig map: None (detected), a bundled name, "auto", or a .toml path (dancebench.mocap.rigs)
+    rig: str | None = None
 
 
 #: The retargeting methods :class:`DanceInputs` accepts.
@@ -120,7 +122,7 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         raise RetargetError(
             f"unknown retargeting {inputs.retarget!r}; choose one of {', '.join(RETARGET_METHODS)}"
         )
-    motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
+    motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto", rig=inputs.rig)
     body = to_body_frame(body_points(motion))
     meter = meter_for(inputs.meter, motion)
     try:

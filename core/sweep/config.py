@@ -4,7 +4,8 @@ TOML (every key optional; paths relative to the TOML file's folder; a bare name 
 ``cmu_05_03_modern_dance_cc`` is a bundled clip)::
 
     clips = ["cmu_05_03_modern_dance_cc.bvh",                  # default: every bundled clip
-             {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3}]
+             {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3},
+             {path = "mine/samba.bvh", rig = "mixamo"}]   # rig: a bundled map, "auto" or a .toml
     seeds = [0, 1, 2]                                          # default [0]
     variability = [0.5, 1.0]                                   # default [1.0]
     backends = ["pybullet", "mujoco", "dart"]                  # default: all three
@@ -37,7 +38,7 @@ TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "
             "beats", "beats_per_bar", "retarget", "balance", "repair_collisions")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
 METHOD_DEFAULTS = {"retarget": "analytic", "balance": False, "repair_collisions": False}
-CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
+CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar", "rig")
 METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
 DEFAULT_MODE = "both"  # as `dancebench run`
 
@@ -225,8 +226,14 @@ def _toml_clip(source: str, index: int, entry, base: Path) -> dict:
                               + ", ".join(CLIP_KEYS))  # fmt: skip
     if not isinstance(entry.get("path"), str):
         raise DanceBenchError(f"{source}: {field}.path: a clip table needs a path")
-    return {"path": resolve_clip(entry["path"], base, f"{source}: {field}.path"),
+    clip = {"path": resolve_clip(entry["path"], base, f"{source}: {field}.path"),
             **_toml_meter(source, f"{field}.", entry, base)}  # fmt: skip
+    if "rig" in entry:
+        rig = entry["rig"]
+        if not isinstance(rig, str) or not rig:
+            raise DanceBenchError(f"{source}: {field}.rig: expected a rig name or a .toml path")
+        clip["rig"] = str((base / rig).resolve()) if rig.endswith(".toml") else rig
+    return clip
 
 
 def _overlay(base: dict, top: dict) -> dict:
@@ -291,6 +298,7 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
             fps=_float(meter.get("fps")), beats=meter.get("beats"), bpm=_float(meter.get("bpm")),
             offset=_float(meter.get("offset")), beats_per_bar=meter.get("beats_per_bar", 2),
             seed=0, variability=1.0,
+            rig=entry.get("rig") or getattr(args, "rig", None),  # a clip's own wins, as above
             **{key: settings.get(key, default) for key, default in METHOD_DEFAULTS.items()},
         )  # fmt: skip
         try:

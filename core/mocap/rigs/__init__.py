@@ -234,6 +234,27 @@ def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | Non
     )
 
 
+def check_rig_choice(rig: str, option: str = "--rig") -> str:
+    """``rig`` as given on a command line: "auto", a bundled rig name or a readable map file
+    (checked now, so a bad one is a one-line error before any work). Returns it, a path made
+    absolute."""
+    if rig == "auto":
+        return rig
+    if rig.endswith(".toml"):
+        path = Path(rig)
+        if not path.is_file():
+            raise SkeletonMapError(f"{option}: {rig}: no such rig map file")
+        load_rig(path)
+        return str(path.resolve())
+    names = [r.name for r in bundled_rigs()]
+    if rig not in names:
+        raise SkeletonMapError(
+            f"{option}: unknown rig {rig!r}; bundled rigs: {', '.join(names)}, auto, "
+            "or a path to a .toml map"
+        )
+    return rig
+
+
 def resolve_rig(joint_names, rig: Rig | str | Path | None = None, source="skeleton") -> Rig:
     """A rig map from a :class:`Rig`, a bundled rig name, a TOML path, or None (detect).
 

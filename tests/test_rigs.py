@@ -1,0 +1,198 @@
+"""Rig maps on the rigs people's own motion capture comes on, and the automatic mapper.
+
+Mixamo, LaFAN1, Bandai-Namco and Perfume files may not be redistributed, so their maps are
+tested on the bundled cgspeed clip (CMU 05_20) rewritten onto their naming and conventions
+(tests/bvh_variants.py): same motion, so the body model's points must come out the same.
+"""
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bvh_variants as bv
+from dancebench.common.errors import SkeletonMapError
+from dancebench.mocap.body_model import body_points, to_body_frame
+from dancebench.mocap.labels import LABELS
+from dancebench.mocap.load import load_motion
+
+DATA = Path(__file__).parent / "data"
+CGSPEED = DATA / "cmu_cgspeed_05_20_modern_dance.bvh"
+FRAMES = 1096  # the whole clip: a shortened one starts too slowly for the ramp rule
+
+
+@cache
+def base():
+    return bv.read(CGSPEED)
+
+
+@cache
+def reference(**scale):
+    motion = load_motion(CGSPEED, trim_frames=1, **scale)
+    return {k: v[: FRAMES - 1] for k, v in to_body_frame(body_points(motion)).items()}
+
+
+def load(clip, tmp_path, name="variant.bvh", mixed=False, **scale):
+    """The variant, scaled like the reference (CMU's ASF unit unless told)."""
+    return load_motion(bv.write(clip, tmp_path / name, mixed), trim_frames="auto",
+                       **(scale or {"unit": "asf"}))  # fmt: skip
+
+
+def assert_same_points(motion, labels=LABELS, atol=2e-5, **scale):
+    ref = reference(**(scale or {"unit": "asf"}))
+    points = to_body_frame(body_points(motion))
+    assert motion.n_frames == FRAMES - 1
+    for label in labels:
+        np.testing.assert_allclose(points[label], ref[label], atol=atol, err_msg=label)
+
+
+MIXAMO = {"LowerBack": "Spine", "Spine": "Spine1", "Spine1": "Spine2",
+          "LeftFingerBase": "LeftHandMiddle1", "LeftHandIndex1": "LeftHandIndex1",
+          "LThumb": "LeftHandThumb1", "RightFingerBase": "RightHandMiddle1",
+          "RThumb": "RightHandThumb1", "LHipJoint": "LeftHipHelper",
+          "RHipJoint": "RightHipHelper", "Neck1": "NeckHelper"}  # fmt: skip
+
+
+@pytest.mark.parametrize("prefix", ["mixamorig:", "mixamorig7:", "Beta:"])
+def test_mixamo_any_prefix_absolute_root_and_twice_the_size(tmp_path, prefix):
+    clip = bv.rename(bv.end_site_to_joint(base(), "Head", "HeadTop_End"), MIXAMO, prefix)
+    # Mixamo: the root OFFSET holds a rest height while the channels are absolute
+    clip = bv.scaled(bv.root_offset(clip, prefix + "Hips", [0.0, 17.0, 0.0]), 2.0)
+    motion = load(clip, tmp_path, mixed=True, height_m=1.7)
+    assert motion.rig.name == "mixamo"
+    assert motion.root_translation == "absolute"
+    assert motion.trimmed_frames == 1  # cgspeed's T-pose in frame 0
+    assert_same_points(motion, height_m=1.7)
+    # The unit is read from the body's size. In centimetres (one ASF unit is 5.644 cm) the
+    # dancer is read as centimetres; twice that size is no adult in any unit: normalised.
+    in_cm = load_motion(bv.write(bv.scaled(clip, 5.6444 / 2), tmp_path / "cm.bvh"))
+    assert in_cm.unit == "cm"
+    assert in_cm.body_height_m == pytest.approx(load_motion(CGSPEED).body_height_m, rel=1e-4)
+    giant = load_motion(bv.write(bv.scaled(clip, 5.6444), tmp_path / "giant.bvh"))
+    assert giant.unit == "height" and giant.body_height_m == pytest.approx(1.70)
+
+
+LAFAN1 = {"LowerBack": "Spine", "Spine": "Spine1", "Spine1": "Spine2",
+          "LeftToeBase": "LeftToe", "RightToeBase": "RightToe"}  # fmt: skip
+
+
+def test_lafan1_six_channels_everywhere(tmp_path):
+    clip = bv.six_channels(bv.rename(base(), LAFAN1))
+    clip = bv.root_offset(clip, "Hips", [0.0, 15.0, 0.0])
+    motion = load(clip, tmp_path)
+    assert motion.rig.name == "lafan1"
+    # adding the restated OFFSETs would double every bone; the root's channels move
+    assert "LeftLeg" in motion.restated_offsets and "Hips" not in motion.restated_offsets
+    assert motion.root_translation == "absolute"
+    assert_same_points(motion, [label for label in LABELS if label != "HEAD"])
+
+
+BANDAI = {"LowerBack": "Waist", "Spine1": "Chest", "LeftShoulder": "Shoulder_L",
+          "LeftArm": "UpperArm_L", "LeftForeArm": "LowerArm_L", "LeftHand": "Hand_L",
+          "RightShoulder": "Shoulder_R", "RightArm": "UpperArm_R", "RightForeArm": "LowerArm_R",
+          "RightHand": "Hand_R", "LeftUpLeg": "UpperLeg_L", "LeftLeg": "LowerLeg_L",
+          "LeftFoot": "Foot_L", "LeftToeBase": "Toes_L", "RightUpLeg": "UpperLeg_R",
+          "RightLeg": "LowerLeg_R", "RightFoot": "Foot_R", "RightToeBase": "Toes_R"}  # fmt: skip
+
+
+def test_bandai_namco_zero_root_and_six_channels(tmp_path):
+    clip = bv.six_channels(bv.add_root(bv.rename(base(), BANDAI)))
+    clip = bv.root_offset(clip, "Hips", [-2.0, 16.0, 5.0])
+    motion = load(clip, tmp_path)
+    assert motion.rig.name == "bandai_namco"
+    assert motion.root_translation == "absolute"
+    assert motion.joint_names[0] == "joint_Root"
+    assert_same_points(motion, [label for label in LABELS if label != "HEAD"])
+
+
+PERFUME = {"LowerBack": "Chest", "Spine": "Chest2", "Spine1": "Chest3", "Neck": "Chest4",
+           "Neck1": "Neck", "LeftShoulder": "LeftCollar", "LeftArm": "LeftShoulder",
+           "LeftForeArm": "LeftElbow", "LeftHand": "LeftWrist", "RightShoulder": "RightCollar",
+           "RightArm": "RightShoulder", "RightForeArm": "RightElbow", "RightHand": "RightWrist",
+           "LeftUpLeg": "LeftHip", "LeftLeg": "LeftKnee", "LeftFoot": "LeftAnkle",
+           "LeftToeBase": "LeftToe", "RightUpLeg": "RightHip", "RightLeg": "RightKnee",
+           "RightFoot": "RightAnkle", "RightToeBase": "RightToe", "LHipJoint": "LeftHipHelper",
+           "RHipJoint": "RightHipHelper", "LThumb": "LeftThumbHelper",
+           "RThumb": "RightThumbHelper"}  # fmt: skip
+
+
+def test_perfume_reference_frame_zero_pose_mixed_newlines(tmp_path):
+    clip = bv.zero_pose_first_frame(bv.rename(base(), PERFUME))
+    motion = load(clip, tmp_path, mixed=True)
+    assert motion.rig.name == "perfume"  # not cgspeed_max, whose Biped names it shares
+    assert motion.trimmed_frames == 1
+    assert_same_points(motion)
+
+
+MAX = {"LowerBack": "lowerback", "Spine": "Chest", "Spine1": "Chest2", "Neck": "lowerneck",
+       "Neck1": "Neck", "LeftShoulder": "LeftCollar", "LeftArm": "LeftShoulder",
+       "LeftForeArm": "LeftElbow", "LeftHand": "LeftWrist", "LeftFingerBase": "lhand",
+       "LeftHandIndex1": "LFingers", "RightShoulder": "RightCollar", "RightArm": "RightShoulder",
+       "RightForeArm": "RightElbow", "RightHand": "RightWrist", "RightFingerBase": "rhand",
+       "RightHandIndex1": "RFingers", "LeftUpLeg": "LeftHip", "LeftLeg": "LeftKnee",
+       "LeftFoot": "LeftAnkle", "LeftToeBase": "LeftToe", "RightUpLeg": "RightHip",
+       "RightLeg": "RightKnee", "RightFoot": "RightAnkle", "RightToeBase": "RightToe"}  # fmt: skip
+
+
+def test_cgspeed_3dsmax_names(tmp_path):
+    motion = load(bv.rename(base(), MAX), tmp_path, mixed=True)
+    assert motion.rig.name == "cgspeed_max"
+    assert_same_points(motion)
+    assert load_motion(tmp_path / "variant.bvh").unit == "asf"
+
+
+# --- the automatic mapper ---------------------------------------------------------------
+
+RIGIFY = {"Hips": "pelvis", "LHipJoint": "hip_socket.L", "LeftUpLeg": "thigh.L",
+          "LeftLeg": "shin.L", "LeftFoot": "foot.L", "LeftToeBase": "toe.L",
+          "RHipJoint": "hip_socket.R", "RightUpLeg": "thigh.R", "RightLeg": "shin.R",
+          "RightFoot": "foot.R", "RightToeBase": "toe.R", "LowerBack": "spine",
+          "Spine": "spine.001", "Spine1": "chest", "Neck": "neck_base", "Neck1": "neck",
+          "Head": "head", "LeftShoulder": "shoulder.L", "LeftArm": "upper_arm.L",
+          "LeftForeArm": "forearm.L", "LeftHand": "hand.L", "LeftFingerBase": "palm.L",
+          "LeftHandIndex1": "f_index.L", "LThumb": "thumb.L", "RightShoulder": "shoulder.R",
+          "RightArm": "upper_arm.R", "RightForeArm": "forearm.R", "RightHand": "hand.R",
+          "RightFingerBase": "palm.R", "RightHandIndex1": "f_index.R",
+          "RThumb": "thumb.R"}  # fmt: skip
+
+
+def test_the_automatic_mapper_places_every_label_of_an_unknown_rig(tmp_path):
+    motion = load(bv.rename(base(), RIGIFY), tmp_path)
+    assert motion.rig.name == "auto" and motion.rig.confidence >= 0.8
+    labels = motion.rig.labels
+    # Rigify's shoulder is the clavicle; the upper arm is the shoulder joint
+    assert labels["LSH"] == "upper_arm.L" and labels["RHIP"] == "thigh.R"
+    assert labels["HEAD"] == "mid(head, end(head))" and labels["LFOOT"] == "toe.L"
+    assert_same_points(motion, [label for label in LABELS if label != "MSP"])
+    # MSP: the spine joint nearest halfway, which is the map file's choice too
+    assert labels["MSP"] == "spine.001"
+
+
+def test_the_automatic_mapper_agrees_with_the_map_files_on_the_bundled_rigs():
+    for path, differ in ((CGSPEED, {"MSP"}), (DATA / "cmu_daz_05_20_modern_dance.bvh", {"MSP"})):
+        mapped, auto = load_motion(path, height_m=1.7), load_motion(path, height_m=1.7, rig="auto")
+        for label in set(LABELS) - differ:
+            np.testing.assert_allclose(body_points(auto)[label], body_points(mapped)[label],
+                                       atol=1e-9, err_msg=f"{path.name} {label}")  # fmt: skip
+
+
+def test_the_automatic_mapper_refuses_naming_what_it_could_not_place(tmp_path):
+    # arms without elbow or wrist names, and no side on them: nothing to go by
+    hidden = dict(RIGIFY, LeftForeArm="bone_7", RightForeArm="bone_8", LeftHand="bone_9",
+                  RightHand="bone_10")  # fmt: skip
+    path = bv.write(bv.rename(base(), hidden), tmp_path / "variant.bvh")
+    with pytest.raises(SkeletonMapError) as caught:
+        load_motion(path)
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith(f"{path}: skeleton matches no rig map (")
+    assert "mixamo lacks" in message and "confidence 0.56 < 0.8" in message
+    assert message.endswith("could not place CSH, LSH, RSH, LELB, RELB, LHND, RHND, MSP; "
+                            "give --rig FILE.toml")  # fmt: skip
+
+
+def test_a_left_right_swap_is_caught_by_the_sanity_checks(tmp_path):
+    # left knee names on the right leg's knee only: segment order breaks, confidence drops
+    swapped = dict(RIGIFY, LeftLeg="shin.R", RightLeg="shin.L")
+    with pytest.raises(SkeletonMapError, match=r"confidence 0\.\d+ < 0.8"):
+        load_motion(bv.write(bv.rename(base(), swapped), tmp_path / "swapped.bvh"))
