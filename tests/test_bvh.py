@@ -260,3 +260,42 @@ def test_joint_names_may_contain_spaces_and_braces_may_share_a_line(tmp_path):
     bvh = read_bvh(write(tmp_path, text))
     assert bvh.names == ("root", "upper arm", "upper arm/end")
     np.testing.assert_allclose(bvh_world_positions(bvh), TWO_BONE_POSITIONS, atol=1e-12)
+
+
+MIXED_ORDERS = """\
+HIERARCHY
+ROOT hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+  JOINT arm
+  {
+    OFFSET 0 1 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -1 0
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.01
+0 0 0 90 90 0 90 0 90
+"""
+
+
+def test_several_rotation_orders_in_one_file_and_mixed_line_endings(tmp_path):
+    # As the cgspeed 3dsMax release: the body in Z Y X, the arms in Z X Y. By hand: the
+    # root's Rz(90) Ry(90) takes +y to -x, so the arm joint is at (-1, 0, 0); the arm's own
+    # Rz(90) Rx(0) Ry(90) takes -y to +x, which the root's turn takes to -z. Read in the root's
+    # order, the arm's 90 0 90 would be Rz(90) Ry(0) Rx(90): another place.
+    lines = MIXED_ORDERS.splitlines()
+    mixed = "".join(line + ("\n" if k % 3 == 0 else "\r\n") for k, line in enumerate(lines))
+    (tmp_path / "mixed.bvh").write_bytes(mixed.encode())
+    for name, text in (("lf.bvh", MIXED_ORDERS), ("mixed.bvh", None)):
+        if text is not None:
+            write(tmp_path, text, name)
+        positions = bvh_world_positions(read_bvh(tmp_path / name))
+        np.testing.assert_allclose(positions[0], [[0, 0, 0], [-1, 0, 0], [-1, 0, -1]],
+                                   atol=1e-12)  # fmt: skip

@@ -20,7 +20,8 @@ does the rest:
 
 Twist, roll, share, helper, finger and toe-tip joints are never limb joints. The confidence is
 the share of the 18 labels placed, times the share of sanity checks passed (left and right
-segments of equal length within 25 %, the chains in order of distance from the pelvis).
+segments of equal length within 25 %, each chain in order down the hierarchy, the shoulders on
+the same sides as the hips, a standing foot's toes pointing forward).
 Below :data:`MIN_CONFIDENCE` the mapper refuses, naming the labels it could not place.
 """
 
@@ -143,7 +144,7 @@ class _Mapper:
     def toe(self, ankle):
         """The foot's node index, a toe joint or else the ankle's End Site."""
         below = _descendants(self.parents, ankle)
-        named = [j for j in below if not self.end[j] and TOE & set(self.words[j])]
+        named = [j for j in below if self.usable(j) and TOE & set(self.words[j])]
         if named:
             return min(named, key=lambda j: len(_ancestors(self.parents, j)))
         ends = [j for j in below if self.end[j] and self.parents[j] == ankle]
@@ -266,8 +267,11 @@ def _sanity(m: _Mapper, found, head) -> list[bool]:
         if {"LSH", "RSH"} <= found.keys():
             across = np.sum((p[:, found["LSH"]] - p[:, found["RSH"]]) * left, axis=1)
             checks.append(bool(np.median(across) > 0))
-        for s in ("L", "R"):
-            if s + "FOOT" in found:
+        # a standing foot points forward (a raised one may point anywhere: a pirouette's)
+        height = {s: np.sum(p[:, found[s + "ANK"]] * up, axis=1) for s in ("L", "R")}
+        for s, other in (("L", "R"), ("R", "L")):
+            stands = height[s] <= height[other]
+            if s + "FOOT" in found and stands.any():
                 toes = np.sum((p[:, found[s + "FOOT"]] - p[:, found[s + "ANK"]]) * forward, axis=1)
-                checks.append(bool(np.median(toes) > 0))
+                checks.append(bool(np.median(toes[stands]) > 0))
     return checks or [False]
