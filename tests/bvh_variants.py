@@ -131,7 +131,8 @@ def zero_pose_first_frame(clip: Clip) -> Clip:
 
 def text(clip: Clip, mixed_newlines: bool = False) -> str:
     lines = ["HIERARCHY"]
-    children = {i: [j for j, p in enumerate(clip.parents) if p == i] for i in range(len(clip.names))}
+    children = {i: [j for j, p in enumerate(clip.parents) if p == i]
+                for i in range(len(clip.names))}  # fmt: skip
 
     def joint(i, depth):
         pad = "\t" * depth

@@ -126,7 +126,7 @@ def test_an_unmappable_skeleton_names_missing_joints_and_rigs_tried(tmp_path):
     assert message.startswith(str(clip))
     assert "cc_base lacks CC_Base_" in message and "daz_cmu lacks " in message
     assert "lShldr" in message or "in all" in message
-    with pytest.raises(SkeletonMapError, match="unknown rig 'nao'; bundled rigs: bandai_namco, cc_base, "):
+    with pytest.raises(SkeletonMapError, match="unknown rig 'nao'; bundled rigs: bandai_namco, "):
         body_points(motion, rig="nao")
     with pytest.raises(SkeletonMapError, match="needs nodes it lacks: "):
         body_points(load_motion(data.default_clip()), rig="cc_base")

@@ -6,10 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import bvh_variants as bv
 import numpy as np
 import pytest
 
-import bvh_variants as bv
 from dancebench.cli import build_parser, main
 from dancebench.common.errors import DanceBenchError
 from dancebench.data import default_clip
@@ -86,7 +86,8 @@ def test_keyposes_with_rig_reads_a_mixamo_file_as_mixamo(tmp_path, capsys):
 
 
 def test_the_rig_is_part_of_a_runs_recorded_inputs():
-    record = inputs_record(DanceInputs(mocap=default_clip(), rig="daz_cmu"), ["mujoco"], ["kinematic"])
+    inputs = DanceInputs(mocap=default_clip(), rig="daz_cmu")
+    record = inputs_record(inputs, ["mujoco"], ["kinematic"])
     assert record["rig"] == "daz_cmu"
     assert inputs_record(DanceInputs(mocap=default_clip()), [], [])["rig"] is None
 

@@ -8,10 +8,10 @@ tested on the bundled cgspeed clip (CMU 05_20) rewritten onto their naming and c
 from functools import cache
 from pathlib import Path
 
+import bvh_variants as bv
 import numpy as np
 import pytest
 
-import bvh_variants as bv
 from dancebench.common.errors import SkeletonMapError
 from dancebench.mocap.body_model import body_points, to_body_frame
 from dancebench.mocap.labels import LABELS

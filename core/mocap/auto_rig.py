@@ -202,7 +202,8 @@ def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
     if missing or confidence < MIN_CONFIDENCE:
         placed = f"could not place {', '.join(missing)}" if missing else "labels placed"
         raise SkeletonMapError(
-            f"{source}: the automatic mapper is not sure enough (confidence {confidence:.2f} < {MIN_CONFIDENCE}): {placed}; give --rig FILE.toml"
+            f"{source}: the automatic mapper is not sure enough (confidence "
+            f"{confidence:.2f} < {MIN_CONFIDENCE}): {placed}; give --rig FILE.toml"
         )
     return Rig(
         name="auto",
@@ -236,7 +237,7 @@ def _mid_spine(m: _Mapper, found) -> int | None:
     if not chain:
         return None
     p = m.positions
-    middle = (p[:, found["LHIP"]] + p[:, found["RHIP"]] + p[:, found["LSH"]] + p[:, found["RSH"]]) / 4
+    middle = sum(p[:, found[k]] for k in ("LHIP", "RHIP", "LSH", "RSH")) / 4
     return min(chain, key=lambda j: np.median(np.linalg.norm(p[:, j] - middle, axis=1)))
 
 

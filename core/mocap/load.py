@@ -238,9 +238,12 @@ def _root_translation(bvh, rig_map, offsets, translations, rotations, raw, axis,
     movers = moving_translations(bvh, restated)
     if not movers or not np.any(offsets[movers[0]]):
         return raw, "offset"
-    absolute = offsets.copy()
-    absolute[movers[0]] = 0.0
-    other = forward_kinematics(bvh.parents, absolute, translations, rotations)
+    if bvh.parents[movers[0]] < 0:  # the root's OFFSET moves every node alike
+        other = raw - offsets[movers[0]]
+    else:
+        absolute = offsets.copy()
+        absolute[movers[0]] = 0.0
+        other = forward_kinematics(bvh.parents, absolute, translations, rotations)
 
     def lowest(positions):
         up = to_z_up(positions, axis)

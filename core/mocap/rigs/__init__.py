@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -206,8 +207,9 @@ def load_rig(path: str | Path) -> Rig:
     )
 
 
+@cache
 def bundled_rigs() -> tuple[Rig, ...]:
-    """Every rig map shipped in this folder, sorted by file name."""
+    """Every rig map shipped in this folder, sorted by file name (read once)."""
     return tuple(load_rig(path) for path in sorted(RIG_DIR.glob("*.toml")))
 
 
