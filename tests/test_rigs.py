@@ -39,6 +39,16 @@ def load(clip, tmp_path, name="variant.bvh", mixed=False, **scale):
                        **(scale or {"unit": "asf"}))  # fmt: skip
 
 
+@cache
+def reference_joint(name, **scale):
+    """An original joint's positions in the reference's body frame."""
+    from dancebench.mocap.body_model import body_frame
+
+    motion = load_motion(CGSPEED, trim_frames=1, **scale)
+    origin, rotation = body_frame(body_points(motion))
+    return np.einsum("fab,fa->fb", rotation, motion.joint(name) - origin)[: FRAMES - 1]
+
+
 def assert_same_points(motion, labels=LABELS, atol=2e-5, **scale):
     ref = reference(**(scale or {"unit": "asf"}))
     points = to_body_frame(body_points(motion))
@@ -86,6 +96,8 @@ def test_lafan1_six_channels_everywhere(tmp_path):
     assert "LeftLeg" in motion.restated_offsets and "Hips" not in motion.restated_offsets
     assert motion.root_translation == "absolute"
     assert_same_points(motion, [label for label in LABELS if label != "HEAD"])
+    head = to_body_frame(body_points(motion))["HEAD"]  # LaFAN1's HEAD is the head joint
+    np.testing.assert_allclose(head, reference_joint("Head", unit="asf"), atol=2e-5)
 
 
 BANDAI = {"LowerBack": "Waist", "Spine1": "Chest", "LeftShoulder": "Shoulder_L",
@@ -104,6 +116,8 @@ def test_bandai_namco_zero_root_and_six_channels(tmp_path):
     assert motion.root_translation == "absolute"
     assert motion.joint_names[0] == "joint_Root"
     assert_same_points(motion, [label for label in LABELS if label != "HEAD"])
+    head = to_body_frame(body_points(motion))["HEAD"]
+    np.testing.assert_allclose(head, reference_joint("Head", unit="asf"), atol=2e-5)
 
 
 PERFUME = {"LowerBack": "Chest", "Spine": "Chest2", "Spine1": "Chest3", "Neck": "Chest4",
