@@ -90,6 +90,10 @@ def test_the_rig_is_part_of_a_runs_recorded_inputs():
     record = inputs_record(inputs, ["mujoco"], ["kinematic"])
     assert record["rig"] == "daz_cmu"
     assert inputs_record(DanceInputs(mocap=default_clip()), [], [])["rig"] is None
+    # a map file is recorded by content, so a sweep reruns a case whose map changed
+    own = RIG_DIR / "daz_cmu.toml"
+    record = inputs_record(DanceInputs(mocap=default_clip(), rig=str(own)), [], [])
+    assert record["rig"]["name"] == "daz_cmu.toml" and len(record["rig"]["sha256"]) == 64
 
 
 def test_sweep_clip_tables_take_a_rig_and_the_command_line_gives_the_rest(tmp_path):

@@ -208,5 +208,6 @@ def test_the_automatic_mapper_refuses_naming_what_it_could_not_place(tmp_path):
 def test_a_left_right_swap_is_caught_by_the_sanity_checks(tmp_path):
     # left knee names on the right leg's knee only: segment order breaks, confidence drops
     swapped = dict(RIGIFY, LeftLeg="shin.R", RightLeg="shin.L")
-    with pytest.raises(SkeletonMapError, match=r"confidence 0\.\d+ < 0.8"):
+    with pytest.raises(SkeletonMapError, match=r"confidence 0\.\d+ < 0.8\): failed checks: "
+                       r"shoulders on the hips' sides"):  # fmt: skip
         load_motion(bv.write(bv.rename(base(), swapped), tmp_path / "swapped.bvh"))

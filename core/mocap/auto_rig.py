@@ -198,9 +198,14 @@ def auto_rig(names, parents, positions, source: str = "skeleton") -> Rig:
             labels["MSP"] = names[spine]
     missing = [label for label in LABELS if label not in labels]
     checks = _sanity(m, found, head)
-    confidence = (len(LABELS) - len(missing)) / len(LABELS) * (sum(checks) / len(checks))
+    passed = sum(checks.values()) / len(checks) if checks else 0.0
+    confidence = (len(LABELS) - len(missing)) / len(LABELS) * passed
     if missing or confidence < MIN_CONFIDENCE:
-        placed = f"could not place {', '.join(missing)}" if missing else "labels placed"
+        failed = [name for name, ok in checks.items() if not ok]
+        placed = "; ".join(
+            ([f"could not place {', '.join(missing)}"] if missing else [])
+            + ([f"failed checks: {', '.join(failed)}"] if failed else [])
+        )
         raise SkeletonMapError(
             f"{source}: the automatic mapper is not sure enough (confidence "
             f"{confidence:.2f} < {MIN_CONFIDENCE}): {placed}; give --rig FILE.toml"
@@ -241,23 +246,25 @@ def _mid_spine(m: _Mapper, found) -> int | None:
     return min(chain, key=lambda j: np.median(np.linalg.norm(p[:, j] - middle, axis=1)))
 
 
-def _sanity(m: _Mapper, found, head) -> list[bool]:
+def _sanity(m: _Mapper, found, head) -> dict[str, bool]:
     """Checks that fail on a wrong assignment: equal left and right segment lengths; each limb
     joint below the one before it; the shoulders on the hips' sides; the toes forward."""
-    checks = []
+    checks: dict[str, bool] = {}
     for proximal, distal in (("HIP", "KNEE"), ("KNEE", "ANK"), ("SH", "ELB"), ("ELB", "HND")):
         keys = ("L" + proximal, "L" + distal, "R" + proximal, "R" + distal)
         if all(k in found for k in keys):
             left = m.distance(found[keys[0]], found[keys[1]])
             right = m.distance(found[keys[2]], found[keys[3]])
-            checks.append(bool(abs(left - right) <= 0.25 * max(left, right)))
+            checks[f"{proximal}-{distal} left = right"] = bool(
+                abs(left - right) <= 0.25 * max(left, right)
+            )
     for s in ("L", "R"):
         for chain in (("HIP", "KNEE", "ANK"), ("SH", "ELB", "HND")):
             keys = [s + c for c in chain]
             if all(k in found for k in keys):
                 ok = all(found[b] in _descendants(m.parents, found[a])
                          for a, b in zip(keys, keys[1:], strict=False))  # fmt: skip
-                checks.append(ok)
+                checks[f"{'-'.join(keys)} in order"] = ok
     if head is not None and {"LHIP", "RHIP", "LANK", "RANK"} <= found.keys():
         p = m.positions
         up = p[:, head] - (p[:, found["LANK"]] + p[:, found["RANK"]]) / 2
@@ -267,12 +274,12 @@ def _sanity(m: _Mapper, found, head) -> list[bool]:
         forward = np.cross(left, up)  # x = y cross z in the body frame
         if {"LSH", "RSH"} <= found.keys():
             across = np.sum((p[:, found["LSH"]] - p[:, found["RSH"]]) * left, axis=1)
-            checks.append(bool(np.median(across) > 0))
+            checks["shoulders on the hips' sides"] = bool(np.median(across) > 0)
         # a standing foot points forward (a raised one may point anywhere: a pirouette's)
         height = {s: np.sum(p[:, found[s + "ANK"]] * up, axis=1) for s in ("L", "R")}
         for s, other in (("L", "R"), ("R", "L")):
             stands = height[s] <= height[other]
             if s + "FOOT" in found and stands.any():
                 toes = np.sum((p[:, found[s + "FOOT"]] - p[:, found[s + "ANK"]]) * forward, axis=1)
-                checks.append(bool(np.median(toes[stands]) > 0))
-    return checks or [False]
+                checks[f"{s}FOOT forward"] = bool(np.median(toes[stands]) > 0)
+    return checks

@@ -51,6 +51,8 @@ def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_
     # Every other option, so one added to DanceInputs is recorded (and keys sweep cases).
     record.update({f.name: getattr(inputs, f.name) for f in fields(inputs)
                    if f.name not in ("mocap", "fps", "meter")})  # fmt: skip
+    if isinstance(inputs.rig, str) and inputs.rig.endswith(".toml"):  # a user's own map file
+        record["rig"] = describe_file(inputs.rig)
     record.update(backends=list(backend_names), modes=list(modes))
     return record
 

@@ -120,8 +120,10 @@ def identity_from_record(inputs_record: dict) -> dict:
     def file(record):
         return None if record is None else {"name": record["name"], "sha256": record["sha256"]}
 
+    rig = inputs_record.get("rig")
     return {**inputs_record, "mocap": file(inputs_record["mocap"]),
-            "beats": file(inputs_record["beats"])}  # fmt: skip
+            "beats": file(inputs_record["beats"]),
+            **({"rig": file(rig)} if isinstance(rig, dict) else {})}  # fmt: skip
 
 
 def identity_key(identity: dict) -> str:
