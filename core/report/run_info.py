@@ -68,6 +68,9 @@ def input_blocks(metrics: dict) -> list:
         ("motion", f"{motion.get('frames')} frames at {fmt(motion.get('fps'))} fps, "
                    f"{fmt(motion.get('duration_s'), 's')} ({motion.get('trimmed_frames')} "
                    "trimmed)"),
+        ("skeleton", f"rig {motion.get('rig')}, unit {motion.get('unit')}, up axis "
+                     f"{motion.get('up_axis')}, root translation {motion.get('root_translation')}, "
+                     f"body height {fmt(motion.get('body_height_m'), 'm')}"),
         ("meter", f"{meter.get('source')}: {fmt(meter.get('bpm'))} bpm, downbeat at "
                   f"{fmt(meter.get('offset_s'), 's')}, {meter.get('beats_per_bar')} beats a bar, "
                   f"confidence {fmt(meter.get('confidence'))}"),

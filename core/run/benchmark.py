@@ -57,6 +57,21 @@ def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_
     return record
 
 
+def skeleton_record(motion) -> dict:
+    """How the clip's skeleton was read (the ``motion`` block's rig fields; see ``dancebench
+    rig``)."""
+    rig = motion.rig
+    height = motion.body_height_m
+    return {
+        "rig": None if rig is None else rig.name,
+        "rig_confidence": None if rig is None else round(float(rig.confidence), 6),
+        "unit": motion.unit,
+        "up_axis": motion.up_axis,
+        "root_translation": motion.root_translation,
+        "body_height_m": None if height is None else round(float(height), 6),
+    }
+
+
 def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
     """The dance's (times (T,) [s], angles (T, 26) [rad]) in JOINT_NAMES order."""
     angles = dance.trajectory.angles
@@ -276,6 +291,7 @@ def run_benchmark(
             "fps": dance.motion.fps,
             "duration_s": round(float(dance.motion.duration_s), 9),
             "trimmed_frames": dance.motion.trimmed_frames,
+            **skeleton_record(dance.motion),
         },
         "fairness": {"backends": settings},
         "keyposes": dance.table,
