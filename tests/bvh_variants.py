@@ -163,3 +163,12 @@ def write(clip: Clip, path, mixed_newlines: bool = False):
     with open(path, "w", newline="") as file:
         file.write(text(clip, mixed_newlines))
     return path
+
+
+def turned(clip: Clip, x_degrees: float) -> Clip:
+    """The whole skeleton under a new root turned ``x_degrees`` about X in every frame: 90
+    makes a Y-up file Z-up, 180 stands it on its head (-Y up)."""
+    clip = add_root(clip, "World")
+    motion = clip.motion.copy()
+    motion[:, clip.columns[0][4]] = x_degrees  # the new root's Xrotation
+    return replace(clip, motion=motion)

@@ -211,3 +211,13 @@ def test_a_left_right_swap_is_caught_by_the_sanity_checks(tmp_path):
     with pytest.raises(SkeletonMapError, match=r"confidence 0\.\d+ < 0.8\): failed checks: "
                        r"shoulders on the hips' sides"):  # fmt: skip
         load_motion(bv.write(bv.rename(base(), swapped), tmp_path / "swapped.bvh"))
+
+
+@pytest.mark.parametrize(("degrees", "axis"), [(90.0, "+Z"), (-90.0, "-Z"), (180.0, "-Y")])
+def test_the_up_axis_is_found_from_head_and_feet(tmp_path, degrees, axis):
+    motion = load(bv.turned(base(), degrees), tmp_path)
+    assert motion.up_axis == axis and motion.rig.name == "cgspeed_mb"
+    assert_same_points(motion)
+    # on the floor and upright whatever the file's axes
+    points = body_points(motion)
+    assert np.median(points["HEAD"][:, 2]) > np.median(points["CHIP"][:, 2]) + 0.3

@@ -179,9 +179,8 @@ def load_motion(
     rig_map = _rig_for(bvh, raw, rig, unit, height_m, path)
     axis, root_mode, shift = "+Y", "offset", None
     if rig_map is not None:
-        feet = [rig_map.evaluate(label, bvh.names, raw) for label in FEET]
-        lowest = np.mean(feet, axis=0)
-        axis = up_axis(rig_map.evaluate("HEAD", bvh.names, raw), lowest)
+        feet = np.mean([rig_map.evaluate(label, bvh.names, raw) for label in FEET], axis=0)
+        axis = up_axis(rig_map.evaluate("HEAD", bvh.names, raw), feet)
         raw, root_mode = _root_translation(bvh, rig_map, offsets, translations, rotations,
                                            raw, axis, restated)  # fmt: skip
     raw = to_z_up(raw, axis)

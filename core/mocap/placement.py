@@ -39,14 +39,14 @@ _TO_Z_UP = {
 }
 
 
-def up_axis(head: np.ndarray, lowest_foot: np.ndarray) -> str:
+def up_axis(head: np.ndarray, feet: np.ndarray) -> str:
     """The file axis pointing from the feet to the head ("+Y", "-Z", ...).
 
     Args:
         head: HEAD per frame, shape (frames, 3), file axes.
-        lowest_foot: A foot point per frame, shape (frames, 3), file axes.
+        feet: A point between the feet per frame, shape (frames, 3), file axes.
     """
-    rise = np.median(head - lowest_foot, axis=0)
+    rise = np.median(head - feet, axis=0)
     axis = int(np.argmax(np.abs(rise)))
     return ("+" if rise[axis] >= 0 else "-") + "XYZ"[axis]
 
