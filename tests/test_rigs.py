@@ -221,3 +221,27 @@ def test_the_up_axis_is_found_from_head_and_feet(tmp_path, degrees, axis):
     # on the floor and upright whatever the file's axes
     points = body_points(motion)
     assert np.median(points["HEAD"][:, 2]) > np.median(points["CHIP"][:, 2]) + 0.3
+
+
+HUMANIK = {name: "Character1_" + name for name in
+           ("Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
+            "RightFoot", "RightToeBase", "Spine", "Spine1", "Neck", "Head", "LeftShoulder",
+            "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm",
+            "RightHand")}  # fmt: skip
+SMPL = {"Hips": "pelvis", "LHipJoint": "l_hip_socket", "LeftUpLeg": "left_hip",
+        "LeftLeg": "left_knee", "LeftFoot": "left_ankle", "LeftToeBase": "left_foot",
+        "RHipJoint": "r_hip_socket", "RightUpLeg": "right_hip", "RightLeg": "right_knee",
+        "RightFoot": "right_ankle", "RightToeBase": "right_foot", "LowerBack": "spine1",
+        "Spine": "spine2", "Spine1": "spine3", "Neck": "neck", "Neck1": "neck2", "Head": "head",
+        "LeftShoulder": "left_collar", "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow",
+        "LeftHand": "left_wrist", "RightShoulder": "right_collar", "RightArm": "right_shoulder",
+        "RightForeArm": "right_elbow", "RightHand": "right_wrist"}  # fmt: skip
+
+
+@pytest.mark.parametrize("names", [HUMANIK, SMPL], ids=["HumanIK", "SMPL"])
+def test_the_automatic_mapper_on_other_common_namings(tmp_path, names):
+    motion = load(bv.rename(base(), names), tmp_path)
+    assert motion.rig.name == "auto"
+    # SMPL's left_foot is the toe joint below left_ankle
+    assert motion.rig.labels["LFOOT"] == names["LeftToeBase"]
+    assert_same_points(motion, [label for label in LABELS if label != "MSP"])

@@ -13,7 +13,7 @@ does the rest:
   ``LeftShoulder`` above ``LeftElbow`` is taken);
 - ankle / wrist: the first descendant with an ``ankle``/``foot`` / ``wrist``/``hand`` token,
   else the first distinct descendant; foot: a ``toe``/``ball`` descendant of the ankle, else
-  the ankle's End Site;
+  the ankle's first distinct child (a joint, else its End Site);
 - HEAD: midway between a ``head`` joint and its tip (End Site or a ``top``/``end`` child),
   about eye level; CHIP and CSH midway between the hips and the shoulders; MSP the spine
   joint nearest halfway between them.
@@ -142,13 +142,16 @@ class _Mapper:
         return min(pool, key=lambda j: len(_ancestors(self.parents, j))) if pool else None
 
     def toe(self, ankle):
-        """The foot's node index, a toe joint or else the ankle's End Site."""
+        """The foot's node index: a toe joint, else the ankle's first distinct child joint
+        (SMPL's "left_foot" below "left_ankle"), else the ankle's End Site."""
         below = _descendants(self.parents, ankle)
         named = [j for j in below if self.usable(j) and TOE & set(self.words[j])]
         if named:
             return min(named, key=lambda j: len(_ancestors(self.parents, j)))
-        ends = [j for j in below if self.end[j] and self.parents[j] == ankle]
-        return ends[0] if ends else None
+        children = [j for j in below if self.parents[j] == ankle and self.far(j, ankle)]
+        joints = [j for j in children if self.usable(j)]
+        ends = [j for j in children if self.end[j]]
+        return (joints or ends or [None])[0]
 
     def expression(self, node):
         if self.end[node]:
