@@ -7,4 +7,6 @@ line.
 """
 
 # Order here is the order in `dancebench --help`.
-COMMAND_MODULES = ("run", "sweep", "keyposes", "video", "check", "backends", "export_robot")
+COMMAND_MODULES = (
+    "run", "sweep", "keyposes", "video", "check", "rig", "backends", "export_robot",
+)  # fmt: skip

@@ -52,8 +52,25 @@ def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_
     # Every other option, so one added to DanceInputs is recorded (and keys sweep cases).
     record.update({f.name: getattr(inputs, f.name) for f in fields(inputs)
                    if f.name not in ("mocap", "fps", "meter")})  # fmt: skip
+    if isinstance(inputs.rig, str) and inputs.rig.endswith(".toml"):  # a user's own map file
+        record["rig"] = describe_file(inputs.rig)
     record.update(backends=list(backend_names), modes=list(modes))
     return record
+
+
+def skeleton_record(motion) -> dict:
+    """How the clip's skeleton was read (the ``motion`` block's rig fields; see ``dancebench
+    rig``)."""
+    rig = motion.rig
+    height = motion.body_height_m
+    return {
+        "rig": None if rig is None else rig.name,
+        "rig_confidence": None if rig is None else round(float(rig.confidence), 6),
+        "unit": motion.unit,
+        "up_axis": motion.up_axis,
+        "root_translation": motion.root_translation,
+        "body_height_m": None if height is None else round(float(height), 6),
+    }
 
 
 def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
@@ -329,6 +346,7 @@ def run_benchmark(
             "fps": dance.motion.fps,
             "duration_s": round(float(dance.motion.duration_s), 9),
             "trimmed_frames": dance.motion.trimmed_frames,
+            **skeleton_record(dance.motion),
         },
         "fairness": {"backends": settings},
         "keyposes": dance.table,
