@@ -29,7 +29,7 @@ from dancebench.common.rotations import matrix_to_quaternion
 from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES, limits
 from dancebench.robots.nao.kinematics import resolve_mimic, sole_corners
 
-from .fairness import DEFAULT_TIMESTEP, DIVERGENCE_SPEED, PROTOCOL
+from .fairness import DEFAULT_TIMESTEP, DIVERGENCE_SPEED, PROTOCOL, expected_settings, mismatches
 
 _LIMITS = limits()
 # The one hip yaw-pitch motor: index of the joint that follows and of the one it follows.
@@ -74,11 +74,15 @@ class Backend(ABC):
     name: ClassVar[str]
     #: the pip extra that installs this backend's engine
     extra: ClassVar[str]
+    #: engine options a caller may change from the protocol (``dancebench sensitivity``):
+    #: name -> the type or the tuple of allowed values
+    OPTIONS: ClassVar[dict[str, object]] = {}
 
-    def __init__(self, *, timestep: float = DEFAULT_TIMESTEP) -> None:
+    def __init__(self, *, timestep: float = DEFAULT_TIMESTEP, **options) -> None:
         if not (timestep > 0 and math.isfinite(timestep)):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
         self.timestep = float(timestep)
+        self.options = _validated_options(self.name, self.OPTIONS, options)
         self._closed = False
         self._time = 0.0
 
@@ -89,17 +93,30 @@ class Backend(ABC):
         """Version string of the engine package."""
 
     def settings(self) -> dict:
-        """The fairness protocol as this engine realises it (plain data, JSON-ready)."""
+        """The fairness protocol as this engine realises it (plain data, JSON-ready). Time
+        step, gravity and solver settings are read back from the engine, not from what was
+        asked for (:data:`dancebench.backends.fairness.ENGINE_SETTINGS`)."""
         return {
             "engine": self.name,
             "engine_version": self.engine_version(),
             **PROTOCOL,
-            "timestep_s": self.timestep,
             **self._engine_settings(),
+            "options": dict(self.options),
         }
 
     @abstractmethod
-    def _engine_settings(self) -> dict: ...
+    def _engine_settings(self) -> dict:
+        """Read back from the engine: ``timestep_s``, ``gravity_m_s2`` (magnitude, along -z)
+        and the keys of ``ENGINE_SETTINGS[name]``, plus descriptive entries."""
+
+    def _check_settings(self) -> None:
+        """Refuse to run with settings other than the protocol's (plus the options): a time
+        step left at an engine default would silently favour one engine."""
+        wrong = mismatches(self._engine_settings(),
+                           expected_settings(self.name, self.timestep, self.options))  # fmt: skip
+        if wrong:
+            detail = "; ".join(f"{k}: asked {a!r}, engine has {b!r}" for k, (a, b) in wrong.items())
+            raise EngineError(f"{self.name}: engine settings differ from the protocol: {detail}")
 
     # -- kinematic mode ---------------------------------------------------------------------
     def set_joint_positions(self, q: Mapping[str, float], *, strict: bool = True) -> None:
@@ -131,6 +148,22 @@ class Backend(ABC):
 
     @abstractmethod
     def _set_joint_velocities(self, dq: dict[str, float]) -> None: ...
+
+    def set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        """Teleport the torso frame to ``position`` (3,) [m] with orientation ``rotation``
+        (3, 3) (columns = torso axes in the world), base velocity zero; the joints stay.
+        For known-answer tests (a free fall, an imposed tilt)."""
+        self._check_open()
+        position = np.asarray(position, dtype=float).reshape(3)
+        rotation = np.asarray(rotation, dtype=float).reshape(3, 3)
+        if not (np.isfinite(position).all() and np.isfinite(rotation).all()) or not np.allclose(
+            rotation.T @ rotation, np.eye(3), atol=1e-9
+        ) or np.linalg.det(rotation) < 0:
+            raise ValueError("base pose must be a finite position and a rotation matrix")
+        self._set_base_pose(position, rotation)
+
+    @abstractmethod
+    def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None: ...
 
     def joint_positions(self) -> dict[str, float]:
         """Current joint angles [rad], all 26 NAOqi joints."""
@@ -326,6 +359,27 @@ def validated_targets(q: np.ndarray) -> np.ndarray:
         )
     q[..., _FOLLOWER] = q[..., _LEADER]
     return q
+
+
+def _validated_options(name: str, allowed: dict, options: dict) -> dict:
+    """``options`` checked against a backend's ``OPTIONS`` (names, types, values)."""
+    out = {}
+    for key, value in options.items():
+        if key not in allowed:
+            raise ValueError(f"{name}: unknown backend option {key!r}; known: "
+                             f"{', '.join(sorted(allowed)) or 'none'}")  # fmt: skip
+        kind = allowed[key]
+        if isinstance(kind, tuple):
+            if value not in kind:
+                raise ValueError(f"{name}: option {key} must be one of {kind}, got {value!r}")
+        elif kind is int:
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name}: option {key} must be an integer >= 0, got {value!r}")
+        elif not (isinstance(value, int | float) and not isinstance(value, bool)
+                  and math.isfinite(value) and value > 0):  # fmt: skip
+            raise ValueError(f"{name}: option {key} must be a positive number, got {value!r}")
+        out[key] = value
+    return out
 
 
 def _validated(q: Mapping[str, float]) -> Mapping[str, float]:

@@ -39,10 +39,14 @@ def _floor():
 class DartBackend(Backend):
     name = "dart"
     extra = "dart"
+    #: ``lcp_solver``: DART's boxed-LCP contact solver, Dantzig (the protocol) or its other
+    #: one, projected Gauss-Seidel.
+    OPTIONS = {"lcp_solver": ("dantzig", "pgs")}
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._build()
+        self._check_settings()
         self.reset()
 
     def _build(self) -> None:
@@ -52,6 +56,13 @@ class DartBackend(Backend):
         self._stepped = False
         self._world = dart.simulation.World()
         self._world.setTimeStep(self.timestep)
+        if self.options.get("lcp_solver") == "pgs":
+            # dartpy cannot construct LCP solvers: the world's PGS fallback becomes the
+            # primary solver (and there is then no fallback).
+            solver = self._world.getConstraintSolver()
+            pgs = solver.getSecondaryBoxedLcpSolver()
+            solver.setSecondaryBoxedLcpSolver(None)
+            solver.setBoxedLcpSolver(pgs)
         self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
         if self._robot is None:
             raise RuntimeError(f"DART could not parse {urdf_path()}")
@@ -119,6 +130,18 @@ class DartBackend(Backend):
     def _set_joint_velocities(self, dq: dict[str, float]) -> None:
         for name, value in dq.items():
             self._dof[name].setVelocity(value)
+
+    def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        transform = dart.math.Isometry3()
+        transform.set_rotation(rotation)
+        transform.set_translation(position)
+        positions = self._robot.getPositions()
+        # FreeJoint coordinates: rotation vector, then translation (the torso is the root).
+        positions[:6] = dart.dynamics.FreeJoint.convertToPositions(transform)
+        velocities = self._robot.getVelocities()
+        velocities[:6] = 0.0
+        self._robot.setPositions(positions)
+        self._robot.setVelocities(velocities)
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         out = {
@@ -239,9 +262,14 @@ class DartBackend(Backend):
         )
 
     def _engine_settings(self) -> dict:
+        solver = self._world.getConstraintSolver()
+        secondary = solver.getSecondaryBoxedLcpSolver()
         return {
+            "timestep_s": float(self._world.getTimeStep()),
+            "gravity_m_s2": -float(np.asarray(self._world.getGravity())[2]),
+            "lcp_solver": solver.getBoxedLcpSolver().getType(),
+            "secondary_lcp_solver": None if secondary is None else secondary.getType(),
             "integrator": "semi-implicit Euler",
-            "solver": "boxed LCP (Dantzig, PGS fallback)",
             "collision_detector": type(
                 self._world.getConstraintSolver().getCollisionDetector()
             ).__name__,

@@ -17,6 +17,9 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   where the constraint servos have an unbounded one. MuJoCo integrates kp explicitly: at
   kp = 1000 N m/rad and 1 ms the robot rocks itself over during a slow squat (it stands at
   0.25 ms), at kp = 200 it tracks as the others do (tests/test_dynamics.py).
+- Each engine's solver settings are the protocol's too (:data:`ENGINE_SETTINGS`): set
+  explicitly, not left at a default, and read back from the engine after loading
+  (``Backend.settings()``); a backend whose engine runs with anything else refuses to start.
 - The shared hip yaw-pitch motor: MuJoCo and DART actuate LHipYawPitch and couple
   RHipYawPitch to it (joint equality / mimic); PyBullet has no mimic joints, so both hip
   yaw-pitch joints get the same target and each its own servo.
@@ -41,3 +44,69 @@ PROTOCOL = {
     "joint_limits": "enforced by every engine",
     "divergence_speed_rad_s": DIVERGENCE_SPEED,
 }
+
+#: What each engine must report, read back after loading (``Backend.settings()``), besides
+#: the time step and gravity. Names are the engines' own.
+ENGINE_SETTINGS = {
+    "mujoco": {
+        "integrator": "mjINT_IMPLICITFAST",
+        "cone": "mjCONE_PYRAMIDAL",
+        "impratio": 1.0,
+        "solver": "mjSOL_NEWTON",
+        "iterations": 100,
+        "tolerance": 1e-8,
+        "noslip_iterations": 0,
+    },
+    "pybullet": {"numSolverIterations": 50, "numSubSteps": 0},
+    "dart": {"lcp_solver": "DantzigBoxedLcpSolver", "secondary_lcp_solver": "PgsBoxedLcpSolver"},
+}
+
+#: Each engine's documented alternatives to its contact setting (``dancebench sensitivity``):
+#: name -> backend options (``dancebench.backends.make(name, **options)``).
+ALTERNATIVES = {
+    "mujoco": {
+        "elliptic_cone": {"cone": "elliptic", "impratio": 10.0},
+        "noslip": {"noslip_iterations": 10},
+    },
+    "pybullet": {"solver_iterations_200": {"solver_iterations": 200}, "erp_0.8": {"erp": 0.8}},
+    "dart": {"pgs_lcp": {"lcp_solver": "pgs"}},
+}
+
+#: How an option changes what the engine reports: option -> (settings key, value map).
+_OPTION_SETTINGS = {
+    "cone": ("cone", {"elliptic": "mjCONE_ELLIPTIC", "pyramidal": "mjCONE_PYRAMIDAL"}),
+    "impratio": ("impratio", None),
+    "noslip_iterations": ("noslip_iterations", None),
+    "solver_iterations": ("numSolverIterations", None),
+    "lcp_solver": ("lcp_solver", {"pgs": "PgsBoxedLcpSolver",
+                                  "dantzig": "DantzigBoxedLcpSolver"}),  # fmt: skip
+}
+
+
+def expected_settings(engine: str, timestep: float = DEFAULT_TIMESTEP, options=None) -> dict:
+    """What ``engine`` must read back after loading with ``timestep`` [s] and backend
+    ``options``: the protocol's values with the options' changes."""
+    out = {"timestep_s": float(timestep), "gravity_m_s2": GRAVITY, **ENGINE_SETTINGS[engine]}
+    for name, value in (options or {}).items():
+        if name in _OPTION_SETTINGS:
+            key, table = _OPTION_SETTINGS[name]
+            out[key] = table[value] if table else value
+    if out.get("lcp_solver") == "PgsBoxedLcpSolver":
+        out["secondary_lcp_solver"] = None  # PGS is DART's fallback: none is left
+    return out
+
+
+def mismatches(reported: dict, expected: dict) -> dict:
+    """``{key: (expected, reported)}`` for every expected setting the engine does not report
+    as given (floats compared to 1e-12 relative: engines store some as float32 or recompute
+    them)."""
+    out = {}
+    for key, want in expected.items():
+        got = reported.get(key)
+        if isinstance(want, float) and isinstance(got, int | float):
+            same = abs(float(got) - want) <= 1e-12 * max(abs(want), 1e-300) or got == want
+        else:
+            same = got == want
+        if not same:
+            out[key] = (want, got)
+    return out

@@ -27,7 +27,13 @@ from dancebench.robots.nao.description import (
 )
 
 from .base import FOOT_LINKS, Backend, Sample, State
-from .fairness import FRICTION, GRAVITY, MUJOCO_SERVO_DAMPING, SERVO_TIME_CONSTANT
+from .fairness import (
+    ENGINE_SETTINGS,
+    FRICTION,
+    GRAVITY,
+    MUJOCO_SERVO_DAMPING,
+    SERVO_TIME_CONSTANT,
+)
 
 _log = logging.getLogger("dancebench.mujoco")
 if mujoco.get_mju_user_warning() is None:
@@ -42,8 +48,22 @@ _FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 2
 _X_AXIS_QUAT = (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0)  # z -> x
 
 
-def build_spec(timestep: float = 1e-3) -> mujoco.MjSpec:
-    """The NAO on a floor plane as an ``MjSpec`` (free-floating torso, one site per frame)."""
+_CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+
+
+def build_spec(
+    timestep: float = 1e-3,
+    *,
+    cone: str = "pyramidal",
+    impratio: float = 1.0,
+    noslip_iterations: int = 0,
+) -> mujoco.MjSpec:
+    """The NAO on a floor plane as an ``MjSpec`` (free-floating torso, one site per frame).
+
+    Every solver setting of the protocol (``fairness.ENGINE_SETTINGS["mujoco"]``) is set
+    here explicitly; ``cone``, ``impratio`` and ``noslip_iterations`` are MuJoCo's documented
+    alternatives for contact friction (``dancebench sensitivity``)."""
+    protocol = ENGINE_SETTINGS["mujoco"]
     spec = mujoco.MjSpec()
     spec.modelname = "nao_h25_v5_dancebench"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
@@ -52,6 +72,12 @@ def build_spec(timestep: float = 1e-3) -> mujoco.MjSpec:
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.option.iterations = protocol["iterations"]
+    spec.option.tolerance = protocol["tolerance"]
+    spec.option.cone = _CONES[cone]
+    spec.option.impratio = impratio
+    spec.option.noslip_iterations = noslip_iterations
     floor = spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.1]
     )
@@ -139,10 +165,12 @@ def mjcf_string() -> str:
 class MuJoCoBackend(Backend):
     name = "mujoco"
     extra = "mujoco"
+    OPTIONS = {"cone": tuple(_CONES), "impratio": float, "noslip_iterations": int}
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self._model = build_spec(self.timestep).compile()
+        self._model = build_spec(self.timestep, **self.options).compile()
+        self._check_settings()
         self._data = mujoco.MjData(self._model)
         m = self._model
         self._qpos = {n: m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES}
@@ -190,6 +218,13 @@ class MuJoCoBackend(Backend):
     def _set_joint_velocities(self, dq: dict[str, float]) -> None:
         for name, value in dq.items():
             self._data.qvel[self._dof[name]] = value
+
+    def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        d = self._data
+        d.qpos[0:3] = position
+        mujoco.mju_mat2Quat(d.qpos[3:7], rotation.ravel())  # (w, x, y, z)
+        d.qvel[0:6] = 0.0
+        mujoco.mj_kinematics(self._model, d)
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         d = self._data
@@ -313,10 +348,15 @@ class MuJoCoBackend(Backend):
     def _engine_settings(self) -> dict:
         o = self._model.opt
         return {
+            "timestep_s": float(o.timestep),
+            "gravity_m_s2": -float(o.gravity[2]),
             "integrator": mujoco.mjtIntegrator(o.integrator).name,
-            "solver": f"{mujoco.mjtSolver(o.solver).name}, {o.iterations} iterations, "
-            f"tolerance {o.tolerance:g}",
+            "solver": mujoco.mjtSolver(o.solver).name,
+            "iterations": int(o.iterations),
+            "tolerance": float(o.tolerance),
             "cone": mujoco.mjtCone(o.cone).name,
+            "impratio": float(o.impratio),
+            "noslip_iterations": int(o.noslip_iterations),
             "servo_realisation": "position actuators, kp = kv / tau, "
             f"kv = {MUJOCO_SERVO_DAMPING} N m s/rad, forcerange = effort limit; "
             "RHipYawPitch by joint equality",

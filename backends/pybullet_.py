@@ -6,6 +6,7 @@ from itertools import combinations
 
 import numpy as np
 
+from dancebench.common.rotations import matrix_to_quaternion
 from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
@@ -13,7 +14,7 @@ from dancebench.robots.nao.urdf import urdf_path
 
 from ._stdio import quiet_stderr
 from .base import FOOT_LINKS, Backend, Sample, State
-from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
+from .fairness import DIVERGENCE_SPEED, ENGINE_SETTINGS, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
     import pybullet
@@ -24,12 +25,24 @@ _CHILD_OF = {j.name: j.child for j in JOINTS}
 class PyBulletBackend(Backend):
     name = "pybullet"
     extra = "pybullet"
+    #: ``solver_iterations``: the sequential-impulse iterations; ``erp``: the contact error
+    #: reduction parameter (``contactERP``), PyBullet's documented contact alternatives.
+    OPTIONS = {"solver_iterations": int, "erp": float}
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._client = pybullet.connect(pybullet.DIRECT)
         self._p = _Client(self._client)
-        self._p.setTimeStep(self.timestep)
+        protocol = ENGINE_SETTINGS["pybullet"]
+        self._p.setPhysicsEngineParameter(
+            fixedTimeStep=self.timestep,
+            numSolverIterations=self.options.get(
+                "solver_iterations", protocol["numSolverIterations"]
+            ),
+            numSubSteps=protocol["numSubSteps"],
+        )
+        if "erp" in self.options:
+            self._p.setPhysicsEngineParameter(contactERP=self.options["erp"])
         self._plane = self._p.createMultiBody(0, self._p.createCollisionShape(pybullet.GEOM_PLANE))
         # Inertias from the file, not recomputed from the collision primitives. The
         # self-collision flag is needed for getClosestPoints between the robot's own links;
@@ -78,10 +91,14 @@ class PyBulletBackend(Backend):
         for link in (-1, *self._mass_links):
             # PyBullet silently caps joint speeds at 100 rad/s, which would hide a diverging
             # simulation from the divergence check; lift the cap well above it.
+            # PyBullet also damps every link's velocity by default (0.04): a free fall drops
+            # 1.5 % short of 1/2 g t^2; no other engine damps, so neither does this one.
             self._p.changeDynamics(
-                self._robot, link, lateralFriction=FRICTION, maxJointVelocity=10 * DIVERGENCE_SPEED
-            )
+                self._robot, link, lateralFriction=FRICTION,
+                maxJointVelocity=10 * DIVERGENCE_SPEED, linearDamping=0.0, angularDamping=0.0,
+            )  # fmt: skip
         self._p.changeDynamics(self._plane, -1, lateralFriction=FRICTION)
+        self._check_settings()
         self.reset()
 
     @staticmethod
@@ -103,6 +120,13 @@ class PyBulletBackend(Backend):
             index = self._joint_index[name]
             position = self._p.getJointState(self._robot, index)[0]
             self._p.resetJointState(self._robot, index, position, value)
+
+    def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        w, x, y, z = matrix_to_quaternion(rotation)
+        # PyBullet places the base by its inertial frame, not by the torso link frame.
+        com = self._p.multiplyTransforms(tuple(position), (x, y, z, w), *self._com_in_torso)
+        self._p.resetBasePositionAndOrientation(self._robot, *com)
+        self._p.resetBaseVelocity(self._robot, (0, 0, 0), (0, 0, 0))
 
     def _torso_pose(self):
         """World pose of the torso link frame (PyBullet reports the base's inertial frame)."""
@@ -220,12 +244,17 @@ class PyBulletBackend(Backend):
     def _engine_settings(self) -> dict:
         parameters = self._p.getPhysicsEngineParameters()
         return {
+            "timestep_s": float(parameters["fixedTimeStep"]),
+            "gravity_m_s2": -float(parameters["gravityAccelerationZ"]),
+            "numSolverIterations": int(parameters["numSolverIterations"]),
+            "numSubSteps": int(parameters["numSubSteps"]),
             "integrator": "semi-implicit Euler (Featherstone multibody)",
-            "solver": f"sequential impulse, {parameters['numSolverIterations']} iterations",
+            "solver": "sequential impulse",
             "servo_realisation": "POSITION_CONTROL, positionGain = dt/tau, velocityGain = 1, "
             "force = effort limit; both hip yaw-pitch joints servoed (no mimic in PyBullet)",
             "contact": "rigid, plane + primitives, lateral friction "
-            f"{FRICTION}, ERP {parameters.get('erp', 'default')}",
+            f"{FRICTION}, contact ERP "
+            f"{self.options.get('erp', 'default (not readable from PyBullet)')}",
         }
 
     def total_mass(self) -> float:
