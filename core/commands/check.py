@@ -1,9 +1,11 @@
 """``dancebench check`` and ``dancebench baseline``: CI similarity regression.
 
 ``baseline`` writes the similarity and violation measures of a run as a baseline file;
-``check`` compares a run with one and exits 1, printing what regressed and by how much, if
-anything got worse than the tolerance allows (0 otherwise). Both take an existing run's
-folder with ``--run DIR``, or run the job themselves with the same options as ``run``.
+``check`` compares a run with one and exits 1 if any measure changed beyond the tolerance in
+either direction (the baseline is golden: an unexplained improvement is a finding too),
+listing what got worse and what got better apart; ``--allow-better`` fails on worse only.
+Exit 0 otherwise; 2 on a corrupt or foreign file. Both take an existing run's folder with
+``--run DIR``, or run the job themselves with the same options as ``run``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ def register(subparsers) -> None:
                                   description=description)  # fmt: skip
     check.add_argument("--baseline", required=True, metavar="FILE", help="baseline JSON")
     check.add_argument("--tolerance", type=float, default=None, metavar="REL",
-                       help="allowed relative worsening (default 0.05)")  # fmt: skip
+                       help="allowed relative change (default 0.05)")  # fmt: skip
+    check.add_argument("--allow-better", action="store_true", help="pass measures that got "
+                       "better beyond the tolerance (fail only on worse)")  # fmt: skip
     check.add_argument("--all", action="store_true", help="print every measure, not only "
                        "the regressions")  # fmt: skip
     _run_options(check)
@@ -48,14 +52,13 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
 
 def _metrics(args: argparse.Namespace) -> dict:
     """The metrics.json of ``--run DIR``, or of a run made now with the given options."""
+    from dancebench.run.baseline import read_json, validate_metrics
+
     if args.run:
         path = Path(args.run) / "metrics.json"
         if not path.is_file():
             raise DanceBenchError(f"{path}: no such file (not a complete dancebench run)")
-        try:
-            return json.loads(path.read_text())
-        except json.JSONDecodeError as error:
-            raise DanceBenchError(f"{path}: not valid JSON ({error})") from None
+        return validate_metrics(read_json(path, "metrics file"), str(path))
     from dancebench.common.progress import Progress
     from dancebench.run.benchmark import run_benchmark
 
@@ -73,16 +76,11 @@ def run_check(args: argparse.Namespace) -> int:
         extract,
         format_comparisons,
         load_baseline,
+        read_json,
     )
 
     path = Path(args.baseline)
-    try:
-        document = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DanceBenchError(f"{path}: no such baseline file") from None
-    except json.JSONDecodeError as error:
-        raise DanceBenchError(f"{path}: not valid JSON ({error})") from None
-    baseline = load_baseline(document, str(path))
+    baseline = load_baseline(read_json(path, "baseline file"), str(path))
     relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance
     if not relative >= 0:
         raise DanceBenchError(f"--tolerance must be >= 0, got {args.tolerance!r}")
@@ -93,10 +91,11 @@ def run_check(args: argparse.Namespace) -> int:
     table = format_comparisons(rows, everything=args.all)
     if table:
         print(table)
-    print(f"{len(rows)} measures against {path}: {len(regressed)} regressed, "
-          f"{len(improved)} improved, tolerance {relative:g} relative "
-          f"({time.perf_counter() - started:.1f} s)")
-    return 1 if regressed else 0
+    verdict = "FAILED" if regressed or (improved and not args.allow_better) else "passed"
+    print(f"{verdict}: {len(rows)} measures against {path}: {len(regressed)} worse, "
+          f"{len(improved)} better{' (allowed)' if args.allow_better else ''}, tolerance "
+          f"{relative:g} relative ({time.perf_counter() - started:.1f} s)")
+    return 1 if verdict == "FAILED" else 0
 
 
 def run_baseline(args: argparse.Namespace) -> int:

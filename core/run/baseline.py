@@ -4,7 +4,10 @@ A baseline is a JSON file ``{"schema", "made_from", "measures": {name: {"value",
 where ``better`` is "lower", "higher" or "false" (a flag that should stay false, e.g. a
 fall). :func:`check` compares a run's metrics.json with it: a measure *regresses* when it
 is worse than the baseline by more than the tolerance, ``max(relative * |baseline|,
-absolute)``, with the absolute floor chosen by the measure's unit (:data:`ABSOLUTE`).
+absolute)``, with the absolute floor chosen by the measure's unit (:data:`ABSOLUTE`), and
+*improves* when it is better by more than that. The baseline is golden: ``dancebench check``
+fails on either (an unexplained improvement is a finding too, e.g. a time step left at an
+engine's default), unless ``--allow-better``. A non-finite current value always regresses.
 """
 
 from __future__ import annotations
@@ -46,6 +49,50 @@ class BaselineError(DanceBenchError):
     """A baseline file that cannot be used (names the file and the problem)."""
 
 
+def read_json(path, what: str):
+    """The parsed JSON document at ``path``; a missing, unreadable, non-UTF-8 or malformed
+    file raises :class:`BaselineError` naming the file (``what`` says what it should be)."""
+    import json
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise BaselineError(f"{path}: no such {what}") from None
+    except IsADirectoryError:
+        raise BaselineError(f"{path}: is a folder, not a {what}") from None
+    except OSError as error:
+        raise BaselineError(f"{path}: cannot read the {what} ({error.strerror})") from None
+    except UnicodeDecodeError as error:
+        raise BaselineError(f"{path}: not a {what}: not UTF-8 text (byte {error.start})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise BaselineError(f"{path}: not valid JSON ({error})") from None
+
+
+def validate_metrics(document, path: str) -> dict:
+    """A run's metrics.json document, checked to have what :func:`extract` and
+    :func:`make_baseline` read; raises :class:`BaselineError` naming the missing field."""
+    if not isinstance(document, dict):
+        raise BaselineError(f"{path}: not a dancebench metrics document (a JSON object with "
+                            f"'backends', 'trajectory' and 'inputs'), got {type(document).__name__}")  # fmt: skip
+    for field, kind in (("backends", dict), ("trajectory", dict), ("inputs", dict)):
+        if not isinstance(document.get(field), kind):
+            raise BaselineError(f"{path}: field {field!r} is missing or not an object "
+                                "(not a dancebench metrics document)")  # fmt: skip
+    if not isinstance(document["trajectory"].get("limit_violations"), list):
+        raise BaselineError(f"{path}: field 'trajectory.limit_violations' is missing or not a list")
+    for name, result in document["backends"].items():
+        if not isinstance(result, dict):
+            raise BaselineError(f"{path}: field 'backends.{name}' is not an object")
+    rows = document.get("keyposes")
+    if rows is not None and not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+        raise BaselineError(f"{path}: field 'keyposes' is not a list of objects")
+    return document
+
+
 def extract(metrics: dict) -> dict[str, dict]:
     """The baseline measures of a run's metrics.json document."""
     out: dict[str, dict] = {}
@@ -72,6 +119,11 @@ def extract(metrics: dict) -> dict[str, dict]:
 def make_baseline(metrics: dict) -> dict:
     """A baseline document from a run's metrics.json document."""
     inputs = metrics["inputs"]
+    missing = [k for k in ("mocap", "seed", "variability", "backends", "modes") if k not in inputs]
+    if missing or "meter" not in metrics or "versions" not in metrics:
+        raise BaselineError("the run's metrics lack " + ", ".join(
+            [f"inputs.{k}" for k in missing] + [k for k in ("meter", "versions")
+                                                if k not in metrics]))  # fmt: skip
     return {
         "schema": SCHEMA,
         "made_from": {
@@ -138,7 +190,9 @@ def _absolute(name: str) -> float:
 def check(
     baseline: dict[str, dict], current: dict[str, dict], relative: float = DEFAULT_RELATIVE
 ) -> list[Comparison]:
-    """Every baseline measure against the current run's."""
+    """Every baseline measure against the current run's: verdict "regressed" (worse beyond
+    the tolerance, or not a finite number), "improved" (better beyond it), "ok" or
+    "missing"."""
     out = []
     for name, entry in sorted(baseline.items()):
         value, better = entry["value"], entry["better"]
@@ -152,6 +206,9 @@ def check(
             out.append(Comparison(name, value, now, better, 0.0, verdict))
             continue
         tolerance = max(relative * abs(value), _absolute(name))
+        if isinstance(now, bool) or not isinstance(now, int | float) or not math.isfinite(now):
+            out.append(Comparison(name, value, now, better, tolerance, "regressed"))
+            continue
         worse = now - value if better == "lower" else value - now
         verdict = "regressed" if worse > tolerance else ("improved" if -worse > tolerance
                                                          else "ok")  # fmt: skip
@@ -159,11 +216,22 @@ def check(
     return out
 
 
+#: how each verdict is listed by :func:`format_comparisons`
+SECTIONS = (("worse", ("regressed", "missing")), ("better", ("improved",)), ("unchanged", ("ok",)))
+
+
 def format_comparisons(rows: list[Comparison], *, everything: bool = False) -> str:
-    """A plain-text table (the regressions, or every row with ``everything``)."""
-    shown = [r for r in rows if everything or r.verdict in ("regressed", "missing")]
-    if not shown:
-        return ""
+    """Plain-text tables: the measures that got worse (or are missing), then those that got
+    better, each under its own heading; with ``everything`` also those within tolerance."""
+    blocks = []
+    for title, verdicts in SECTIONS:
+        shown = [r for r in rows if r.verdict in verdicts]
+        if shown and (everything or title != "unchanged"):
+            blocks.append(f"{title} ({len(shown)}):\n" + _table(shown))
+    return "\n\n".join(blocks)
+
+
+def _table(shown: list[Comparison]) -> str:
     width = max(len(r.name) for r in shown)
     lines = [f"{'measure':<{width}}  {'baseline':>12}  {'current':>12}  {'change':>10}  "
              f"{'allowed':>9}  verdict"]  # fmt: skip
