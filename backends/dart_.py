@@ -57,12 +57,13 @@ class DartBackend(Backend):
         self._world = dart.simulation.World()
         self._world.setTimeStep(self.timestep)
         if self.options.get("lcp_solver") == "pgs":
-            # dartpy cannot construct LCP solvers: the world's PGS fallback becomes the
-            # primary solver (and there is then no fallback).
+            # dartpy cannot construct LCP solvers: the world's two swap places, PGS first
+            # and Dantzig its fallback.
             solver = self._world.getConstraintSolver()
-            pgs = solver.getSecondaryBoxedLcpSolver()
+            dantzig, pgs = solver.getBoxedLcpSolver(), solver.getSecondaryBoxedLcpSolver()
             solver.setSecondaryBoxedLcpSolver(None)
             solver.setBoxedLcpSolver(pgs)
+            solver.setSecondaryBoxedLcpSolver(dantzig)
         self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
         if self._robot is None:
             raise RuntimeError(f"DART could not parse {urdf_path()}")

@@ -50,8 +50,13 @@ PROTOCOL = {
 ENGINE_SETTINGS = {
     "mujoco": {
         "integrator": "mjINT_IMPLICITFAST",
-        "cone": "mjCONE_PYRAMIDAL",
-        "impratio": 1.0,
+        # MuJoCo's friction is a soft constraint: with its default pyramidal cone (impratio
+        # 1) NAO's standing feet creep 23-35 mm over the salsa at 1 ms, 5-10 at 0.5 ms and
+        # 50-84 at 2 ms (a creep that depends on the time step is the solver, not physics).
+        # The elliptic cone with impratio 10, MuJoCo's documented remedy, roughly halves
+        # it (`dancebench sensitivity`, README).
+        "cone": "mjCONE_ELLIPTIC",
+        "impratio": 10.0,
         "solver": "mjSOL_NEWTON",
         "iterations": 100,
         "tolerance": 1e-8,
@@ -65,8 +70,9 @@ ENGINE_SETTINGS = {
 #: name -> backend options (``dancebench.backends.make(name, **options)``).
 ALTERNATIVES = {
     "mujoco": {
-        "elliptic_cone": {"cone": "elliptic", "impratio": 10.0},
+        "pyramidal_cone": {"cone": "pyramidal", "impratio": 1.0},
         "noslip": {"noslip_iterations": 10},
+        "discrete_integrator": {"integrator": "discrete"},
     },
     "pybullet": {"solver_iterations_200": {"solver_iterations": 200}, "erp_0.8": {"erp": 0.8}},
     "dart": {"pgs_lcp": {"lcp_solver": "pgs"}},
@@ -75,6 +81,8 @@ ALTERNATIVES = {
 #: How an option changes what the engine reports: option -> (settings key, value map).
 _OPTION_SETTINGS = {
     "cone": ("cone", {"elliptic": "mjCONE_ELLIPTIC", "pyramidal": "mjCONE_PYRAMIDAL"}),
+    "integrator": ("integrator", {"implicitfast": "mjINT_IMPLICITFAST",
+                                  "discrete": "mjINT_DISCRETE"}),  # fmt: skip
     "impratio": ("impratio", None),
     "noslip_iterations": ("noslip_iterations", None),
     "solver_iterations": ("numSolverIterations", None),
@@ -92,7 +100,7 @@ def expected_settings(engine: str, timestep: float = DEFAULT_TIMESTEP, options=N
             key, table = _OPTION_SETTINGS[name]
             out[key] = table[value] if table else value
     if out.get("lcp_solver") == "PgsBoxedLcpSolver":
-        out["secondary_lcp_solver"] = None  # PGS is DART's fallback: none is left
+        out["secondary_lcp_solver"] = "DantzigBoxedLcpSolver"  # the two swap places
     return out
 
 

@@ -49,20 +49,26 @@ _X_AXIS_QUAT = (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0)  # z -> 
 
 
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+_INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+}
 
 
 def build_spec(
     timestep: float = 1e-3,
     *,
-    cone: str = "pyramidal",
-    impratio: float = 1.0,
+    cone: str = "elliptic",
+    impratio: float = 10.0,
     noslip_iterations: int = 0,
+    integrator: str = "implicitfast",
 ) -> mujoco.MjSpec:
     """The NAO on a floor plane as an ``MjSpec`` (free-floating torso, one site per frame).
 
     Every solver setting of the protocol (``fairness.ENGINE_SETTINGS["mujoco"]``) is set
     here explicitly; ``cone``, ``impratio`` and ``noslip_iterations`` are MuJoCo's documented
-    alternatives for contact friction (``dancebench sensitivity``)."""
+    alternatives for contact friction, ``integrator`` its other integrator for stiff
+    actuators (``dancebench sensitivity``)."""
     protocol = ENGINE_SETTINGS["mujoco"]
     spec = mujoco.MjSpec()
     spec.modelname = "nao_h25_v5_dancebench"
@@ -70,7 +76,7 @@ def build_spec(
     spec.compiler.autolimits = True
     spec.compiler.degree = False  # ranges are radians (MJCF's default unit is degrees)
     spec.option.timestep = timestep
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.integrator = _INTEGRATORS[integrator]
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.iterations = protocol["iterations"]
@@ -165,7 +171,8 @@ def mjcf_string() -> str:
 class MuJoCoBackend(Backend):
     name = "mujoco"
     extra = "mujoco"
-    OPTIONS = {"cone": tuple(_CONES), "impratio": float, "noslip_iterations": int}
+    OPTIONS = {"cone": tuple(_CONES), "impratio": float, "noslip_iterations": int,
+               "integrator": tuple(_INTEGRATORS)}  # fmt: skip
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -333,7 +340,8 @@ class MuJoCoBackend(Backend):
     def _normal_forces(self, contacts) -> np.ndarray:
         """Normal force [N] of every active contact."""
         if not self._pyramidal:
-            return np.array([self._contact_force(i) for i in range(len(contacts.dim))])
+            # An elliptic cone's first constraint row is the normal force (mj_contactForce).
+            return self._data.efc_force[contacts.efc_address].copy()
         # A pyramidal cone's normal force is the sum of its 2 (dim - 1) edge forces (what
         # mj_contactForce computes), here for all contacts at once.
         rows = np.where(contacts.dim == 1, 1, 2 * (contacts.dim - 1))

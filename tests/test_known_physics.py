@@ -79,13 +79,14 @@ def test_a_setting_left_at_an_engine_default_is_a_mismatch():
     assert mismatches({**expected, "timestep_s": 0.002}, expected) == {
         "timestep_s": (0.001, 0.002)
     }
-    assert "cone" in mismatches({**expected, "cone": "mjCONE_ELLIPTIC"}, expected)
+    assert "cone" in mismatches({**expected, "cone": "mjCONE_PYRAMIDAL"}, expected)
 
 
 @pytest.mark.parametrize(
     "name, options, key, value",
     [
-        ("mujoco", {"cone": "elliptic", "impratio": 10.0}, "cone", "mjCONE_ELLIPTIC"),
+        ("mujoco", {"cone": "pyramidal", "impratio": 1.0}, "cone", "mjCONE_PYRAMIDAL"),
+        ("mujoco", {"integrator": "discrete"}, "integrator", "mjINT_DISCRETE"),
         ("mujoco", {"noslip_iterations": 10}, "noslip_iterations", 10),
         ("pybullet", {"solver_iterations": 200}, "numSolverIterations", 200),
         ("dart", {"lcp_solver": "pgs"}, "lcp_solver", "PgsBoxedLcpSolver"),

@@ -7,4 +7,5 @@ line.
 """
 
 # Order here is the order in `dancebench --help`.
-COMMAND_MODULES = ("run", "sweep", "keyposes", "check", "backends", "export_robot")
+COMMAND_MODULES = ("run", "sweep", "keyposes", "check", "sensitivity", "backends",
+                   "export_robot")

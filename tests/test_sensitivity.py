@@ -1,0 +1,73 @@
+"""`dancebench sensitivity`: every case reaches its engine with its own settings (read back),
+the spread and the persisting differences are what the hand-made cases say."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dancebench import backends
+from dancebench.cli import main
+from dancebench.data import clips
+from dancebench.run.sensitivity import persisting_differences, settings_cases, spreads
+
+SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
+
+
+def case(**measures):
+    return {"status": "ok", "measures": measures}
+
+
+def test_spread_and_persisting_differences_of_hand_made_cases():
+    slip = "balance.foot_slip_max_mm.left"
+    cases = {
+        # a: 30-40 mm, b: 2-5 mm -> persists (gap 25 mm); c: 4-35 mm overlaps both
+        "a": {"x": case(**{slip: 30.0}), "y": case(**{slip: 40.0})},
+        "b": {"x": case(**{slip: 2.0}), "y": case(**{slip: 5.0})},
+        "c": {"x": case(**{slip: 4.0}), "y": case(**{slip: 35.0})},
+    }
+    spread = spreads(cases)[slip]
+    assert spread["a"] == {"min": 30.0, "max": 40.0, "spread": 10.0}
+    assert spread["c"]["spread"] == 31.0
+    (only,) = persisting_differences(cases)
+    assert only == {"measure": slip, "engines": ["a", "b"], "higher": "a", "gap": 25.0}
+
+
+def test_a_gap_under_the_noise_floor_does_not_persist():
+    slip = "balance.foot_slip_max_mm.left"
+    cases = {"a": {"x": case(**{slip: 3.0})}, "b": {"x": case(**{slip: 2.5})}}
+    assert persisting_differences(cases) == []  # 0.5 mm < the 1 mm floor
+
+
+def test_every_engine_has_the_three_timesteps_and_its_alternatives():
+    for name in backends.NAMES:
+        cases = settings_cases(name)
+        assert {dt for _, dt, _ in cases} == {0.5e-3, 1e-3, 2e-3}
+        assert cases[0] == ("protocol", 1e-3, {})
+        assert any(options for _, _, options in cases), name
+
+
+@pytest.mark.skipif(backends.available()["mujoco"] is not None, reason="needs MuJoCo")
+def test_the_command_plays_every_case_with_its_settings(tmp_path, capsys):
+    out = tmp_path / "sens"
+    assert main(["sensitivity", "--mocap", str(SHORT), "--backends", "mujoco", "--out",
+                 str(out), "--quiet", "--jobs", "1"]) == 0  # fmt: skip
+    document = json.loads((out / "sensitivity.json").read_text())
+    played = document["cases"]["mujoco"]
+    assert list(played) == [name for name, _, _ in settings_cases("mujoco")]
+    for entry in played.values():
+        assert entry["status"] == "ok", entry["reason"]
+        # what the engine read back, not what was asked for
+        assert entry["settings"]["timestep_s"] == pytest.approx(entry["timestep_s"])
+        assert entry["settings"]["options"] == entry["options"]
+    assert played["pyramidal_cone"]["settings"]["cone"] == "mjCONE_PYRAMIDAL"
+    assert played["protocol"]["settings"]["cone"] == "mjCONE_ELLIPTIC"
+    report = (out / "sensitivity.md").read_text()
+    assert "| balance.foot_slip_max_mm.left |" in report and "spread" in report
+    assert "persist" in report
+
+
+def test_kinematic_mode_is_refused(tmp_path, capsys):
+    assert main(["sensitivity", "--mode", "kinematic", "--out", str(tmp_path / "x")]) == 2
+    assert "dynamic" in capsys.readouterr().err
