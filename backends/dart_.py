@@ -64,9 +64,12 @@ class DartBackend(Backend):
             solver.setSecondaryBoxedLcpSolver(None)
             solver.setBoxedLcpSolver(pgs)
             solver.setSecondaryBoxedLcpSolver(dantzig)
-        self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
+        # DART's URDF parser has no capsule, and its FCL detector no CapsuleShape: each
+        # capsule comes as the same solid, a cylinder and two end spheres.
+        path = urdf_path("composed")
+        self._robot = dart.utils.DartLoader().parseSkeleton(str(path))
         if self._robot is None:
-            raise RuntimeError(f"DART could not parse {urdf_path()}")
+            raise RuntimeError(f"DART could not parse {path}")
         self._world.addSkeleton(self._robot)
         # DART's loader starts a joint whose range excludes 0 at mid-range (the elbow rolls);
         # every backend starts at the zero pose.

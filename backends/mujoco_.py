@@ -113,8 +113,9 @@ def build_spec(
             geom = body.add_geom(name=f"{name}_{k}", pos=list(shape.center))
             if shape.kind == "box":
                 geom.type, geom.size = mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in shape.size]
-            elif shape.kind == "cylinder":
-                geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+            elif shape.kind in ("cylinder", "capsule"):
+                geom.type = (mujoco.mjtGeom.mjGEOM_CYLINDER if shape.kind == "cylinder"
+                             else mujoco.mjtGeom.mjGEOM_CAPSULE)  # fmt: skip
                 geom.size = [shape.size[0], shape.size[1] / 2, 0]
                 if shape.axis == "x":
                     geom.quat = list(_X_AXIS_QUAT)

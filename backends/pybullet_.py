@@ -49,7 +49,7 @@ class PyBulletBackend(Backend):
         # the contacts themselves are filtered out below, because self-collision is measured
         # on the shared pair list, not simulated (the fairness protocol).
         self._robot = self._p.loadURDF(
-            str(urdf_path()),
+            str(urdf_path("native")),  # PyBullet reads URDF capsules
             useFixedBase=False,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
         )

@@ -137,7 +137,7 @@ class _Log:
         )
 
 
-_FOOT_BOX = GEOMETRY[FOOT_LINKS[0]][0]
+_FOOT_BOXES = [GEOMETRY[link][0] for link in FOOT_LINKS]  # left, right (mirrored)
 _FOOT_MARGIN = 0.002  # [m] contact points lie on the foot box, give or take the solver
 
 
@@ -150,8 +150,8 @@ def _contact_summary(contacts, rotation, base_position, poses):
     """
     n = len(contacts)
     foot_force, other_force, cop = np.zeros((n, 2)), np.zeros(n), np.full((n, 3), np.nan)
-    low = np.asarray(_FOOT_BOX.center) - np.asarray(_FOOT_BOX.size) / 2 - _FOOT_MARGIN
-    high = np.asarray(_FOOT_BOX.center) + np.asarray(_FOOT_BOX.size) / 2 + _FOOT_MARGIN
+    low = [np.asarray(b.center) - np.asarray(b.size) / 2 - _FOOT_MARGIN for b in _FOOT_BOXES]
+    high = [np.asarray(b.center) + np.asarray(b.size) / 2 + _FOOT_MARGIN for b in _FOOT_BOXES]
     for k, (points, forces, parts) in enumerate(contacts):
         total = float(forces.sum())
         if total <= 0.0:
@@ -162,7 +162,7 @@ def _contact_summary(contacts, rotation, base_position, poses):
                 ankle_r = rotation[k] @ poses[link][0][k]
                 ankle_p = base_position[k] + rotation[k] @ poses[link][1][k]
                 local = (points - ankle_p) @ ankle_r
-                inside = np.all((local >= low) & (local <= high), axis=1) & (parts == 2)
+                inside = np.all((local >= low[foot]) & (local <= high[foot]), axis=1) & (parts == 2)
                 parts[inside] = foot
         by_part = np.bincount(parts, weights=forces, minlength=3)
         foot_force[k], other_force[k] = by_part[:2], by_part[2]

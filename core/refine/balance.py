@@ -63,7 +63,7 @@ from dancebench.refine.variables import (
 )
 from dancebench.retarget.limits import joint_limit_violations
 from dancebench.robots.nao import JOINT_NAMES, joint
-from dancebench.robots.nao.description import FIXED_FRAMES, SOLE_CORNERS
+from dancebench.robots.nao.description import FIXED_FRAMES, SOLE_CORNERS_OF
 from dancebench.robots.nao.kinematics import com_position, frame_positions, link_poses
 
 #: The joints the refinement moves (LHipYawPitch stands for both).
@@ -86,10 +86,11 @@ _W_SUPPORT = 1e3  # per m of CoM/ZMP beyond the margin, against rad of joint cha
 _W_STEP = 1e3  # per rad of step beyond the velocity limit
 _LEG = np.array([VARIABLES.index(v) for v in LEG_VARIABLES])
 _SOLES = {f.name: f for f in FIXED_FRAMES}
-_CORNERS = np.asarray(SOLE_CORNERS)[:, :2]  # (4, 2) sole outline in the ankle frame [m]
+_CORNERS = np.asarray(SOLE_CORNERS_OF["l_ankle"])[:, :2]  # (4, 2) left sole, ankle frame [m]
+_RIGHT_CORNERS = np.asarray(SOLE_CORNERS_OF["r_ankle"])[:, :2]  # the right one (mirrored)
 # Support rectangle over the floor, from the left sole origin: both soles, STANCE apart.
-_SUPPORT_LOW = np.minimum(_CORNERS.min(axis=0), _CORNERS.min(axis=0) + STANCE[:2])
-_SUPPORT_HIGH = np.maximum(_CORNERS.max(axis=0), _CORNERS.max(axis=0) + STANCE[:2])
+_SUPPORT_LOW = np.minimum(_CORNERS.min(axis=0), _RIGHT_CORNERS.min(axis=0) + STANCE[:2])
+_SUPPORT_HIGH = np.maximum(_CORNERS.max(axis=0), _RIGHT_CORNERS.max(axis=0) + STANCE[:2])
 
 
 def _neutral_com_height() -> float:

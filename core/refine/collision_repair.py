@@ -3,9 +3,16 @@ collision-free poses, on the shared pair list and the shared primitives.
 
 Distance (:func:`pair_distances`): for every pair of :func:`dancebench.robots.nao.collision_pairs`,
 a signed distance between the two links' primitives
-(:data:`dancebench.robots.nao.description.GEOMETRY`: boxes, and a sphere for the head), in numpy,
-vectorised over poses:
+(:data:`dancebench.robots.nao.description.GEOMETRY`: capsules for the trunk and limbs, boxes for
+the feet, a sphere for the head), in numpy, vectorised over poses:
 
+- capsule-capsule and capsule-sphere: the distance between the capsules' segments (a sphere's
+  centre) minus the radii (exact, also when they overlap);
+- capsule-box: the segment's signed distance to the box minus the radius (exact): the smallest
+  of the endpoints' signed distances, the 12 segment-edge distances (a separated segment's
+  nearest box point is on a face only where an endpoint or an edge does as well) and the
+  signed distances at the breakpoints of the box's piecewise-linear interior distance along
+  the segment (where the segment is inside, its deepest point is at one of them);
 - box-box: the smallest of the vertex-to-box signed distances (both ways) and the 144
   edge-edge distances. For separated convex polyhedra the closest pair of features is a
   vertex and a face or two edges, so this is the exact distance. Two overlapping boxes have a
@@ -77,18 +84,36 @@ def _shape(link: str):
     return shape
 
 
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
 def link_boxes(angles: Mapping[str, np.ndarray]) -> dict[str, tuple]:
     """Every collision primitive in the torso frame: ``link -> (kind, centre (n, 3) [m],
-    rotation (n, 3, 3), half-extents (3,) [m] or radius)``."""
+    rotation (n, 3, 3), size)``; size: half-extents (3,) [m] of a box, the radius [m] of a
+    sphere, ``(radius [m], half-length [m] of the segment, axis index)`` of a capsule."""
     poses = link_poses(angles)
     out = {}
     for link in GEOMETRY:
         shape = _shape(link)
         rotation, position = poses[link]
         centre = position + rotation @ np.asarray(shape.center)
-        size = np.asarray(shape.size) / 2 if shape.kind == "box" else shape.size[0]
+        if shape.kind == "box":
+            size = np.asarray(shape.size) / 2
+        elif shape.kind == "capsule":
+            size = (shape.size[0], shape.size[1] / 2, _AXIS[shape.axis])
+        elif shape.kind == "sphere":
+            size = shape.size[0]
+        else:
+            raise RetargetError(f"{link}: no distance kernel for a {shape.kind}")
         out[link] = (shape.kind, centre, rotation, size)
     return out
+
+
+def _segment(capsule):
+    """A capsule's segment ends (n, 3) each and its radius [m]."""
+    _, centre, rotation, (radius, half, axis) = capsule
+    offset = rotation[:, :, axis] * half
+    return centre - offset, centre + offset, radius
 
 
 def _dot(a, b) -> np.ndarray:
@@ -214,10 +239,99 @@ def _sphere_box(sphere, box, sphere_first: bool):
     return sd[:, 0] - radius, points[:, 0], points[:, 0], g
 
 
+def _unit(gap, fallback):
+    """``gap`` (..., 3) normalised; ``fallback`` (..., 3) where the gap vanishes (any
+    direction will do where two axes touch)."""
+    length = _norm(gap)[..., None]
+    safe = fallback / np.maximum(_norm(fallback), 1e-300)[..., None]
+    return np.where(length > 1e-12, gap / np.maximum(length, 1e-12), safe)
+
+
+def _capsule_capsule(capsule_a, capsule_b):
+    p0, p1, ra = _segment(capsule_a)
+    q0, q1, rb = _segment(capsule_b)
+    on_a, on_b = _closest_on_segments(p0, p1, q0, q1)
+    gap = on_a - on_b
+    g = _unit(gap, capsule_a[1] - capsule_b[1] + [0.0, 0.0, 1e-9])
+    return _norm(gap) - ra - rb, on_a, on_b, g
+
+
+def _point_on_segment(point, p0, p1):
+    """The point of segment p0-p1 (n, 3) nearest ``point`` (n, 3)."""
+    d = p1 - p0
+    t = np.clip(_dot(point - p0, d) / np.maximum(_dot(d, d), 1e-300), 0.0, 1.0)
+    return p0 + d * t[..., None]
+
+
+def _sphere_capsule(sphere, capsule, sphere_first: bool):
+    _, centre, _, radius = sphere
+    p0, p1, r = _segment(capsule)
+    on = _point_on_segment(centre, p0, p1)
+    gap = centre - on if sphere_first else on - centre
+    g = _unit(gap, (centre - capsule[1]) * (1.0 if sphere_first else -1.0) + [0, 0, 1e-9])
+    a, b = (centre, on) if sphere_first else (on, centre)
+    return _norm(gap) - radius - r, a, b, g
+
+
+def _breakpoints(p0, p1, centre, rotation, half):
+    """Points (n, 15, 3) of segments p0-p1 where the box's interior signed distance,
+    max_i (|x_i| - h_i) along the segment, has a kink: two terms equal (12) or a coordinate
+    crossing 0 (3), clipped to the segment."""
+    a = _to_local(p0[:, None], centre, rotation)[:, 0]  # (n, 3)
+    d = _to_local(p1[:, None], centre, rotation)[:, 0] - a
+    ts = []
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        for si in (-1.0, 1.0):
+            for sj in (-1.0, 1.0):
+                den = si * d[:, i] - sj * d[:, j]
+                num = half[i] - half[j] - si * a[:, i] + sj * a[:, j]
+                ts.append(np.where(np.abs(den) > 1e-15, num / np.where(np.abs(den) > 1e-15,
+                                                                       den, 1.0), 0.0))  # fmt: skip
+    for i in range(3):
+        ts.append(np.where(np.abs(d[:, i]) > 1e-15, -a[:, i] / np.where(
+            np.abs(d[:, i]) > 1e-15, d[:, i], 1.0), 0.0))  # fmt: skip
+    t = np.clip(np.stack(ts, axis=1), 0.0, 1.0)  # (n, 15)
+    return p0[:, None] + (p1 - p0)[:, None] * t[..., None]
+
+
+def _capsule_box(capsule, box, capsule_first: bool):
+    p0, p1, radius = _segment(capsule)
+    _, cb, rb, hb = box
+    vb = cb[:, None, :] + np.einsum("nij,kj->nki", rb, _SIGNS * hb)
+    eb0, eb1 = vb[:, _EDGES[:, 0]], vb[:, _EDGES[:, 1]]  # (n, 12, 3)
+    on_s, on_e = _closest_on_segments(p0[:, None], p1[:, None], eb0, eb1)
+    gap = on_s - on_e
+    edge = _norm(gap)
+    edge_dir = _unit(gap, (p0 + p1)[:, None] / 2 - cb[:, None] + [0.0, 0.0, 1e-9])
+    points = np.concatenate([np.stack([p0, p1], axis=1), _breakpoints(p0, p1, cb, rb, hb)],
+                            axis=1)  # fmt: skip
+    sd, witness, grad = _point_candidates(points, box, False)
+    distance = np.concatenate([sd, edge], axis=1)
+    on_capsule = np.concatenate([witness, on_s], axis=1)
+    on_box = np.concatenate([witness, on_e], axis=1)
+    direction = np.concatenate([grad, edge_dir], axis=1)
+    best = distance.argmin(axis=1)
+    rows = np.arange(len(cb))
+    d, wa, wb, g = (distance[rows, best] - radius, on_capsule[rows, best], on_box[rows, best],
+                    direction[rows, best])  # fmt: skip
+    return (d, wa, wb, g) if capsule_first else (d, wb, wa, -g)
+
+
 def _pair(boxes, a: str, b: str):
     box_a, box_b = boxes[a], boxes[b]
-    if box_a[0] == "sphere" and box_b[0] == "sphere":
+    kinds = (box_a[0], box_b[0])
+    if kinds == ("sphere", "sphere"):
         raise RetargetError(f"no sphere-sphere distance for pair {a}-{b}")
+    if kinds == ("capsule", "capsule"):
+        return _capsule_capsule(box_a, box_b)
+    if kinds == ("sphere", "capsule"):
+        return _sphere_capsule(box_a, box_b, True)
+    if kinds == ("capsule", "sphere"):
+        return _sphere_capsule(box_b, box_a, False)
+    if kinds == ("capsule", "box"):
+        return _capsule_box(box_a, box_b, True)
+    if kinds == ("box", "capsule"):
+        return _capsule_box(box_b, box_a, False)
     if box_a[0] == "sphere":
         return _sphere_box(box_a, box_b, True)
     if box_b[0] == "sphere":
@@ -227,7 +341,11 @@ def _pair(boxes, a: str, b: str):
 
 def _bound(box) -> float:
     """Radius [m] of the primitive's bounding sphere about its centre."""
-    return float(np.linalg.norm(box[3])) if box[0] == "box" else float(box[3])
+    if box[0] == "box":
+        return float(np.linalg.norm(box[3]))
+    if box[0] == "capsule":
+        return float(box[3][0] + box[3][1])
+    return float(box[3])
 
 
 def pair_distances(

@@ -24,14 +24,17 @@ Where the figures come from
 - Dropped from the vendor file: the 16 finger joints (all mimic LHand/RHand, 2 mg links; total
   0.032 g), the 0-kg sensor frames and the massless ``base_link``. Total mass 5.305354 kg
   against the vendor's 5.305402 kg.
-- Collision geometry: our own boxes and one sphere (the head), sized to the links (the vendor
-  meshes are under a licence that forbids copying or adapting them). No capsules, because DART's
-  URDF parser has none; no cylinders, because the engines disagree on cylinder contacts (on 300
-  random poses, 2 had different colliding pairs and depths differed by up to 30 mm; with boxes
-  the pairs agreed on all 300 and depths within 2.5 mm). The zero-offset intermediate links
-  (Neck, Pelvis, Hip, Shoulder, Elbow, AnklePitch, gripper) carry no geometry so that no false
-  grandparent contacts appear. Each foot is a box whose bottom face is the sole plane
-  (z = -FootHeight in the ankle frame).
+- Collision geometry: our own capsules (trunk and limbs), one sphere (the head) and two boxes
+  (the feet), sized to the links' documented lengths (the vendor meshes are under a licence
+  that forbids copying or adapting them); NAOqi's own self-collision avoidance models the
+  shells with spheres and capsules too. Every engine gets the same solids as native
+  primitives: PyBullet's URDF capsule and MuJoCo's capsule geom; DART, whose URDF parser has
+  no capsule and whose FCL detector no CapsuleShape, gets the same solid as a cylinder with a
+  sphere at each end. No bare cylinders: the engines disagree on cylinder contacts (on 300
+  random poses, 2 had different colliding pairs and depths differed by up to 30 mm). The zero-offset intermediate links (Neck, Pelvis, Hip, Shoulder, Elbow, AnklePitch,
+  gripper) carry no geometry so that no false grandparent contacts appear. Each foot is a box
+  whose bottom face is the sole plane (z = -FootHeight in the ankle frame), the sole outline
+  of the ROS nao_apps footstep planner's clipping (x -47...+110 mm, y -38...+50 mm).
 """
 
 from __future__ import annotations
@@ -69,8 +72,10 @@ class Inertial:
 class Shape:
     """A collision primitive in its link's frame.
 
-    kind: "box" (``size`` = full extents x, y, z [m]), "cylinder" (``size`` = (radius, length)
-    [m], its axis along ``axis`` "x" or "z"), or "sphere" (``size`` = (radius,)).
+    kind: "box" (``size`` = full extents x, y, z [m]), "capsule" (``size`` = (radius, length
+    of the segment between its end spheres' centres) [m], the segment along ``axis`` "x" or
+    "z"), "cylinder" (``size`` = (radius, length) [m], axis as a capsule's), or "sphere"
+    (``size`` = (radius,)).
     ``center`` [m] is the primitive's centre in the link frame.
     """
 
@@ -521,40 +526,57 @@ FIXED_FRAMES = (
     FixedFrame("RSole", "r_ankle", (0.0, 0.0, -FOOT_HEIGHT)),
 )
 
-# Foot box: 160 mm long (50 mm behind the ankle, 110 mm ahead), 88 mm wide, 20 mm thick, with
-# its bottom face exactly on the sole plane. Sized to NAO's foot outline.
-_FOOT_LENGTH, _FOOT_BACK, _FOOT_WIDTH, _FOOT_THICK = 0.160, 0.050, 0.088, 0.020
-_FOOT = Shape(
-    "box",
-    (_FOOT_LENGTH, _FOOT_WIDTH, _FOOT_THICK),
-    (_FOOT_LENGTH / 2 - _FOOT_BACK, 0.0, -FOOT_HEIGHT + _FOOT_THICK / 2),
-)
+# Foot box: the sole outline of NAO's foot around the ankle, x -47...+110 mm, y -38...+50 mm
+# for the left foot (inner side negative; mirrored for the right), so the soles stand 24 mm
+# apart in the neutral pose (HipOffsetY 50 mm each side); 20 mm thick, its bottom face exactly
+# on the sole plane. A box, not a rounded shape: four flat corners stand still on the floor in
+# all three engines, where a rounded sole rocks (and the support polygon is the box's face).
+_FOOT_BACK, _FOOT_FRONT, _FOOT_INNER, _FOOT_OUTER, _FOOT_THICK = 0.047, 0.110, 0.038, 0.050, 0.020
 
-# Corners of each sole (the foot box's bottom face) in the ankle-roll link frame [m]: the
-# support polygon of a foot flat on the floor.
-SOLE_CORNERS = tuple(
-    (x, y, -FOOT_HEIGHT)
-    for x in (-_FOOT_BACK, _FOOT_LENGTH - _FOOT_BACK)
-    for y in (-_FOOT_WIDTH / 2, _FOOT_WIDTH / 2)
-)
 
-# Our own primitives (see module docstring). Arms and legs are mirrored in y; limbs are boxes
-# along the segment with a square section.
+def _foot(side: float) -> "Shape":
+    """The foot box of the left (``side`` = +1) or right (-1) ankle-roll link."""
+    return Shape(
+        "box",
+        (_FOOT_BACK + _FOOT_FRONT, _FOOT_INNER + _FOOT_OUTER, _FOOT_THICK),
+        ((_FOOT_FRONT - _FOOT_BACK) / 2, side * (_FOOT_OUTER - _FOOT_INNER) / 2,
+         -FOOT_HEIGHT + _FOOT_THICK / 2),
+    )  # fmt: skip
+
+
+#: Corners of each sole (its foot box's bottom face) in its ankle-roll link frame [m]: the
+#: support polygon of a foot flat on the floor. ``SOLE_CORNERS`` is the left foot's.
+SOLE_CORNERS_OF = {
+    link: tuple((x, side * y, -FOOT_HEIGHT) for x in (-_FOOT_BACK, _FOOT_FRONT)
+                for y in (-_FOOT_INNER, _FOOT_OUTER))  # fmt: skip
+    for link, side in (("l_ankle", 1.0), ("r_ankle", -1.0))
+}
+SOLE_CORNERS = SOLE_CORNERS_OF["l_ankle"]
+
+# Our own primitives (see module docstring), rounded like NAO's shells: capsules along the
+# limbs and the trunk, a sphere for the head, boxes only for the feet. Sizes from NAO's
+# documented link lengths (module docstring; robots/nao/README.md): each limb capsule spans its
+# segment short of the joints (so neighbours do not meet at the joint) with a radius of half
+# the limb's documented width. Arms and legs are mirrored in y.
 GEOMETRY: dict[str, tuple[Shape, ...]] = {
-    # Chest and belly: 100 mm deep, 110 mm wide, from 50 mm under to 115 mm over the torso
-    # origin; narrower than the shoulder offset so a level arm does not touch it.
-    "torso": (Shape("box", (0.100, 0.110, 0.165), (-0.005, 0.0, 0.0325)),),
+    # trunk: 100 mm across, from 47.5 mm under to 117.5 mm over the torso origin
+    "torso": (Shape("capsule", (0.050, 0.065), (-0.005, 0.0, 0.035), "z"),),
     "Head": (Shape("sphere", (0.060,), (0.0, 0.0, 0.058)),),
-    "LBicep": (Shape("box", (0.08, 0.048, 0.048), (0.050, 0.008, 0.0)),),
-    "RBicep": (Shape("box", (0.08, 0.048, 0.048), (0.050, -0.008, 0.0)),),
-    "LForeArm": (Shape("box", (0.045, 0.044, 0.044), (0.028, 0.0, 0.0)),),
-    "RForeArm": (Shape("box", (0.045, 0.044, 0.044), (0.028, 0.0, 0.0)),),
-    "l_wrist": (Shape("box", (0.075, 0.040, 0.040), (0.0375, 0.0, -0.004)),),
-    "r_wrist": (Shape("box", (0.075, 0.040, 0.040), (0.0375, 0.0, -0.004)),),
-    "LThigh": (Shape("box", (0.056, 0.056, 0.07), (0.0, 0.0, -0.050)),),
-    "RThigh": (Shape("box", (0.056, 0.056, 0.07), (0.0, 0.0, -0.050)),),
-    "LTibia": (Shape("box", (0.052, 0.052, 0.07), (0.0, 0.0, -0.050)),),
-    "RTibia": (Shape("box", (0.052, 0.052, 0.07), (0.0, 0.0, -0.050)),),
-    "l_ankle": (_FOOT,),
-    "r_ankle": (_FOOT,),
+    # UpperArmLength 105 mm: 48 mm thick, from the shoulder to 6 mm short of the elbow
+    "LBicep": (Shape("capsule", (0.024, 0.051), (0.0495, 0.008, 0.0), "x"),),
+    "RBicep": (Shape("capsule", (0.024, 0.051), (0.0495, -0.008, 0.0), "x"),),
+    # LowerArmLength 55.95 mm: 44 mm thick
+    "LForeArm": (Shape("capsule", (0.022, 0.011), (0.028, 0.0, 0.0), "x"),),
+    "RForeArm": (Shape("capsule", (0.022, 0.011), (0.028, 0.0, 0.0), "x"),),
+    # HandOffsetX 57.75 mm plus the fingers: 40 mm thick, 78 mm long
+    "l_wrist": (Shape("capsule", (0.020, 0.038), (0.039, 0.0, -0.004), "x"),),
+    "r_wrist": (Shape("capsule", (0.020, 0.038), (0.039, 0.0, -0.004), "x"),),
+    # ThighLength 100 mm: 56 mm thick, 7 mm clear of hip and knee
+    "LThigh": (Shape("capsule", (0.028, 0.030), (0.0, 0.0, -0.050), "z"),),
+    "RThigh": (Shape("capsule", (0.028, 0.030), (0.0, 0.0, -0.050), "z"),),
+    # TibiaLength 102.9 mm: 52 mm thick
+    "LTibia": (Shape("capsule", (0.026, 0.034), (0.0, 0.0, -0.050), "z"),),
+    "RTibia": (Shape("capsule", (0.026, 0.034), (0.0, 0.0, -0.050), "z"),),
+    "l_ankle": (_foot(1.0),),
+    "r_ankle": (_foot(-1.0),),
 }

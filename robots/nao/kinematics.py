@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .description import FIXED_FRAMES, INERTIALS, JOINTS, MIMIC, ROOT_LINK, SOLE_CORNERS
+from .description import FIXED_FRAMES, INERTIALS, JOINTS, MIMIC, ROOT_LINK, SOLE_CORNERS_OF
 
 
 def resolve_mimic(q: Mapping[str, object], *, strict: bool = True) -> dict[str, np.ndarray]:
@@ -93,8 +93,8 @@ def com_position(q: Mapping[str, object]) -> np.ndarray:
 def sole_corners(q: Mapping[str, object]) -> dict[str, np.ndarray]:
     """``{"LSole"/"RSole": (frames, 4, 3) [m]}``: the corners of each sole, torso frame."""
     poses = link_poses(q)
-    corners = np.asarray(SOLE_CORNERS)
     return {
-        f.name: poses[f.parent][1][:, None, :] + corners @ np.swapaxes(poses[f.parent][0], 1, 2)
+        f.name: poses[f.parent][1][:, None, :]
+        + np.asarray(SOLE_CORNERS_OF[f.parent]) @ np.swapaxes(poses[f.parent][0], 1, 2)
         for f in FIXED_FRAMES
     }

@@ -2,6 +2,11 @@
 
 The file is produced from :mod:`dancebench.robots.nao.description`; it has no meshes, only our own
 primitive collision shapes, which double as visuals.
+
+Capsules, three ways (``capsules=``): "native" writes URDF's ``<capsule>`` (PyBullet reads
+it); "composed" writes the same solid as a cylinder and a sphere at each end (plain URDF, for
+tools without capsules, and DART, whose URDF parser has no capsule and whose FCL detector
+no CapsuleShape: ``export-robot``, the DART backend); "omitted" leaves them out.
 """
 
 from __future__ import annotations
@@ -24,13 +29,35 @@ def _vec(values) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
-def _shape_xml(shape: Shape) -> str:
-    # URDF cylinders lie along z; an x-axis cylinder is one turned +90 deg about y.
-    rpy = (0.0, math.pi / 2, 0.0) if shape.kind == "cylinder" and shape.axis == "x" else (0, 0, 0)
+CAPSULE_MODES = ("native", "composed", "omitted")
+
+
+def _capsule_parts(shape: Shape) -> list[Shape]:
+    """A capsule as the union of its cylinder and its two end spheres (the same solid)."""
+    radius, length = shape.size
+    axis = {"x": 0, "y": 1, "z": 2}[shape.axis]
+    ends = []
+    for sign in (-1.0, 1.0):
+        centre = list(shape.center)
+        centre[axis] += sign * length / 2
+        ends.append(Shape("sphere", (radius,), tuple(centre)))
+    return [Shape("cylinder", (radius, length), shape.center, shape.axis), *ends]
+
+
+def _shape_xml(shape: Shape, capsules: str = "native") -> str:
+    if shape.kind == "capsule" and capsules != "native":
+        if capsules == "omitted":
+            return ""
+        return "".join(_shape_xml(part) for part in _capsule_parts(shape))
+    # URDF cylinders and capsules lie along z; an x-axis one is turned +90 deg about y.
+    turned = shape.kind in ("cylinder", "capsule") and shape.axis == "x"
+    rpy = (0.0, math.pi / 2, 0.0) if turned else (0, 0, 0)
     if shape.kind == "box":
         geometry = f'<box size="{_vec(shape.size)}"/>'
     elif shape.kind == "cylinder":
         geometry = f'<cylinder radius="{shape.size[0]!r}" length="{shape.size[1]!r}"/>'
+    elif shape.kind == "capsule":
+        geometry = f'<capsule radius="{shape.size[0]!r}" length="{shape.size[1]!r}"/>'
     elif shape.kind == "sphere":
         geometry = f'<sphere radius="{shape.size[0]!r}"/>'
     else:
@@ -42,7 +69,7 @@ def _shape_xml(shape: Shape) -> str:
     )
 
 
-def _link_xml(name: str) -> str:
+def _link_xml(name: str, capsules: str = "native") -> str:
     body = ""
     inertial = INERTIALS.get(name)
     if inertial is not None:
@@ -54,22 +81,26 @@ def _link_xml(name: str) -> str:
             f'iyz="{iyz!r}" izz="{izz!r}"/></inertial>\n'
         )
     for shape in GEOMETRY.get(name, ()):
-        body += _shape_xml(shape)
+        body += _shape_xml(shape, capsules)
     return f"  <link name={quoteattr(name)}>\n{body}  </link>\n"
 
 
 @cache
-def urdf_string(*, sole_links: bool = False) -> str:
-    """The NAO model as URDF text (root link ``torso``).
+def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
+    """The NAO model as URDF text (root link ``torso``); ``capsules`` one of
+    :data:`CAPSULE_MODES` (module docstring).
 
     ``sole_links`` adds ``LSole``/``RSole`` links on fixed joints, for tools that want the
     sole frames in the file. They carry a token inertial (1 mg): PyBullet and DART give a link
     without one 1 kg. The engines here load the file without them and compute the soles from
     the ankle frames instead.
     """
-    parts = [f'<?xml version="1.0"?>\n<robot name="{ROBOT_NAME}">\n', _link_xml(ROOT_LINK)]
+    if capsules not in CAPSULE_MODES:
+        raise ValueError(f"capsules must be one of {CAPSULE_MODES}, got {capsules!r}")
+    parts = [f'<?xml version="1.0"?>\n<robot name="{ROBOT_NAME}">\n',
+             _link_xml(ROOT_LINK, capsules)]  # fmt: skip
     for j in JOINTS:
-        parts.append(_link_xml(j.child))
+        parts.append(_link_xml(j.child, capsules))
         mimic = (
             f'    <mimic joint="{MIMIC[j.name]}" multiplier="1" offset="0"/>\n'
             if (j.name in MIMIC)
@@ -98,7 +129,7 @@ def urdf_string(*, sole_links: bool = False) -> str:
 
 
 @cache
-def urdf_path() -> Path:
+def urdf_path(capsules: str = "native") -> Path:
     """Path of a generated URDF file for engines that load from disk (cached per process)."""
     directory = Path(tempfile.mkdtemp(prefix="dancebench-nao-"))
-    return write_text(directory / "nao.urdf", urdf_string())
+    return write_text(directory / "nao.urdf", urdf_string(capsules=capsules))
