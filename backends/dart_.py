@@ -17,7 +17,7 @@ from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MI
 from dancebench.robots.nao.urdf import urdf_path
 
 from .base import Backend, Sample, State
-from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
+from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 _CHILD_OF = {j.name: j.child for j in JOINTS}
 
@@ -105,6 +105,10 @@ class DartBackend(Backend):
         for name in JOINT_NAMES:
             joint = self._robot.getJoint(name)
             joint.setLimitEnforcement(True)  # DART ignores position limits unless asked
+            # ...and then caps the servo's velocity at the joint's velocity limit, which no
+            # other engine does: velocity limits are measured, not enforced (fairness.py).
+            joint.setVelocityLowerLimit(0, -10 * DIVERGENCE_SPEED)
+            joint.setVelocityUpperLimit(0, 10 * DIVERGENCE_SPEED)
             if name not in MIMIC:
                 joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
                 effort = limits()[name][3]

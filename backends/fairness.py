@@ -6,7 +6,10 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
 - Gravity 9.81 m/s^2 along -z; a flat floor at z = 0; Coulomb friction 1.0 on feet and floor.
 - Self-collision is *measured* on the one shared pair list (robots/nao/collision_pairs.py) and
   not simulated: robot geometry collides with the floor only, in every engine.
-- Joint position limits are enforced by every engine (DART only when asked: we ask).
+- Joint position limits are enforced by every engine (DART only when asked: we ask). Joint
+  velocity limits are measured, not enforced, in every engine: DART's servo otherwise caps
+  its velocity at the joint's limit where PyBullet's and MuJoCo's do not (a step response
+  peaks at 8.27 rad/s in DART and 11 in the others), so it is lifted, like PyBullet's own cap.
 - Servos: every actuated joint tracks its target like a first-order velocity servo with time
   constant ``SERVO_TIME_CONSTANT``: desired joint velocity = (target - q) / tau, with torque
   bounded by the joint's effort limit from robots/nao. PyBullet (POSITION_CONTROL with
@@ -50,13 +53,10 @@ PROTOCOL = {
 ENGINE_SETTINGS = {
     "mujoco": {
         "integrator": "mjINT_IMPLICITFAST",
-        # MuJoCo's friction is a soft constraint: with its default pyramidal cone (impratio
-        # 1) NAO's standing feet creep 23-35 mm over the salsa at 1 ms, 5-10 at 0.5 ms and
-        # 50-84 at 2 ms (a creep that depends on the time step is the solver, not physics).
-        # The elliptic cone with impratio 10, MuJoCo's documented remedy, roughly halves
-        # it (`dancebench sensitivity`, README).
-        "cone": "mjCONE_ELLIPTIC",
-        "impratio": 10.0,
+        # Pyramidal (MuJoCo's default) or elliptic with impratio 10 (its documented remedy
+        # for slip): neither slips less on every dance (README, `dancebench sensitivity`).
+        "cone": "mjCONE_PYRAMIDAL",
+        "impratio": 1.0,
         "solver": "mjSOL_NEWTON",
         "iterations": 100,
         "tolerance": 1e-8,
@@ -70,7 +70,7 @@ ENGINE_SETTINGS = {
 #: name -> backend options (``dancebench.backends.make(name, **options)``).
 ALTERNATIVES = {
     "mujoco": {
-        "pyramidal_cone": {"cone": "pyramidal", "impratio": 1.0},
+        "elliptic_cone": {"cone": "elliptic", "impratio": 10.0},
         "noslip": {"noslip_iterations": 10},
         "discrete_integrator": {"integrator": "discrete"},
     },

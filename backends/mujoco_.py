@@ -58,8 +58,8 @@ _INTEGRATORS = {
 def build_spec(
     timestep: float = 1e-3,
     *,
-    cone: str = "elliptic",
-    impratio: float = 10.0,
+    cone: str = "pyramidal",
+    impratio: float = 1.0,
     noslip_iterations: int = 0,
     integrator: str = "implicitfast",
 ) -> mujoco.MjSpec:

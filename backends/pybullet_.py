@@ -40,6 +40,7 @@ class PyBulletBackend(Backend):
                 "solver_iterations", protocol["numSolverIterations"]
             ),
             numSubSteps=protocol["numSubSteps"],
+            deterministicOverlappingPairs=1,
         )
         if "erp" in self.options:
             self._p.setPhysicsEngineParameter(contactERP=self.options["erp"])
@@ -208,7 +209,9 @@ class PyBulletBackend(Backend):
         q, dq = self._joint_arrays()
         position, orientation = self._torso_pose()
         com_base = self._p.getBasePositionAndOrientation(self._robot)[0]
-        links = self._p.getLinkStates(self._robot, self._mass_links)
+        # computeForwardKinematics: otherwise the link frames are those of the last step's
+        # start, one step behind the joint and base states read here
+        links = self._p.getLinkStates(self._robot, self._mass_links, computeForwardKinematics=True)
         com = self._base_mass * np.asarray(com_base) + self._link_masses @ np.array(
             [s[0] for s in links]
         )

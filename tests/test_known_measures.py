@@ -229,14 +229,18 @@ def test_smoothing_window_and_feet_in_contact():
 
 def standing_recording(n=200, rate=100.0):
     """NAO in the zero pose, feet flat on the floor, CoM held 10 mm ahead of the torso and
-    5 mm to the left; the base slides 2 mm along x over the first half, then stays."""
+    5 mm to the left; the base slides 2 mm along x over the first half, then stays, and the
+    left hip rolls out by 10 mrad meanwhile (the left sole, 248.01 mm under the hip-roll axis:
+    ThighLength + TibiaLength + FootHeight, moves 248.01 sin(0.01) = 2.480 mm sideways)."""
     q = np.zeros((n, 26))
     corners = sole_corners({name: np.zeros(1) for name in JOINT_NAMES})
     height = -min(float(c[..., 2].min()) for c in corners.values())
     times = np.arange(n) / rate
     base = np.zeros((n, 3))
     base[:, 2] = height
-    base[:, 0] = 0.002 * np.clip(times / times[n // 2], 0.0, 1.0)
+    ramp = np.clip(times / times[n // 2], 0.0, 1.0)
+    base[:, 0] = 0.002 * ramp
+    q[:, JOINT_NAMES.index("LHipRoll")] = 0.01 * ramp
     com = base + [0.010, 0.005, -0.1]
     weight = nao.total_mass() * balance.GRAVITY
     return SimpleNamespace(
@@ -263,7 +267,10 @@ def test_dynamic_balance_of_a_hand_made_stand():
     assert out["cop_margin_min_mm"] == pytest.approx(expected * 1e3, abs=0.01)
     assert out["com_outside_fraction"] == 0.0 and out["cop_outside_fraction"] == 0.0
     assert not out["fell"] and out["fall_time_s"] is None
-    assert out["foot_slip_max_mm"] == {"left": pytest.approx(2.0), "right": pytest.approx(2.0)}
+    # left: the 2 mm slide and the 2.480 mm roll at right angles; right: the slide only
+    left = np.hypot(2.0, 248.01 * np.sin(0.01))
+    assert out["foot_slip_max_mm"] == {"left": pytest.approx(left, abs=1e-3),
+                                       "right": pytest.approx(2.0, abs=1e-6)}  # fmt: skip
     assert out["double_support_fraction"] == 1.0
     assert out["floor_force_mean_N"] == pytest.approx(out["weight_N"])
     assert out["weight_N"] == pytest.approx(5.305354 * 9.81, rel=1e-6)

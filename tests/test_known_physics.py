@@ -79,13 +79,13 @@ def test_a_setting_left_at_an_engine_default_is_a_mismatch():
     assert mismatches({**expected, "timestep_s": 0.002}, expected) == {
         "timestep_s": (0.001, 0.002)
     }
-    assert "cone" in mismatches({**expected, "cone": "mjCONE_PYRAMIDAL"}, expected)
+    assert "cone" in mismatches({**expected, "cone": "mjCONE_ELLIPTIC"}, expected)
 
 
 @pytest.mark.parametrize(
     "name, options, key, value",
     [
-        ("mujoco", {"cone": "pyramidal", "impratio": 1.0}, "cone", "mjCONE_PYRAMIDAL"),
+        ("mujoco", {"cone": "elliptic", "impratio": 10.0}, "cone", "mjCONE_ELLIPTIC"),
         ("mujoco", {"integrator": "discrete"}, "integrator", "mjINT_DISCRETE"),
         ("mujoco", {"noslip_iterations": 10}, "noslip_iterations", 10),
         ("pybullet", {"solver_iterations": 200}, "numSolverIterations", 200),
@@ -204,3 +204,22 @@ def test_a_servo_step_follows_the_first_order_law(engine):
     assert abs(crossing - SERVO_TIME_CONSTANT) < 1.5 * dt, crossing
     assert response[-1] == pytest.approx(1.0, abs=0.01)  # it gets there, without overshoot
     assert response.max() < 1.01
+
+
+def test_no_engine_caps_the_servo_velocity_at_the_joint_limit(engine):
+    """Velocity limits are measured, not enforced (fairness.py): a 0.1 rad head-yaw step
+    asks for 20 rad/s; every engine's servo then exceeds the 8.27 rad/s limit, bounded only by
+    the torque (DART's servo capped itself at the limit until the protocol lifted it)."""
+    from dancebench.robots.nao import limits
+
+    engine.reset()
+    engine.step(100)
+    j = JOINT_NAMES.index("HeadYaw")
+    targets = engine.state().q.copy()
+    targets[j] += 0.1
+    engine.set_targets(targets)
+    peak = 0.0
+    for _ in range(20):
+        engine.step(1)
+        peak = max(peak, abs(engine.state().dq[j]))
+    assert peak > 1.2 * limits()["HeadYaw"][2], peak

@@ -61,8 +61,9 @@ def test_the_command_plays_every_case_with_its_settings(tmp_path, capsys):
         # what the engine read back, not what was asked for
         assert entry["settings"]["timestep_s"] == pytest.approx(entry["timestep_s"])
         assert entry["settings"]["options"] == entry["options"]
-    assert played["pyramidal_cone"]["settings"]["cone"] == "mjCONE_PYRAMIDAL"
-    assert played["protocol"]["settings"]["cone"] == "mjCONE_ELLIPTIC"
+    assert played["elliptic_cone"]["settings"]["cone"] == "mjCONE_ELLIPTIC"
+    assert played["protocol"]["settings"]["cone"] == "mjCONE_PYRAMIDAL"
+    assert played["dt_2ms"]["settings"]["timestep_s"] == 2e-3
     report = (out / "sensitivity.md").read_text()
     assert "| balance.foot_slip_max_mm.left |" in report and "spread" in report
     assert "persist" in report
