@@ -120,6 +120,10 @@ def test_free_fall_drops_half_g_t_squared(engine):
     assert now.time == pytest.approx(0.3)
     drop = start[2] - now.com[2]
     assert drop == pytest.approx(0.5 * GRAVITY * 0.3**2, rel=0.01)
+    # and exactly as the three engines' semi-implicit Euler integrates it, v first, then x:
+    # g dt^2 n (n + 1) / 2; a damping term (PyBullet's 0.04 default) falls 1 % short of it
+    dt = DEFAULT_TIMESTEP
+    assert drop == pytest.approx(GRAVITY * dt**2 * steps * (steps + 1) / 2, rel=1e-3)
     np.testing.assert_allclose(now.com[:2], start[:2], atol=1e-6)
     assert len(now.contact_forces) == 0
 
