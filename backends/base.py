@@ -74,6 +74,9 @@ class Backend(ABC):
     name: ClassVar[str]
     #: the pip extra that installs this backend's engine
     extra: ClassVar[str]
+    #: the engine's key in ``fairness.ENGINE_SETTINGS`` (inherited by test doubles that
+    #: subclass a backend under another name)
+    engine_key: ClassVar[str]
     #: engine options a caller may change from the protocol (``dancebench sensitivity``):
     #: name -> the type or the tuple of allowed values
     OPTIONS: ClassVar[dict[str, object]] = {}
@@ -113,7 +116,8 @@ class Backend(ABC):
         """Refuse to run with settings other than the protocol's (plus the options): a time
         step left at an engine default would silently favour one engine."""
         wrong = mismatches(self._engine_settings(),
-                           expected_settings(self.name, self.timestep, self.options))  # fmt: skip
+                           expected_settings(self.engine_key, self.timestep,
+                                             self.options))  # fmt: skip
         if wrong:
             detail = "; ".join(f"{k}: asked {a!r}, engine has {b!r}" for k, (a, b) in wrong.items())
             raise EngineError(f"{self.name}: engine settings differ from the protocol: {detail}")

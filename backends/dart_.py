@@ -39,6 +39,7 @@ def _floor():
 class DartBackend(Backend):
     name = "dart"
     extra = "dart"
+    engine_key = "dart"
     #: ``lcp_solver``: DART's boxed-LCP contact solver, Dantzig (the protocol) or its other
     #: one, projected Gauss-Seidel.
     OPTIONS = {"lcp_solver": ("dantzig", "pgs")}

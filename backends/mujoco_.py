@@ -172,6 +172,7 @@ def mjcf_string() -> str:
 class MuJoCoBackend(Backend):
     name = "mujoco"
     extra = "mujoco"
+    engine_key = "mujoco"
     OPTIONS = {"cone": tuple(_CONES), "impratio": float, "noslip_iterations": int,
                "integrator": tuple(_INTEGRATORS)}  # fmt: skip
 

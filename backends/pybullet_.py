@@ -25,6 +25,7 @@ _CHILD_OF = {j.name: j.child for j in JOINTS}
 class PyBulletBackend(Backend):
     name = "pybullet"
     extra = "pybullet"
+    engine_key = "pybullet"
     #: ``solver_iterations``: the sequential-impulse iterations; ``erp``: the contact error
     #: reduction parameter (``contactERP``), PyBullet's documented contact alternatives.
     OPTIONS = {"solver_iterations": int, "erp": float}

@@ -72,10 +72,11 @@ def test_kinematic_balance_of_standing_still_is_centred():
     result = kinematic_balance(times, q)
     assert result["single_support_fraction"] == 0.0
     assert result["zmp_outside_fraction"] == 0.0
-    # Standing, the CoM is ahead of the ankles and nearest the heels' edge, 50 mm behind them.
+    # Standing, the CoM is ahead of the ankles and nearest the heels' edge, 47 mm behind them
+    # (NAO's sole outline, robots/nao/README.md).
     from dancebench.robots.nao.kinematics import com_position
 
-    heel_margin = 1e3 * (0.050 + com_position({})[0, 0])
+    heel_margin = 1e3 * (0.047 + com_position({})[0, 0])
     assert result["com_margin_min_mm"] == pytest.approx(heel_margin, abs=1e-6)
     assert result["zmp_margin_min_mm"] == pytest.approx(result["com_margin_min_mm"], abs=1e-6)
 
