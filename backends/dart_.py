@@ -17,7 +17,7 @@ from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MI
 from dancebench.robots.nao.urdf import urdf_path
 
 from .base import Backend, Sample, State
-from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
+from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 _CHILD_OF = {j.name: j.child for j in JOINTS}
 
@@ -39,10 +39,15 @@ def _floor():
 class DartBackend(Backend):
     name = "dart"
     extra = "dart"
+    engine_key = "dart"
+    #: ``lcp_solver``: DART's boxed-LCP contact solver, Dantzig (the protocol) or its other
+    #: one, projected Gauss-Seidel.
+    OPTIONS = {"lcp_solver": ("dantzig", "pgs")}
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._build()
+        self._check_settings()
         self.reset()
 
     def _build(self) -> None:
@@ -52,9 +57,20 @@ class DartBackend(Backend):
         self._stepped = False
         self._world = dart.simulation.World()
         self._world.setTimeStep(self.timestep)
-        self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
+        if self.options.get("lcp_solver") == "pgs":
+            # dartpy cannot construct LCP solvers: the world's two swap places, PGS first
+            # and Dantzig its fallback.
+            solver = self._world.getConstraintSolver()
+            dantzig, pgs = solver.getBoxedLcpSolver(), solver.getSecondaryBoxedLcpSolver()
+            solver.setSecondaryBoxedLcpSolver(None)
+            solver.setBoxedLcpSolver(pgs)
+            solver.setSecondaryBoxedLcpSolver(dantzig)
+        # DART's URDF parser has no capsule, and its FCL detector no CapsuleShape: each
+        # capsule comes as the same solid, a cylinder and two end spheres.
+        path = urdf_path("composed")
+        self._robot = dart.utils.DartLoader().parseSkeleton(str(path))
         if self._robot is None:
-            raise RuntimeError(f"DART could not parse {urdf_path()}")
+            raise RuntimeError(f"DART could not parse {path}")
         self._world.addSkeleton(self._robot)
         # DART's loader starts a joint whose range excludes 0 at mid-range (the elbow rolls);
         # every backend starts at the zero pose.
@@ -90,6 +106,10 @@ class DartBackend(Backend):
         for name in JOINT_NAMES:
             joint = self._robot.getJoint(name)
             joint.setLimitEnforcement(True)  # DART ignores position limits unless asked
+            # ...and then caps the servo's velocity at the joint's velocity limit, which no
+            # other engine does: velocity limits are measured, not enforced (fairness.py).
+            joint.setVelocityLowerLimit(0, -10 * DIVERGENCE_SPEED)
+            joint.setVelocityUpperLimit(0, 10 * DIVERGENCE_SPEED)
             if name not in MIMIC:
                 joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
                 effort = limits()[name][3]
@@ -119,6 +139,18 @@ class DartBackend(Backend):
     def _set_joint_velocities(self, dq: dict[str, float]) -> None:
         for name, value in dq.items():
             self._dof[name].setVelocity(value)
+
+    def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        transform = dart.math.Isometry3()
+        transform.set_rotation(rotation)
+        transform.set_translation(position)
+        positions = self._robot.getPositions()
+        # FreeJoint coordinates: rotation vector, then translation (the torso is the root).
+        positions[:6] = dart.dynamics.FreeJoint.convertToPositions(transform)
+        velocities = self._robot.getVelocities()
+        velocities[:6] = 0.0
+        self._robot.setPositions(positions)
+        self._robot.setVelocities(velocities)
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         out = {
@@ -239,9 +271,14 @@ class DartBackend(Backend):
         )
 
     def _engine_settings(self) -> dict:
+        solver = self._world.getConstraintSolver()
+        secondary = solver.getSecondaryBoxedLcpSolver()
         return {
+            "timestep_s": float(self._world.getTimeStep()),
+            "gravity_m_s2": -float(np.asarray(self._world.getGravity())[2]),
+            "lcp_solver": solver.getBoxedLcpSolver().getType(),
+            "secondary_lcp_solver": None if secondary is None else secondary.getType(),
             "integrator": "semi-implicit Euler",
-            "solver": "boxed LCP (Dantzig, PGS fallback)",
             "collision_detector": type(
                 self._world.getConstraintSolver().getCollisionDetector()
             ).__name__,

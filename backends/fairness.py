@@ -6,7 +6,10 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
 - Gravity 9.81 m/s^2 along -z; a flat floor at z = 0; Coulomb friction 1.0 on feet and floor.
 - Self-collision is *measured* on the one shared pair list (robots/nao/collision_pairs.py) and
   not simulated: robot geometry collides with the floor only, in every engine.
-- Joint position limits are enforced by every engine (DART only when asked: we ask).
+- Joint position limits are enforced by every engine (DART only when asked: we ask). Joint
+  velocity limits are measured, not enforced, in every engine: DART's servo otherwise caps
+  its velocity at the joint's limit where PyBullet's and MuJoCo's do not (a step response
+  peaks at 8.27 rad/s in DART and 11 in the others), so it is lifted, like PyBullet's own cap.
 - Servos: every actuated joint tracks its target like a first-order velocity servo with time
   constant ``SERVO_TIME_CONSTANT``: desired joint velocity = (target - q) / tau, with torque
   bounded by the joint's effort limit from robots/nao. PyBullet (POSITION_CONTROL with
@@ -17,6 +20,9 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   where the constraint servos have an unbounded one. MuJoCo integrates kp explicitly: at
   kp = 1000 N m/rad and 1 ms the robot rocks itself over during a slow squat (it stands at
   0.25 ms), at kp = 200 it tracks as the others do (tests/test_dynamics.py).
+- Each engine's solver settings are the protocol's too (:data:`ENGINE_SETTINGS`): set
+  explicitly, not left at a default, and read back from the engine after loading
+  (``Backend.settings()``); a backend whose engine runs with anything else refuses to start.
 - The shared hip yaw-pitch motor: MuJoCo and DART actuate LHipYawPitch and couple
   RHipYawPitch to it (joint equality / mimic); PyBullet has no mimic joints, so both hip
   yaw-pitch joints get the same target and each its own servo.
@@ -41,3 +47,74 @@ PROTOCOL = {
     "joint_limits": "enforced by every engine",
     "divergence_speed_rad_s": DIVERGENCE_SPEED,
 }
+
+#: What each engine must report, read back after loading (``Backend.settings()``), besides
+#: the time step and gravity. Names are the engines' own.
+ENGINE_SETTINGS = {
+    "mujoco": {
+        "integrator": "mjINT_IMPLICITFAST",
+        # Pyramidal (MuJoCo's default) or elliptic with impratio 10 (its documented remedy
+        # for slip): neither slips less on every dance (README, `dancebench sensitivity`).
+        "cone": "mjCONE_PYRAMIDAL",
+        "impratio": 1.0,
+        "solver": "mjSOL_NEWTON",
+        "iterations": 100,
+        "tolerance": 1e-8,
+        "noslip_iterations": 0,
+    },
+    "pybullet": {"numSolverIterations": 50, "numSubSteps": 0},
+    "dart": {"lcp_solver": "DantzigBoxedLcpSolver", "secondary_lcp_solver": "PgsBoxedLcpSolver"},
+}
+
+#: Each engine's documented alternatives to its contact setting (``dancebench sensitivity``):
+#: name -> backend options (``dancebench.backends.make(name, **options)``).
+ALTERNATIVES = {
+    "mujoco": {
+        "elliptic_cone": {"cone": "elliptic", "impratio": 10.0},
+        "noslip": {"noslip_iterations": 10},
+        "discrete_integrator": {"integrator": "discrete"},
+    },
+    "pybullet": {"solver_iterations_200": {"solver_iterations": 200}, "erp_0.8": {"erp": 0.8}},
+    "dart": {"pgs_lcp": {"lcp_solver": "pgs"}},
+}
+
+#: How an option changes what the engine reports: option -> (settings key, value map).
+_OPTION_SETTINGS = {
+    "cone": ("cone", {"elliptic": "mjCONE_ELLIPTIC", "pyramidal": "mjCONE_PYRAMIDAL"}),
+    "integrator": ("integrator", {"implicitfast": "mjINT_IMPLICITFAST",
+                                  "discrete": "mjINT_DISCRETE"}),  # fmt: skip
+    "impratio": ("impratio", None),
+    "noslip_iterations": ("noslip_iterations", None),
+    "solver_iterations": ("numSolverIterations", None),
+    "lcp_solver": ("lcp_solver", {"pgs": "PgsBoxedLcpSolver",
+                                  "dantzig": "DantzigBoxedLcpSolver"}),  # fmt: skip
+}
+
+
+def expected_settings(engine: str, timestep: float = DEFAULT_TIMESTEP, options=None) -> dict:
+    """What ``engine`` must read back after loading with ``timestep`` [s] and backend
+    ``options``: the protocol's values with the options' changes."""
+    out = {"timestep_s": float(timestep), "gravity_m_s2": GRAVITY, **ENGINE_SETTINGS[engine]}
+    for name, value in (options or {}).items():
+        if name in _OPTION_SETTINGS:
+            key, table = _OPTION_SETTINGS[name]
+            out[key] = table[value] if table else value
+    if out.get("lcp_solver") == "PgsBoxedLcpSolver":
+        out["secondary_lcp_solver"] = "DantzigBoxedLcpSolver"  # the two swap places
+    return out
+
+
+def mismatches(reported: dict, expected: dict) -> dict:
+    """``{key: (expected, reported)}`` for every expected setting the engine does not report
+    as given (floats compared to 1e-12 relative: engines store some as float32 or recompute
+    them)."""
+    out = {}
+    for key, want in expected.items():
+        got = reported.get(key)
+        if isinstance(want, float) and isinstance(got, int | float):
+            same = abs(float(got) - want) <= 1e-12 * max(abs(want), 1e-300) or got == want
+        else:
+            same = got == want
+        if not same:
+            out[key] = (want, got)
+    return out

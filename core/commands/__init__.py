@@ -8,5 +8,6 @@ line.
 
 # Order here is the order in `dancebench --help`.
 COMMAND_MODULES = (
-    "run", "sweep", "keyposes", "video", "check", "rig", "backends", "export_robot",
+    "run", "sweep", "keyposes", "video", "check", "sensitivity", "rig", "backends",
+    "export_robot",
 )  # fmt: skip
