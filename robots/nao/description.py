@@ -534,7 +534,7 @@ FIXED_FRAMES = (
 _FOOT_BACK, _FOOT_FRONT, _FOOT_INNER, _FOOT_OUTER, _FOOT_THICK = 0.047, 0.110, 0.038, 0.050, 0.020
 
 
-def _foot(side: float) -> "Shape":
+def _foot(side: float) -> Shape:
     """The foot box of the left (``side`` = +1) or right (-1) ankle-roll link."""
     return Shape(
         "box",
