@@ -17,7 +17,8 @@ def _cell(value) -> str:
 
 
 def sensitivity_blocks(document: dict) -> list[Block]:
-    """Report blocks of a sensitivity document (:func:`dancebench.run.sensitivity.run_sensitivity`)."""
+    """Report blocks of a sensitivity document
+    (:func:`dancebench.run.sensitivity.run_sensitivity`)."""
     from dancebench.run.sensitivity import MEASURES
 
     cases = document["cases"]

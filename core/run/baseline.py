@@ -76,8 +76,10 @@ def validate_metrics(document, path: str) -> dict:
     """A run's metrics.json document, checked to have what :func:`extract` and
     :func:`make_baseline` read; raises :class:`BaselineError` naming the missing field."""
     if not isinstance(document, dict):
-        raise BaselineError(f"{path}: not a dancebench metrics document (a JSON object with "
-                            f"'backends', 'trajectory' and 'inputs'), got {type(document).__name__}")  # fmt: skip
+        raise BaselineError(
+            f"{path}: not a dancebench metrics document (a JSON object with 'backends', "
+            f"'trajectory' and 'inputs'), got {type(document).__name__}"
+        )
     for field, kind in (("backends", dict), ("trajectory", dict), ("inputs", dict)):
         if not isinstance(document.get(field), kind):
             raise BaselineError(f"{path}: field {field!r} is missing or not an object "
