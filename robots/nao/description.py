@@ -32,8 +32,9 @@ Where the figures come from
   no capsule and whose FCL detector no CapsuleShape, gets the same solid as a cylinder with a
   sphere at each end. No bare cylinders: the engines disagree on cylinder contacts (on 300
   random poses, 2 had different colliding pairs and depths differed by up to 30 mm). The
-  zero-offset intermediate links (Neck, Pelvis, Hip, Shoulder, Elbow, AnklePitch, gripper) carry no geometry so that no false grandparent contacts appear. Each foot is a box
-  whose bottom face is the sole plane (z = -FootHeight in the ankle frame), the sole outline
+  zero-offset intermediate links (Neck, Pelvis, Hip, Shoulder, Elbow, AnklePitch, gripper)
+  carry no geometry so that no false grandparent contacts appear. Each foot is a box whose
+  bottom face is the sole plane (z = -FootHeight in the ankle frame), the sole outline
   of the ROS nao_apps footstep planner's clipping (x -47...+110 mm, y -38...+50 mm).
 """
 
