@@ -122,10 +122,14 @@ def test_agreement_section_says_where_engines_agree_and_differ(full):
                 and all(isinstance(v, float) for v in values) and any(values)):
             relative[key] = (max(values) - min(values)) / max(abs(v) for v in values)
     worst = max(relative, key=relative.get)
-    assert relative[worst] > 0.05
-    line = next(b for b in dynamic.splitlines() if b.startswith(f"- {label(worst)}: "))
-    for backend, v in measures[worst]["values"].items():
-        assert f"{backend} {fmt(v, unit(worst))}" in line
+    if relative[worst] > 0.05:
+        line = next(b for b in dynamic.splitlines() if b.startswith(f"- {label(worst)}: "))
+        for backend, v in measures[worst]["values"].items():
+            assert f"{backend} {fmt(v, unit(worst))}" in line
+    else:  # every engine within 5 %: said so, by name, not as a difference
+        line = next(b for b in dynamic.splitlines() if b.startswith("- Within 5 % of each"))
+        assert label(worst) in line
+        assert not any(b.startswith(f"- {label(worst)}: ") for b in dynamic.splitlines())
     assert f"| `{worst}` |" in dynamic  # and in the table
 
 
