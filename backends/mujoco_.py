@@ -285,9 +285,10 @@ class MuJoCoBackend(Backend):
         if n == 0:
             return Sample(q, dq, base[:3], base[3:], np.zeros((0, 3)), np.zeros(0), None)
         contacts = d.contact
-        if self._four_edge_contacts:
-            # condim 3, pyramidal: 4 edge rows per contact, contiguous, contacts last.
-            first = contacts.efc_address[0]
+        first = contacts.efc_address[0]
+        if self._four_edge_contacts and first >= 0 and d.nefc - first == 4 * n:
+            # condim 3, pyramidal: 4 edge rows per contact, contiguous, contacts last (a
+            # contact MuJoCo excludes has no rows; then the count does not add up).
             forces = d.efc_force[first : first + 4 * n].reshape(n, 4).sum(axis=1)
         else:
             forces = self._normal_forces(contacts)
@@ -304,7 +305,12 @@ class MuJoCoBackend(Backend):
         rows = np.where(contacts.dim == 1, 1, 2 * (contacts.dim - 1))
         cumulative = np.concatenate(([0.0], np.cumsum(self._data.efc_force)))
         start = contacts.efc_address
-        return cumulative[start + rows] - cumulative[start]
+        # An excluded contact (in the margin's gap, exactly touching) has no constraint rows
+        # (efc_address -1) and carries no force.
+        active = start >= 0
+        end = np.where(active, start + rows, 0)
+        start = np.where(active, start, 0)
+        return cumulative[end] - cumulative[start]
 
     def _contact_force(self, i: int) -> float:
         mujoco.mj_contactForce(self._model, self._data, i, self._force)

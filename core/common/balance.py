@@ -121,14 +121,24 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     if window <= 1 or len(values) == 0:
         return values.copy()
     valid = np.isfinite(values)
-    filled = np.where(valid, values, 0.0)
-    kernel = np.ones(window)
-    flat_f = filled.reshape(len(values), -1)
-    flat_v = valid.reshape(len(values), -1).astype(float)
-    sums = np.stack([np.convolve(c, kernel, mode="same") for c in flat_f.T], axis=1)
-    counts = np.stack([np.convolve(c, kernel, mode="same") for c in flat_v.T], axis=1)
+    filled = np.where(valid, values, 0.0).reshape(len(values), -1)
+    counted = valid.reshape(len(values), -1).astype(float)
+    # Window sums from cumulative sums, clipped at both ends: unlike np.convolve(..., "same")
+    # this keeps every frame when the signal is shorter than the window (a robot that fell
+    # in its first samples). Frame k averages k - before ... k + after, as "same" centres it.
+    after = (window - 1) // 2
+    before = window - 1 - after
+    k = np.arange(len(values))
+    high = np.minimum(k + after + 1, len(values))
+    low = np.maximum(k - before, 0)
+
+    def window_sums(x: np.ndarray) -> np.ndarray:
+        cumulative = np.concatenate((np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)))
+        return cumulative[high] - cumulative[low]
+
+    sums, counts = window_sums(filled), window_sums(counted)
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.where(counts > 0, sums / counts, np.nan)
+        out = np.where(counts > 0.5, sums / np.maximum(counts, 1.0), np.nan)
     return out.reshape(values.shape)
 
 

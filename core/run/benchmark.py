@@ -110,9 +110,12 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
                 continue
             if recording.error is not None:
                 status, reason = "failed", f"{mode}: {recording.error}"
-            out[mode] = measures(recording)
-            timings[mode] = timing(recording)
-            recordings[mode] = recording
+            try:
+                block, seconds = measures(recording), timing(recording)
+            except Exception as error:  # a mode that cannot be measured fails only itself
+                status, reason = "failed", f"{mode}: measures: {type(error).__name__}: {error}"
+                continue
+            out[mode], timings[mode], recordings[mode] = block, seconds, recording
     return status, reason, out, timings, recordings
 
 
