@@ -14,3 +14,26 @@ class CrashingMuJoCo(MuJoCoBackend):
         if self.time > 0.9:
             raise RuntimeError("simulated engine crash")
         super()._step(n)
+
+
+class InlinePool:
+    """The sweep's executor interface, running each task in this process (so that a
+    monkeypatched backend reaches the cases; the real pools spawn fresh interpreters)."""
+
+    name = "inline"
+
+    def __init__(self, *args) -> None:
+        pass
+
+    def describe(self) -> str:
+        return "this process"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def map_unordered(self, function, tasks):
+        for index, args in enumerate(tasks):
+            yield index, function(*args), None

@@ -6,7 +6,7 @@ A case folder is a ``dancebench run`` results folder
 error and traceback), and no ``metrics.json``. States, as resume sees them:
 
 - ``finished``: ``metrics.json`` is there and its inputs give this case's key: skipped;
-- ``failed``: ``error.json`` for this key: run again (a failure may be transient, such as a
+- ``failed``: ``error.json`` for this key, or ``metrics.json`` in which a backend failed: run again (a failure may be transient, such as a
   worker killed for memory, or fixed since; a deterministic one just fails again);
 - ``incomplete``: a folder without either (a killed run, or results of other inputs): run;
 - ``new``: no folder: run.
@@ -46,10 +46,24 @@ def finished_key(folder: Path) -> str | None:
         return None
 
 
+def backend_failures(metrics: dict | None) -> str | None:
+    """The backends of a results document that failed, with their reasons, as one line
+    (None when none failed): a case whose backend failed is a failed case."""
+    try:
+        per = metrics["backends"]
+        failed = [f"{name}: {r.get('reason')}" for name, r in per.items()
+                  if r.get("status") == "failed"]  # fmt: skip
+    except (TypeError, KeyError, AttributeError):
+        return None
+    return "backend failed: " + "; ".join(failed) if failed else None
+
+
 def case_state(out_dir: Path, case: Case) -> str:
     """``finished``, ``failed``, ``incomplete`` or ``new`` (see the module docstring)."""
     folder = Path(out_dir) / case.folder
     if finished_key(folder) == case.key:
+        if backend_failures(read_json(folder / METRICS_FILE)) is not None:
+            return "failed"  # complete results, but a backend failed: retried on resume
         return "finished"
     error = read_json(folder / ERROR_FILE)
     if error is not None and error.get("key") == case.key:
@@ -116,4 +130,6 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
         return {"folder": case.folder, "status": "failed", "error": message, "wall_s": wall_s,
                 **where}  # fmt: skip
     wall_s = round(time.perf_counter() - started, 6)
-    return {"folder": case.folder, "status": "ok", "error": None, "wall_s": wall_s, **where}
+    failures = backend_failures(result.metrics)
+    return {"folder": case.folder, "status": "failed" if failures else "ok", "error": failures,
+            "wall_s": wall_s, **where}  # fmt: skip

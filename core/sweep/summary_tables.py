@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dancebench.measures.agreement import flatten
-from dancebench.sweep.case import ERROR_FILE, METRICS_FILE, case_state, read_json
+from dancebench.sweep.case import ERROR_FILE, METRICS_FILE, backend_failures, case_state, read_json
 from dancebench.sweep.definition import Case, number_text
 
 COMMANDED = "commanded"  # the "backend" of the engine-free kinematic balance
@@ -81,9 +81,13 @@ def gather(out_dir: Path, cases: list[Case]) -> list[CaseResult]:
     for case in cases:
         folder = Path(out_dir) / case.folder
         state = case_state(out_dir, case)
-        metrics = read_json(folder / METRICS_FILE) if state == "finished" else None
-        error = (read_json(folder / ERROR_FILE) or {}).get("error") if state == "failed" else None
-        if state == "finished":
+        metrics = read_json(folder / METRICS_FILE) if state in ("finished", "failed") else None
+        error = None
+        if state == "failed":  # a backend failed in metrics.json, or the case in error.json
+            error = backend_failures(metrics) or (read_json(folder / ERROR_FILE) or {}).get("error")
+            if backend_failures(metrics) is None:
+                metrics = None
+        if metrics is not None:
             page = "report.html" if (folder / "report.html").is_file() else METRICS_FILE
         else:
             page = ERROR_FILE if state == "failed" else ""
