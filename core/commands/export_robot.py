@@ -13,8 +13,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from dancebench.commands.options import writable_file
     from dancebench.common.atomic import write_text
 
+    out = writable_file("--out", args.out)  # before the work: not a device, FIFO or symlink
     if args.format == "urdf":
         from dancebench.robots.nao.urdf import urdf_string
 
@@ -25,6 +27,6 @@ def run(args: argparse.Namespace) -> int:
         from dancebench.backends.mujoco_ import mjcf_string
 
         text = mjcf_string()
-    write_text(args.out, text)
+    write_text(out, text)
     print(f"wrote the {args.format.upper()} model of NAO H25 V5 to {args.out}")
     return 0

@@ -57,7 +57,7 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
 def writable_folder(option: str, path: str | Path) -> Path:
     """``path`` as a results folder: an existing folder, or one that can be made (checked
     before any work, so a bad ``--out`` costs nothing)."""
-    path = Path(path)
+    path = _non_empty(option, path)
     if path.exists() and not path.is_dir():
         raise DanceBenchError(f"{option}: {path} is a file, not a folder")
     _check_creatable(option, path)
@@ -66,18 +66,35 @@ def writable_folder(option: str, path: str | Path) -> Path:
 
 def writable_file(option: str, path: str | Path) -> Path:
     """``path`` as an output file: not a folder, in a folder that exists or can be made."""
-    path = Path(path)
+    from dancebench.common.atomic import refuse_special
+
+    path = _non_empty(option, path)
     if path.is_dir():
         raise DanceBenchError(f"{option}: {path} is a folder, not a file")
+    refuse_special(path, option)
     _check_creatable(option, path.parent)
     return path
 
 
+def _non_empty(option: str, path: str | Path) -> Path:
+    if str(path).strip() == "":
+        raise DanceBenchError(f"{option} is empty; give a path")
+    return Path(path)
+
+
 def _check_creatable(option: str, folder: Path) -> None:
+    """Try it: make (and remove) a folder in the nearest existing one. Permission bits do not
+    tell (root may write anywhere, yet not under /proc or /sys, nor on a read-only mount)."""
     import os
+    import tempfile
 
     existing = folder.absolute()
     while not existing.exists():
         existing = existing.parent
     if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
         raise DanceBenchError(f"{option}: cannot write under {existing}")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".dancebench-probe-", dir=existing))
+    except OSError as error:
+        raise DanceBenchError(f"{option}: cannot write under {existing} "
+                              f"({error.strerror or error})") from None  # fmt: skip

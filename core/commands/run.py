@@ -8,6 +8,7 @@ every available backend, kinematic and dynamic mode, results in a new folder und
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,8 +28,15 @@ def register(subparsers) -> None:
     add_dance_options(parser)
     add_engine_options(parser)
     parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one "
-                        "under ./results/)")  # fmt: skip
+                        "under ./results/); an existing non-empty one needs --overwrite")  # fmt: skip
+    add_overwrite_option(parser, "--out's results folder")
     parser.set_defaults(func=run)
+
+
+def add_overwrite_option(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--overwrite", action="store_true",
+                        help=f"replace {what} if it holds something (it is replaced only when "
+                        "the new result is complete)")  # fmt: skip
 
 
 def add_engine_options(parser: argparse.ArgumentParser) -> None:
@@ -55,13 +63,32 @@ def jobs_option(args: argparse.Namespace) -> int:
     return args.jobs
 
 
-def default_out_dir(mocap: Path, seed: int) -> Path:
+def default_out_dir(mocap: Path, seed: int, root: Path = Path("results")) -> Path:
+    """A new folder ``<root>/<clip>-seed<N>-<UTC time>[-k]``, made here, empty: making it
+    reserves the name, so two runs started in the same second get different folders."""
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    base = Path("results") / f"{mocap.stem}-seed{seed}-{stamp}"
+    base = root / f"{mocap.stem}-seed{seed}-{stamp}"
+    root.mkdir(parents=True, exist_ok=True)
     out, k = base, 1
-    while out.exists():
-        out, k = Path(f"{base}-{k}"), k + 1
-    return out
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            out, k = Path(f"{base}-{k}"), k + 1
+
+
+def out_folder(args: argparse.Namespace, inputs) -> tuple[Path, bool]:
+    """``--out`` checked before any work (refused: empty, not writable, or an existing
+    non-empty folder without --overwrite), or a new default folder; and whether it was made
+    here (then an interrupted run removes it again)."""
+    if args.out is None:
+        return default_out_dir(inputs.mocap, inputs.seed), True
+    out = writable_folder("--out", args.out)
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise DanceBenchError(f"--out: {out} is not empty (an earlier result?); give "
+                              "--overwrite to replace it, or another folder")  # fmt: skip
+    return out, False
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,13 +100,18 @@ def run(args: argparse.Namespace) -> int:
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
     jobs = jobs_option(args)
-    out = writable_folder("--out", args.out) if args.out else default_out_dir(
-        inputs.mocap, inputs.seed)
-    progress = Progress(quiet=args.quiet)
-    result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
-                           jobs=jobs)  # fmt: skip
-    progress.step(f"writing {out}")
-    write_results(result, out, started=started)
+    out, made = out_folder(args, inputs)
+    try:
+        progress = Progress(quiet=args.quiet)
+        result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
+                               jobs=jobs)  # fmt: skip
+        progress.step(f"writing {out}")
+        write_results(result, out, started=started)
+    except BaseException:
+        if made:  # the reserved default folder, still empty: nothing of this run is left
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     print(summary(result.metrics, out))
     return 0
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dancebench.commands.options import add_dance_options
+from dancebench.commands.options import add_dance_options, writable_folder
 from dancebench.commands.run import add_engine_options
 from dancebench.common.errors import DanceBenchError
 
@@ -50,6 +50,9 @@ def register(subparsers) -> None:
     parser.set_defaults(mode=None, beats_per_bar=None)
     parser.add_argument("--out", metavar="DIR", help="sweep folder (default: results/<config "
                         "name>, or results/sweep-<hash of the definition>)")  # fmt: skip
+    parser.add_argument("--overwrite", action="store_true",
+                        help="use --out even if it holds a different sweep (its cases are "
+                        "replaced one by one as the new ones complete)")  # fmt: skip
     parser.add_argument("--executor", choices=("local", "ray"), default="local",
                         help="local worker processes (default) or Ray tasks")  # fmt: skip
     parser.add_argument("--address", metavar="ADDR", help="Ray cluster to join ('auto': the one "
@@ -69,15 +72,19 @@ def run(args: argparse.Namespace) -> int:
     check_jobs(args.executor, args.jobs)
     make_pool(args.executor, args.workers, args.address)  # a missing Ray: an error, now
     definition = sweep_definition(args)
-    out = Path(args.out) if args.out else default_out_dir(definition)
+    out = (writable_folder("--out", args.out) if args.out is not None
+           else default_out_dir(definition))  # fmt: skip
     outcome = run_sweep(definition, out, executor=args.executor, workers=args.workers,
-                        address=args.address, jobs=args.jobs,
+                        address=args.address, jobs=args.jobs, overwrite=args.overwrite,
                         progress=Progress(quiet=args.quiet))  # fmt: skip
     states = outcome.states
     print(f"sweep: {outcome.out_dir}\n  {len(states)} cases: {outcome.count('skipped')} finished "
           f"before, {outcome.count('ok')} ran, {outcome.count('failed')} failed, "
           f"{outcome.count('not run')} not run\n  summary: {outcome.out_dir / 'summary.md'}, "
           f"{outcome.out_dir / 'summary.html'}")  # fmt: skip
+    for folder, state in states.items():
+        if state == "failed":
+            print(f"  failed: {folder}")
     if outcome.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FAILED_CASES if outcome.count("failed") else 0

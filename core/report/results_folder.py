@@ -1,8 +1,9 @@
 """Writing a run's results folder.
 
-Every file is written atomically (temporary file, then rename), and ``metrics.json`` is written
-last: a folder with a ``metrics.json`` is complete, one without it is not (a killed run leaves
-no half-written file that looks complete, and a sweep re-runs such a case).
+The folder is written beside its place (a hidden ``.<name>.*.partial`` folder) and renamed
+into place when complete, ``metrics.json`` last: a folder with a ``metrics.json`` is complete,
+an earlier result at the same place survives a run that fails or is interrupted, and a killed
+run leaves only a hidden partial folder, which never looks complete.
 
 Folder contents: ``metrics.json`` (everything, timings in their own block), ``metrics.csv``
 (the same measures flattened: backend, mode, measure, value), ``trajectory.csv`` (time + 26
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dancebench.common.atomic import write_bytes, write_text
+from dancebench.common.atomic import folder_replacing, write_bytes, write_text
 from dancebench.measures.agreement import flatten
 from dancebench.robots.nao import JOINT_NAMES
 
@@ -106,13 +107,18 @@ def metrics_csv(metrics: dict) -> str:
 
 
 def write_results(result, out_dir: str | Path, *, started: float | None = None) -> Path:
-    """Write ``result`` (a :class:`dancebench.run.benchmark.RunResult`) into ``out_dir``;
-    metrics.json last."""
+    """Write ``result`` (a :class:`dancebench.run.benchmark.RunResult`) into ``out_dir``:
+    into a fresh folder beside it, renamed into place only when complete (metrics.json
+    last), so a run that fails or is interrupted leaves whatever was at ``out_dir`` intact."""
+    out = Path(out_dir)
+    with folder_replacing(out) as staging:
+        _write_into(result, staging, started)
+    return out
+
+
+def _write_into(result, out: Path, started: float | None) -> None:
     from dancebench.run.benchmark import trajectory_array
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").unlink(missing_ok=True)  # the folder is incomplete until the end
     times, q = trajectory_array(result.dance)
     write_text(out / "trajectory.csv", trajectory_csv(times, q))
     write_text(out / "naoqi.json", _json(naoqi_document(times, q)))
@@ -136,7 +142,6 @@ def write_results(result, out_dir: str | Path, *, started: float | None = None) 
             round(metrics["timings"]["wall_s"] / step, 6) if step else None
         )
     write_text(out / "metrics.json", _json(metrics))
-    return out
 
 
 def without_timings(metrics: dict) -> dict:

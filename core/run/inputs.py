@@ -34,7 +34,11 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
     """The :class:`DanceInputs` the parsed options ask for, checked before any work."""
     from dancebench.data import default_clip
 
-    path = Path(mocap or getattr(args, "mocap", None) or default_clip())
+    given = mocap if mocap is not None else getattr(args, "mocap", None)
+    if given is not None and str(given).strip() == "":
+        raise DanceBenchError("--mocap is empty; give a BVH file (or leave --mocap out for "
+                              "the bundled clip)")  # fmt: skip
+    path = Path(given) if given is not None else default_clip()
     if path.is_dir():
         raise DanceBenchError(f"--mocap: {path} is a folder, not a BVH file")
     if not path.is_file():

@@ -115,10 +115,8 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
     started = time.perf_counter()
     folder = Path(out_dir) / case.folder
     where = {"host": socket.gethostname(), "pid": os.getpid()}
-    folder.mkdir(parents=True, exist_ok=True)
-    # Whatever was there is about to be replaced: it must not look finished or failed meanwhile.
-    (folder / METRICS_FILE).unlink(missing_ok=True)
-    (folder / ERROR_FILE).unlink(missing_ok=True)
+    # The folder is replaced only when the new results are complete (write_results): until
+    # then it says what it said before (a failed or incomplete case, never a finished one).
     try:
         _check_inputs(case)
         result = run_benchmark(case.inputs, case.backends, case.modes, jobs=jobs)

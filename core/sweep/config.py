@@ -69,9 +69,15 @@ def resolve_clip(text: str, base: Path | None, field: str) -> Path:
                           f"({names})")  # fmt: skip
 
 
+#: the most cases a sweep may have (clips x seeds x variabilities); a bigger one is refused
+#: before anything is built (``--seeds 0-1000000000`` would be a billion cases)
+MAX_CASES = 100_000
+
+
 def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
-    """``"0,1,5-7"`` -> ``[0, 1, 5, 6, 7]`` (ranges inclusive; seeds are >= 0)."""
-    seeds: list[int] = []
+    """``"0,1,5-7"`` -> ``[0, 1, 5, 6, 7]`` (ranges inclusive; seeds are >= 0). The ranges are
+    counted before they are expanded: more than :data:`MAX_CASES` seeds are refused."""
+    ranges: list[range] = []
     for word in (w.strip() for w in text.split(",")):
         if not word:
             continue
@@ -83,11 +89,19 @@ def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
         high = low if match[2] is None else int(match[2])
         if high < low:
             raise DanceBenchError(f"{field}: empty range {word!r}")
-        seeds.extend(range(low, high + 1))
-    return check_seeds(seeds, field)
+        ranges.append(range(low, high + 1))
+    _check_count(sum(len(r) for r in ranges), field)
+    return check_seeds([seed for r in ranges for seed in r], field)
+
+
+def _check_count(n: int, field: str) -> None:
+    if n > MAX_CASES:
+        raise DanceBenchError(f"{field}: {n} seeds; a sweep has at most {MAX_CASES} cases "
+                              "(clips x seeds x variabilities): give fewer")  # fmt: skip
 
 
 def check_seeds(seeds: list, field: str) -> list[int]:
+    _check_count(len(seeds), field)
     if not seeds:
         raise DanceBenchError(f"{field} is empty")
     for seed in seeds:
@@ -192,7 +206,7 @@ def read_toml(path: str | Path) -> dict:
     if "mode" in data:
         from dancebench.run.benchmark import MODE_CHOICES
 
-        if data["mode"] not in MODE_CHOICES:
+        if not isinstance(data["mode"], str) or data["mode"] not in MODE_CHOICES:
             raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
                                   f"got {data['mode']!r}")  # fmt: skip
         settings["mode"] = data["mode"]
@@ -298,6 +312,11 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
         except DanceBenchError as error:
             raise DanceBenchError(f"clip {Path(entry['path']).name}: {error}") from error
     _check_beat_files(templates)
+    n_cases = (len(templates) * len(settings.get("seeds", [0]))
+               * len(settings.get("variability", [1.0])))  # fmt: skip
+    if n_cases > MAX_CASES:
+        raise DanceBenchError(f"--clips/--seeds/--variability: {n_cases} cases; a sweep has at "
+                              f"most {MAX_CASES}: give fewer")  # fmt: skip
     definition = SweepDefinition(
         clips=tuple(templates),
         seeds=tuple(settings.get("seeds", [0])),

@@ -75,14 +75,33 @@ class SweepDefinition:
                     "bpm": c.meter.bpm,
                     "offset_s": c.meter.offset_s,
                     "beats_per_bar": c.meter.beats_per_bar,
+                    "retarget": c.retarget,
+                    "balance": c.balance,
+                    "repair_collisions": c.repair_collisions,
                 }
                 for c in self.clips
             ],  # fmt: skip
-            "seeds": list(self.seeds),
+            "seeds": seeds_record(self.seeds),
             "variability": list(self.variabilities),
             "backends": list(self.backends),
             "modes": list(self.modes),
         }
+
+
+def seeds_record(seeds) -> list | dict:
+    """The seeds as JSON data: a list, or ``{"from", "to"}`` for a range (never expanded)."""
+    if isinstance(seeds, range) and seeds.step == 1 and len(seeds) > 1:
+        return {"from": seeds.start, "to": seeds.stop - 1}
+    return list(seeds)
+
+
+def same_definition(a: dict, b: dict) -> bool:
+    """Whether two ``record()`` documents define the same sweep (where it was read from, a
+    TOML file or the command line, does not matter)."""
+    def strip(record):
+        return {k: v for k, v in record.items() if k != "source"}
+
+    return json.dumps(strip(a), sort_keys=True) == json.dumps(strip(b), sort_keys=True)
 
 
 def number_text(value: float) -> str:

@@ -97,15 +97,21 @@ def run_sweep(
     jobs: int = 1,
     progress: Progress | None = None,
     summary: bool = True,
+    overwrite: bool = False,
 ) -> SweepOutcome:
     """Run the cases of ``definition`` that ``out_dir`` does not hold finished, on
     ``executor`` (``local`` or ``ray``, ``workers`` cases at once, each playing ``jobs``
-    engines at once), then write the summary (``summary=False``: not)."""
+    engines at once), then write the summary (``summary=False``: not).
+
+    A folder that holds another sweep (its ``sweep.json`` defines a different one) or
+    something that is not a sweep is refused unless ``overwrite``."""
     check_jobs(executor, jobs)
     progress = progress or Progress(quiet=True)
     out = Path(out_dir).resolve()
     if out.exists() and not out.is_dir():
         raise DanceBenchError(f"--out: {out} is a file, not a folder")
+    if not overwrite:
+        check_same_sweep(out, definition)
     cases = definition.cases()
     before = {case.folder: case_state(out, case) for case in cases}
     todo = [case for case in cases if before[case.folder] != "finished"]
@@ -131,6 +137,25 @@ def run_sweep(
 
         write_summary(out, cases)
     return outcome
+
+
+def check_same_sweep(out: Path, definition: SweepDefinition) -> None:
+    """Refuse (one line) a folder that holds something other than this sweep."""
+    from dancebench.sweep.case import read_json
+    from dancebench.sweep.definition import same_definition
+
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    document = read_json(out / "sweep.json")
+    if document is None:
+        raise DanceBenchError(f"--out: {out} is not empty and holds no sweep (no readable "
+                              "sweep.json); give --overwrite to use it anyway, or another "
+                              "folder")  # fmt: skip
+    if not isinstance(document, dict) or not same_definition(document.get("definition") or {},
+                                                            definition.record()):  # fmt: skip
+        raise DanceBenchError(f"--out: {out} holds a different sweep (its sweep.json defines "
+                              "other clips, seeds, variabilities, backends, modes or options); "
+                              "give --overwrite to replace it, or another folder")  # fmt: skip
 
 
 def _run(pool, tasks: list[tuple], outcome: SweepOutcome, progress: Progress) -> None:
