@@ -14,7 +14,7 @@ import numpy as np
 from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_path
+from dancebench.robots.nao.urdf import urdf_file
 
 from .base import Backend, Sample, State
 from .fairness import FRICTION, GRAVITY, SERVO_TIME_CONSTANT
@@ -52,9 +52,10 @@ class DartBackend(Backend):
         self._stepped = False
         self._world = dart.simulation.World()
         self._world.setTimeStep(self.timestep)
-        self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf_path()))
+        with urdf_file() as urdf:
+            self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf))
         if self._robot is None:
-            raise RuntimeError(f"DART could not parse {urdf_path()}")
+            raise RuntimeError("DART could not parse the generated NAO URDF")
         self._world.addSkeleton(self._robot)
         # DART's loader starts a joint whose range excludes 0 at mid-range (the elbow rolls);
         # every backend starts at the zero pose.

@@ -9,7 +9,7 @@ import numpy as np
 from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_path
+from dancebench.robots.nao.urdf import urdf_file
 
 from ._stdio import quiet_stderr
 from .base import FOOT_LINKS, Backend, Sample, State
@@ -35,11 +35,12 @@ class PyBulletBackend(Backend):
         # self-collision flag is needed for getClosestPoints between the robot's own links;
         # the contacts themselves are filtered out below, because self-collision is measured
         # on the shared pair list, not simulated (the fairness protocol).
-        self._robot = self._p.loadURDF(
-            str(urdf_path()),
-            useFixedBase=False,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
-        )
+        with urdf_file() as urdf:
+            self._robot = self._p.loadURDF(
+                str(urdf),
+                useFixedBase=False,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
+            )
         self._joint_index: dict[str, int] = {}
         self._link_index: dict[str, int] = {ROOT_LINK: -1}
         for i in range(self._p.getNumJoints(self._robot)):

@@ -7,7 +7,10 @@ primitive collision shapes, which double as visuals.
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -97,8 +100,18 @@ def urdf_string(*, sole_links: bool = False) -> str:
     return "".join(parts)
 
 
-@cache
-def urdf_path() -> Path:
-    """Path of a generated URDF file for engines that load from disk (cached per process)."""
+@contextmanager
+def urdf_file() -> Iterator[Path]:
+    """A generated URDF file for an engine that loads from disk, removed (with its temporary
+    folder) when the block ends: engines read it while loading, and a process that builds
+    many engines must not leave a ``dancebench-nao-*`` folder in the temp folder for each."""
     directory = Path(tempfile.mkdtemp(prefix="dancebench-nao-"))
-    return write_text(directory / "nao.urdf", urdf_string())
+    try:
+        yield write_text(directory / "nao.urdf", _cached_urdf_string())
+    finally:
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+@cache
+def _cached_urdf_string() -> str:
+    return urdf_string()
