@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -113,9 +114,13 @@ def test_an_interrupted_default_run_leaves_no_folder(tmp_path, monkeypatch, caps
 ])  # fmt: skip
 def test_writers_refuse_what_is_not_a_regular_file(tmp_path, capsys, kind, command):
     if kind == "device":
-        target = Path("/dev/full")
-        if not target.exists():
-            pytest.skip("no /dev/full on this system")
+        # A device node of our own (as root, a broken writer would replace /dev/full itself);
+        # without the right to make one, /dev/full cannot be replaced either.
+        target = tmp_path / "full"
+        try:
+            os.mknod(target, stat.S_IFCHR | 0o666, os.makedev(1, 7))
+        except PermissionError:
+            target = Path("/dev/full")
     elif kind == "fifo":
         target = tmp_path / "fifo"
         os.mkfifo(target)
