@@ -193,7 +193,16 @@ def _parse_channels(tokens: _Tokens) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _parse_joint(tokens: _Tokens, skeleton: _Skeleton, name: str, line: int, parent: int):
+#: Deepest joint nesting read (real skeletons are a few tens deep); deeper is refused with a
+#: line rather than exhausting Python's recursion limit (~1000 frames).
+MAX_DEPTH = 256
+
+
+def _parse_joint(tokens: _Tokens, skeleton: _Skeleton, name: str, line: int, parent: int,
+                 depth: int = 0):  # fmt: skip
+    if depth > MAX_DEPTH:
+        tokens.error(line, f"joint {name!r} is nested {depth} levels deep; at most {MAX_DEPTH} "
+                           "are read")  # fmt: skip
     if name in skeleton.names:
         tokens.error(line, f"duplicate joint name {name!r}")
     index = len(skeleton.names)
@@ -208,7 +217,7 @@ def _parse_joint(tokens: _Tokens, skeleton: _Skeleton, name: str, line: int, par
         if token == "}":
             return
         if token == "JOINT":
-            _parse_joint(tokens, skeleton, tokens.name("JOINT", line), line, index)
+            _parse_joint(tokens, skeleton, tokens.name("JOINT", line), line, index, depth + 1)
         elif token == "End":
             tokens.expect("Site")
             n_end_sites += 1
@@ -355,7 +364,7 @@ def read_bvh(path: str | Path) -> BvhFile:
     """
     path = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding="utf-8-sig")  # a byte-order mark is accepted
     except OSError as error:
         raise MocapFormatError(f"{path}:0: cannot read file: {error.strerror}") from error
     except UnicodeDecodeError as error:

@@ -55,6 +55,11 @@ class DanceInputs:
     repair_collisions: bool = False
 
 
+#: What a run may ask for (memory and time stay bounded for any accepted input): an hour of
+#: dance is 360 000 trajectory samples at 100 Hz and 3.6 M engine steps in dynamic mode.
+MAX_DURATION_S = 3600.0
+MAX_BEATS = 20_000  #: an hour at 333 beats/min
+
 #: The retargeting methods :class:`DanceInputs` accepts.
 RETARGET_METHODS = ("analytic", "optimised")
 
@@ -111,6 +116,21 @@ def meter_record(meter: Meter) -> dict:
     }
 
 
+def check_bounds_motion(inputs: DanceInputs, motion) -> None:
+    """Refuse (one line) a clip longer than :data:`MAX_DURATION_S`, before anything is built
+    from it (its trajectory, its engine runs)."""
+    from dancebench.common.errors import MocapFormatError
+
+    duration = float(motion.duration_s)
+    if duration > MAX_DURATION_S:
+        rate = "--fps" if inputs.fps is not None else "the file's Frame Time"
+        raise MocapFormatError(
+            f"{inputs.mocap}: the clip lasts {duration:.6g} s ({motion.n_frames} frames at "
+            f"{motion.fps:.6g} fps, from {rate}); a run plays at most {MAX_DURATION_S:g} s "
+            "(MAX_DURATION_S): give a higher --fps or a shorter clip"
+        )
+
+
 def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input).
 
@@ -121,8 +141,13 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
             f"unknown retargeting {inputs.retarget!r}; choose one of {', '.join(RETARGET_METHODS)}"
         )
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
+    check_bounds_motion(inputs, motion)
     body = to_body_frame(body_points(motion))
     meter = meter_for(inputs.meter, motion)
+    if len(meter.beat_times) > MAX_BEATS:
+        raise MeterError(f"{_meter_source(inputs.meter)}: {len(meter.beat_times)} beats; a "
+                         f"dance has at most {MAX_BEATS} (MAX_BEATS): give a slower --bpm or "
+                         "fewer beats")  # fmt: skip
     try:
         classes, n_classes = metrical_classes(meter, motion.times)
     except MeterError as error:  # say which meter: the grid is the user's choice
