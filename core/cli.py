@@ -50,6 +50,13 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{error.filename}: " if error.filename else ""
         print(f"dancebench: error: {where}{error.strerror or error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: whatever was being written has been removed
+        print("dancebench: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+#: 128 + SIGINT, as a shell reports Ctrl-C
+EXIT_INTERRUPTED = 130
 
 
 if __name__ == "__main__":

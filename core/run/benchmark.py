@@ -139,8 +139,13 @@ _QUEUE = None  # a worker process's channel back to the parent's progress displa
 
 
 def _worker_init(queue, parent: int) -> None:
+    import signal
+
     global _QUEUE
     _QUEUE = queue
+    # Ctrl-C reaches the whole foreground process group: the run alone handles it, by
+    # terminating its workers at once (see _play_in_processes).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with(parent)
 
 
@@ -216,9 +221,21 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int) ->
                 executor.shutdown(wait=True)
                 progress.task(name, "done", 1, 1)
     finally:
-        for _, executor in running.values():
-            executor.shutdown(wait=False, cancel_futures=True)
+        for _, executor in running.values():  # only on an error or an interrupt
+            _stop_at_once(executor)
     return results
+
+
+def _stop_at_once(executor) -> None:
+    """End a worker mid-engine-run: ``shutdown`` alone would wait for the running job, and
+    the interpreter's exit joins the workers too."""
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.join(5.0)
+        if process.is_alive():
+            process.kill()
 
 
 def run_benchmark(

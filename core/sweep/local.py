@@ -26,9 +26,10 @@ THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 STOP_TIMEOUT_S = 10.0  # [s] for an idle worker to exit after being told to
 
 
-def _serve(conn) -> None:
+def _serve(conn, driver: int | None = None) -> None:
     """A worker's loop: receive ``(function, args)``, send ``(ok, value or error text)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_driver(driver)
     while True:
         try:
             message = conn.recv()
@@ -42,6 +43,20 @@ def _serve(conn) -> None:
         except Exception as error:  # reported to the driver as this task's failure
             reply = (False, f"{type(error).__name__}: {error}")
         conn.send(reply)
+
+
+def _die_with_driver(driver: int | None) -> None:
+    """Have the kernel kill this worker when its driver dies (Linux), however it dies
+    (SIGTERM, SIGKILL, a crash): no orphan goes on running and writing a case. (A worker's
+    own engine processes, with --jobs, die with it the same way.)"""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (AttributeError, OSError):  # not Linux: the worker ends on the pipe's EOF
+        return
+    if driver is not None and os.getppid() != driver:  # it died before prctl took effect
+        os._exit(1)
 
 
 def exit_text(code: int | None) -> str:
@@ -65,9 +80,9 @@ def usable_cpus() -> int:
 class _Worker:
     def __init__(self, context) -> None:
         self.conn, child = context.Pipe()
-        # Not a daemon: a case may start processes of its own (--jobs). A worker whose driver
-        # is gone exits on the pipe's EOF, or after the case it is running.
-        self.process = context.Process(target=_serve, args=(child,))
+        # Not a daemon: a case may start processes of its own (--jobs). A worker dies with
+        # its driver (_die_with_driver).
+        self.process = context.Process(target=_serve, args=(child, os.getpid()))
         saved = {k: os.environ.get(k) for k in THREAD_ENV}
         os.environ.update({k: v for k, v in THREAD_ENV.items() if saved[k] is None})
         try:
