@@ -14,8 +14,10 @@ error and traceback), and no ``metrics.json``. States, as resume sees them:
 
 from __future__ import annotations
 
+import glob
 import json
 import os
+import shutil
 import socket
 import time
 import traceback
@@ -115,8 +117,15 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
     started = time.perf_counter()
     folder = Path(out_dir) / case.folder
     where = {"host": socket.gethostname(), "pid": os.getpid()}
+    if case_state(Path(out_dir), case) == "finished":
+        # Finished meanwhile (by a worker that was lost after writing it, before its answer
+        # arrived): a case is written once.
+        return {"folder": case.folder, "status": "ok", "error": None, "wall_s": 0.0, **where}
     # The folder is replaced only when the new results are complete (write_results): until
     # then it says what it said before (a failed or incomplete case, never a finished one).
+    # One worker runs a case at a time: a partial folder of it is a killed worker's.
+    for stale in folder.parent.glob(f".{glob.escape(folder.name)}.*.partial"):
+        shutil.rmtree(stale, ignore_errors=True)
     try:
         _check_inputs(case)
         result = run_benchmark(case.inputs, case.backends, case.modes, jobs=jobs)

@@ -13,8 +13,12 @@ On a cluster every node needs dancebench installed and the clips and the sweep f
 same paths (a shared file system): a task reads its clip and writes its case folder itself,
 and refuses a clip whose SHA-256 differs from the planned one.
 
-Tasks have ``max_retries=0``: a task whose worker dies is reported as that task's failure,
-as in the local executor, and a re-run of the sweep retries it.
+Tasks have ``max_retries=0``: Ray does not retry on its own. A task whose worker or node
+was lost (a node leaving the cluster, a crashed worker process) is submitted again, up to
+:data:`RESUBMITS` times, and runs on a node that is still there; after that it is reported as
+that task's failure, as in the local executor, and a re-run of the sweep retries it. A case
+that its lost worker had already finished is not written again
+(:func:`dancebench.sweep.case.run_case` skips a finished case).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from collections.abc import Callable, Iterable, Iterator
 from dancebench.common.errors import DanceBenchError
 
 INSTALL = "pip install 'dancebench[ray]'"
+RESUBMITS = 3  #: times a task whose worker or node was lost is submitted again
 
 
 def import_ray():
@@ -94,7 +99,11 @@ class RayPool:
         """As :meth:`dancebench.sweep.local.LocalPool.map_unordered`."""
         ray = self.ray
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        errors = ray.exceptions
+        lost = (errors.NodeDiedError, errors.WorkerCrashedError, errors.ObjectLostError)
         pending = deque(enumerate(tasks))
+        arguments = dict(pending)
+        resubmitted = dict.fromkeys(arguments, 0)
         limit = self.workers or len(pending) or 1
         running = self._running
         while pending or running:
@@ -106,10 +115,16 @@ class RayPool:
                 index = running.pop(ref)
                 try:
                     value = ray.get(ref)
-                except ray.exceptions.RayTaskError as error:  # the function raised
+                except errors.RayTaskError as error:  # the function raised
                     cause = error.cause
                     yield index, None, f"{type(cause).__name__}: {cause}"
-                except ray.exceptions.RayError as error:  # the worker or its node died
+                except lost as error:  # its worker or node is gone: run it elsewhere
+                    if resubmitted[index] < RESUBMITS:
+                        resubmitted[index] += 1
+                        pending.appendleft((index, arguments[index]))
+                        continue
+                    yield index, None, f"Ray: {type(error).__name__}: {error}"
+                except errors.RayError as error:
                     yield index, None, f"Ray: {type(error).__name__}: {error}"
                 else:
                     yield index, value, None
