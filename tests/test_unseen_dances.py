@@ -137,3 +137,16 @@ def test_mujoco_kinematic_replay_of_a_time_warped_dance():
     result = run_benchmark(inputs, ["mujoco"], ("kinematic",))
     per = result.metrics["backends"]["mujoco"]
     assert per["status"] == "ok", per["reason"]
+
+
+def test_run_exits_1_when_a_backend_failed(tmp_path, monkeypatch, capsys):
+    from engine_faults import CrashingMuJoCo
+
+    from dancebench.cli import main
+
+    monkeypatch.setitem(backends._classes, "mujoco", CrashingMuJoCo)
+    out = tmp_path / "run"
+    assert main(["run", "--mocap", str(SHORT), "--backends", "mujoco", "--mode", "dynamic",
+                 "--out", str(out), "--quiet", "--jobs", "1"]) == 1  # fmt: skip
+    assert "simulated engine crash" in capsys.readouterr().out
+    assert (out / "metrics.json").is_file()  # the results are written all the same

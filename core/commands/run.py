@@ -113,7 +113,12 @@ def run(args: argparse.Namespace) -> int:
                 out.rmdir()
         raise
     print(summary(result.metrics, out))
-    return 0
+    failed = [n for n, r in result.metrics["backends"].items() if r["status"] == "failed"]
+    return EXIT_BACKEND_FAILED if failed else 0
+
+
+#: a backend failed: its results so far and the other backends' are written (README: exit codes)
+EXIT_BACKEND_FAILED = 1
 
 
 def summary(metrics: dict, out: Path) -> str:
