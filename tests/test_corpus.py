@@ -124,7 +124,7 @@ def test_the_variants_are_what_they_say(variant_files):
         for kind, factor in (("x0.8", 0.8), ("x1.25", 1.25)):
             warped = load_motion(variant_files[f"{stem}-{kind}"], trim_frames="auto")
             assert warped.n_frames == original.n_frames
-            # the file says 0.016667 s, which the loader reads as 60 fps; the warped rate is not snapped
+            # the file says 0.016667 s, read as 60 fps; the warped rate is not snapped
             assert warped.duration_s == pytest.approx(original.duration_s * factor, rel=1e-4)
         whole, first = read_bvh(path), read_bvh(variant_files[f"{stem}-first3s"])
         assert len(first.motion) == int(np.floor(3.0 / whole.frame_time)) + 1

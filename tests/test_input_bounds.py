@@ -7,7 +7,6 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from dancebench.cli import main
 from dancebench.data import clips

@@ -124,8 +124,8 @@ def test_mujoco_sample_reads_excluded_floor_contacts():
                           "RKneePitch": rng.uniform(0.0, 1.0)})  # fmt: skip
             excluded += int((data.contact.efc_address[: data.ncon] < 0).any())
             sample = engine.sample()
-            np.testing.assert_allclose(sample.contact_forces,
-                                       _reference_normal_forces(model, data), atol=1e-9)  # fmt: skip
+            reference = _reference_normal_forces(model, data)
+            np.testing.assert_allclose(sample.contact_forces, reference, atol=1e-9)
     assert excluded > 0  # the case the test is about did occur
 
 

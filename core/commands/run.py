@@ -27,8 +27,8 @@ def register(subparsers) -> None:
     )
     add_dance_options(parser)
     add_engine_options(parser)
-    parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one "
-                        "under ./results/); an existing non-empty one needs --overwrite")  # fmt: skip
+    parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one under "
+                        "./results/); an existing non-empty one needs --overwrite")  # fmt: skip
     add_overwrite_option(parser, "--out's results folder")
     parser.set_defaults(func=run)
 

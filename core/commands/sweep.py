@@ -13,7 +13,6 @@ written), 130 when interrupted.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from dancebench.commands.options import add_dance_options, writable_folder
 from dancebench.commands.run import add_engine_options

@@ -6,8 +6,9 @@ A case folder is a ``dancebench run`` results folder
 error and traceback), and no ``metrics.json``. States, as resume sees them:
 
 - ``finished``: ``metrics.json`` is there and its inputs give this case's key: skipped;
-- ``failed``: ``error.json`` for this key, or ``metrics.json`` in which a backend failed: run again (a failure may be transient, such as a
-  worker killed for memory, or fixed since; a deterministic one just fails again);
+- ``failed``: ``error.json`` for this key, or a ``metrics.json`` in which a backend failed:
+  run again (a failure may be transient, such as a worker killed for memory, or fixed since;
+  a deterministic one just fails again);
 - ``incomplete``: a folder without either (a killed run, or results of other inputs): run;
 - ``new``: no folder: run.
 """
