@@ -103,7 +103,7 @@ def test_an_interrupted_default_run_leaves_no_folder(tmp_path, monkeypatch, caps
     monkeypatch.setattr(report, "write_report", interrupt)
     with pytest.raises(KeyboardInterrupt):
         main(["run", *QUICK])
-    assert list((tmp_path / "results").iterdir()) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("kind", ["fifo", "symlink", "device"])

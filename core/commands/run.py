@@ -111,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         if made:  # the reserved default folder, still empty: nothing of this run is left
             with contextlib.suppress(OSError):
                 out.rmdir()
+                out.parent.rmdir()  # ./results/ too, if this run made it (empty)
         raise
     print(summary(result.metrics, out))
     failed = [n for n, r in result.metrics["backends"].items() if r["status"] == "failed"]
