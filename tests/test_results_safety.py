@@ -64,11 +64,8 @@ def test_a_failed_overwrite_keeps_the_old_result(finished, monkeypatch, failure,
         raise failure
 
     monkeypatch.setattr(report, "write_report", fail)
-    try:
-        code = main(["run", *QUICK, "--out", str(finished), "--overwrite"])
-    except KeyboardInterrupt:
-        code = None
-    assert code == (2 if isinstance(failure, OSError) else None)
+    code = main(["run", *QUICK, "--out", str(finished), "--overwrite"])
+    assert code == (2 if isinstance(failure, OSError) else 130)
     after = {p.name: p.read_bytes() for p in finished.iterdir() if p.is_file()}
     assert after == before
     assert leftovers(finished.parent) == []  # no partial folder left beside it
@@ -101,8 +98,8 @@ def test_an_interrupted_default_run_leaves_no_folder(tmp_path, monkeypatch, caps
         raise KeyboardInterrupt
 
     monkeypatch.setattr(report, "write_report", interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        main(["run", *QUICK])
+    assert main(["run", *QUICK]) == 130
+    assert capsys.readouterr().err == "dancebench: interrupted; nothing was written\n"
     assert list(tmp_path.iterdir()) == []
 
 
