@@ -116,3 +116,11 @@ def test_a_moderately_nested_hierarchy_is_read(tmp_path):
     path.write_text(_nested(200))
     bvh = read_bvh(path)
     assert len(bvh.names) == 201 and bvh.parents[200] == 199
+
+
+def test_too_many_beats_are_refused_naming_the_limit(tmp_path, capsys):
+    frames = len(read_bvh(SHORT).motion)
+    path = with_frame_time(tmp_path, 0.98 * MAX_DURATION_S / frames)  # ~58 000 beats at 1000
+    assert main(["keyposes", "--mocap", str(path), "--bpm", "1000"]) == 2
+    err = one_line_error(capsys)
+    assert "MAX_BEATS" in err and "--bpm" in err
