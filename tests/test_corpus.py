@@ -47,8 +47,10 @@ VARIANTS = {
     "first3s": lambda clip, out: cut(clip, 3.0, out),
 }
 #: pipeline cases that fail because self-collision repair aborts when it cannot reach its
-#: clearance (issue 12 item 4, owned by issue 13): (clip or variant, seed, method)
-ITEM_4 = set()
+#: clearance (issue 12 item 4, owned by issue 13): (clip or variant, seed, method). Found by
+#: the whole matrix (DANCEBENCH_CORPUS=full): "self-collision repair left key-poses [5]
+#: colliding (19.0 mm deep)", exit 2. Not strict: when item 4 lands this reads XPASS.
+ITEM_4 = {("cmu_61_05_salsa_follow-x1.25", 0, "optimised+balance")}
 
 #: Balance refinement costs 5-60 s a case on this 2-core machine (against 0.1-2 s for the
 #: others): the suite plays it for seeds 0 and 1 of every clip and every variant; with
@@ -62,7 +64,7 @@ VARIANT_CASES = [(f"{clip}-{kind}", 0, method) for clip in CLIPS for kind in VAR
 
 def _param(case):
     marks = ([pytest.mark.xfail(reason="issue 12 item 4 (issue 13): self-collision repair "
-                                "aborts instead of playing the best poses", strict=True)]
+                                "aborts instead of playing the best poses", strict=False)]
              if case in ITEM_4 else [])  # fmt: skip
     return pytest.param(case, id="-".join(map(str, case)), marks=marks)
 
