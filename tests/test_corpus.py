@@ -1,6 +1,6 @@
 """The robustness corpus (issue 12): every bundled clip x seeds 0-9 x {analytic, optimised,
-optimised + balance (seeds 0-1; 0-9 with DANCEBENCH_CORPUS=full)} through the pipeline, dances
-made here from the bundled clips
+optimised + balance (seed 0; 0-9 with DANCEBENCH_CORPUS=full, see BALANCE_SEEDS)} through the
+pipeline, dances made here from the bundled clips
 (time-warped x0.8 and x1.25 by rewriting the Frame Time, mirrored left <-> right, cut to the
 first 3 s) too, and a sample of both through all three engines in both modes, as a user runs
 them (``dancebench run``): no traceback, no backend failure, no exit 2, no case without a
@@ -53,13 +53,18 @@ VARIANTS = {
 ITEM_4 = {("cmu_61_05_salsa_follow-x1.25", 0, "optimised+balance")}
 
 #: Balance refinement costs 5-60 s a case on this 2-core machine (against 0.1-2 s for the
-#: others): the suite plays it for seeds 0 and 1 of every clip and every variant; with
-#: DANCEBENCH_CORPUS=full it plays seeds 0-9 as well (about 10 more minutes).
-BALANCE_SEEDS = SEEDS if os.environ.get("DANCEBENCH_CORPUS") == "full" else range(2)
+#: others; the whole matrix took 36 min of CPU, 31 of them balancing): the suite balances
+#: seed 0 of every clip and every variant but the time-warped salsas (14-17 s dances); with
+#: DANCEBENCH_CORPUS=full it balances all of them, seeds 0-9 (about 15 more minutes).
+FULL = os.environ.get("DANCEBENCH_CORPUS") == "full"
+BALANCE_SEEDS = SEEDS if FULL else range(1)
+LONG_VARIANTS = {f"{clip}-{kind}" for clip in CLIPS if "salsa" in clip
+                 for kind in ("x0.8", "x1.25")}  # fmt: skip
 BASE_CASES = [(clip, seed, method) for clip in CLIPS for seed in SEEDS for method in METHODS
               if method != "optimised+balance" or seed in BALANCE_SEEDS]  # fmt: skip
 VARIANT_CASES = [(f"{clip}-{kind}", 0, method) for clip in CLIPS for kind in VARIANTS
-                 for method in METHODS]  # fmt: skip
+                 for method in METHODS if FULL or method != "optimised+balance"
+                 or f"{clip}-{kind}" not in LONG_VARIANTS]  # fmt: skip
 
 
 def _param(case):
