@@ -23,10 +23,10 @@ from dancebench.refine.ik_peer import (  # noqa: E402
     rigid_fit,
 )
 from dancebench.refine.optimise import keypose_spacing  # noqa: E402
+from dancebench.robots.nao.labels import robot_points  # noqa: E402
 from dancebench.retarget.limits import joint_limit_violations  # noqa: E402
 from dancebench.robots import nao  # noqa: E402
 from dancebench.robots.nao import JOINT_NAMES  # noqa: E402
-from dancebench.robots.nao.labels import robot_points  # noqa: E402
 from dancebench.run.pipeline import DanceInputs, prepare_dance  # noqa: E402
 
 
