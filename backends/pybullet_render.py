@@ -12,7 +12,7 @@ import numpy as np
 from dancebench.common.errors import BackendNotFound
 from dancebench.robots.nao import JOINT_NAMES
 from dancebench.robots.nao.description import ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_path
+from dancebench.robots.nao.urdf import urdf_file
 
 from ._stdio import quiet_stderr
 
@@ -45,7 +45,8 @@ class Renderer:
         floor = p("createVisualShape", pybullet.GEOM_BOX, halfExtents=[3, 3, 0.005],
                   rgbaColor=FLOOR_RGBA)  # fmt: skip
         p("createMultiBody", 0, -1, floor, [0, 0, -0.005])
-        self._robot = p("loadURDF", str(urdf_path()), useFixedBase=False)
+        with urdf_file() as urdf:
+            self._robot = p("loadURDF", str(urdf), useFixedBase=False)
         self._joint: dict[str, int] = {}
         self._links: dict[str, int] = {ROOT_LINK: -1}
         for i in range(p("getNumJoints", self._robot)):

@@ -134,9 +134,12 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
                 continue
             if recording.error is not None:
                 status, reason = "failed", f"{mode}: {recording.error}"
-            out[mode] = measures(recording)
-            timings[mode] = timing(recording)
-            recordings[mode] = recording
+            try:
+                block, seconds = measures(recording), timing(recording)
+            except Exception as error:  # a mode that cannot be measured fails only itself
+                status, reason = "failed", f"{mode}: measures: {type(error).__name__}: {error}"
+                continue
+            out[mode], timings[mode], recordings[mode] = block, seconds, recording
     return status, reason, out, timings, recordings
 
 
@@ -198,8 +201,13 @@ _QUEUE = None  # a worker process's channel back to the parent's progress displa
 
 
 def _worker_init(queue, parent: int) -> None:
+    import signal
+
     global _QUEUE
     _QUEUE = queue
+    # Ctrl-C reaches the whole foreground process group: the run alone handles it, by
+    # terminating its workers at once (see _play_in_processes).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with(parent)
 
 
@@ -280,9 +288,21 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
                 executor.shutdown(wait=True)
                 progress.task(name, "done", 1, 1)
     finally:
-        for _, executor in running.values():
-            executor.shutdown(wait=False, cancel_futures=True)
+        for _, executor in running.values():  # only on an error or an interrupt
+            _stop_at_once(executor)
     return results, spans
+
+
+def _stop_at_once(executor) -> None:
+    """End a worker mid-engine-run: ``shutdown`` alone would wait for the running job, and
+    the interpreter's exit joins the workers too."""
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.join(5.0)
+        if process.is_alive():
+            process.kill()
 
 
 def run_benchmark(

@@ -6,16 +6,19 @@ A case folder is a ``dancebench run`` results folder
 error and traceback), and no ``metrics.json``. States, as resume sees them:
 
 - ``finished``: ``metrics.json`` is there and its inputs give this case's key: skipped;
-- ``failed``: ``error.json`` for this key: run again (a failure may be transient, such as a
-  worker killed for memory, or fixed since; a deterministic one just fails again);
+- ``failed``: ``error.json`` for this key, or a ``metrics.json`` in which a backend failed:
+  run again (a failure may be transient, such as a worker killed for memory, or fixed since;
+  a deterministic one just fails again);
 - ``incomplete``: a folder without either (a killed run, or results of other inputs): run;
 - ``new``: no folder: run.
 """
 
 from __future__ import annotations
 
+import glob
 import json
 import os
+import shutil
 import socket
 import time
 import traceback
@@ -46,10 +49,24 @@ def finished_key(folder: Path) -> str | None:
         return None
 
 
+def backend_failures(metrics: dict | None) -> str | None:
+    """The backends of a results document that failed, with their reasons, as one line
+    (None when none failed): a case whose backend failed is a failed case."""
+    try:
+        per = metrics["backends"]
+        failed = [f"{name}: {r.get('reason')}" for name, r in per.items()
+                  if r.get("status") == "failed"]  # fmt: skip
+    except (TypeError, KeyError, AttributeError):
+        return None
+    return "backend failed: " + "; ".join(failed) if failed else None
+
+
 def case_state(out_dir: Path, case: Case) -> str:
     """``finished``, ``failed``, ``incomplete`` or ``new`` (see the module docstring)."""
     folder = Path(out_dir) / case.folder
     if finished_key(folder) == case.key:
+        if backend_failures(read_json(folder / METRICS_FILE)) is not None:
+            return "failed"  # complete results, but a backend failed: retried on resume
         return "finished"
     error = read_json(folder / ERROR_FILE)
     if error is not None and error.get("key") == case.key:
@@ -101,10 +118,15 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
     started = time.perf_counter()
     folder = Path(out_dir) / case.folder
     where = {"host": socket.gethostname(), "pid": os.getpid()}
-    folder.mkdir(parents=True, exist_ok=True)
-    # Whatever was there is about to be replaced: it must not look finished or failed meanwhile.
-    (folder / METRICS_FILE).unlink(missing_ok=True)
-    (folder / ERROR_FILE).unlink(missing_ok=True)
+    if case_state(Path(out_dir), case) == "finished":
+        # Finished meanwhile (by a worker that was lost after writing it, before its answer
+        # arrived): a case is written once.
+        return {"folder": case.folder, "status": "ok", "error": None, "wall_s": 0.0, **where}
+    # The folder is replaced only when the new results are complete (write_results): until
+    # then it says what it said before (a failed or incomplete case, never a finished one).
+    # One worker runs a case at a time: a partial folder of it is a killed worker's.
+    for stale in folder.parent.glob(f".{glob.escape(folder.name)}.*.partial"):
+        shutil.rmtree(stale, ignore_errors=True)
     try:
         _check_inputs(case)
         result = run_benchmark(case.inputs, case.backends, case.modes, jobs=jobs)
@@ -116,4 +138,6 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
         return {"folder": case.folder, "status": "failed", "error": message, "wall_s": wall_s,
                 **where}  # fmt: skip
     wall_s = round(time.perf_counter() - started, 6)
-    return {"folder": case.folder, "status": "ok", "error": None, "wall_s": wall_s, **where}
+    failures = backend_failures(result.metrics)
+    return {"folder": case.folder, "status": "failed" if failures else "ok", "error": failures,
+            "wall_s": wall_s, **where}  # fmt: skip

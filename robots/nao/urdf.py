@@ -12,7 +12,10 @@ no CapsuleShape: ``export-robot``, the DART backend); "omitted" leaves them out.
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -128,8 +131,19 @@ def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
     return "".join(parts)
 
 
-@cache
-def urdf_path(capsules: str = "native") -> Path:
-    """Path of a generated URDF file for engines that load from disk (cached per process)."""
+@contextmanager
+def urdf_file(capsules: str = "native") -> Iterator[Path]:
+    """A generated URDF file for an engine that loads from disk, removed (with its temporary
+    folder) when the block ends: engines read it while loading, and a process that builds
+    many engines must not leave a ``dancebench-nao-*`` folder in the temp folder for each.
+    ``capsules`` as in :func:`urdf_string`."""
     directory = Path(tempfile.mkdtemp(prefix="dancebench-nao-"))
-    return write_text(directory / "nao.urdf", urdf_string(capsules=capsules))
+    try:
+        yield write_text(directory / "nao.urdf", _cached_urdf_string(capsules))
+    finally:
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+@cache
+def _cached_urdf_string(capsules: str) -> str:
+    return urdf_string(capsules=capsules)
