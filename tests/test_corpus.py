@@ -166,5 +166,12 @@ def test_engines_give_a_complete_result(variant_files, tmp_path, capsys, case):
     for backend, result in metrics["backends"].items():
         assert result["status"] == "ok", (backend, result["reason"])
         for mode in ("kinematic", "dynamic"):
-            assert result[mode]["frames"] == metrics["trajectory"]["samples"], (backend, mode)
+            block, samples = result[mode], metrics["trajectory"]["samples"]
+            stopped = block.get("stopped_after_fall_s")
+            if stopped is None:
+                assert block["frames"] == samples, (backend, mode)
+            else:  # a dynamic replay ends 1 s after a fall: complete, not cut short
+                assert mode == "dynamic" and block["balance"]["fell"], (backend, mode)
+                assert stopped == pytest.approx(block["balance"]["fall_time_s"] + 1.0, abs=0.02)
+                assert block["frames"] < samples, (backend, mode)
     assert {"trajectory.csv", "series.npz", "report.html"} <= {p.name for p in out.iterdir()}
