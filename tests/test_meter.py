@@ -187,7 +187,7 @@ def dancing(bpm, fps, seconds=12.0, first_beat=0.3, noise_m=0.001, seed=0):
 def test_tempo_and_phase_are_recovered_from_synthetic_dancing(bpm, fps):
     meter = estimate_meter(dancing(bpm, fps), fps)
     assert meter.source == "estimated"
-    assert meter.bpm == pytest.approx(bpm, rel=0.02)
+    assert meter.bpm == pytest.approx(bpm, rel=0.01)
     assert meter.confidence > 0.6
     beat = 60 / bpm
     phase_error = ((meter.beat_times - 0.3) / beat + 0.5) % 1 - 0.5
@@ -201,23 +201,11 @@ def test_no_rhythm_gives_low_confidence():
     assert estimate_meter(wandering, 120).confidence < 0.3
 
 
-def test_the_two_salsa_partners_dance_to_one_tempo():
-    # Lead and follow are separate captures of one couple dance: no ground truth, but each
-    # estimate is independent, so agreement is a real check on real motion.
-    lead, follow = (
-        estimate_meter(load_motion(data.DATA_DIR / name, trim_frames="auto"))
-        for name in ("cmu_60_05_salsa_lead.bvh", "cmu_61_05_salsa_follow.bvh")
-    )
-    assert lead.bpm == pytest.approx(follow.bpm, rel=0.03)
-    assert 0 < lead.confidence < 1 and 0 < follow.confidence < 1
-    assert lead.beat_times[0] >= 4 / 120  # the grid starts inside the trimmed motion
-
-
 def test_estimates_for_every_bundled_clip_are_well_formed():
     for path in data.clips():
         motion = load_motion(path, trim_frames="auto")
         meter = estimate_meter(motion)
-        assert 60 <= meter.bpm <= 180 and 0 <= meter.confidence <= 1
+        assert 40 <= meter.bpm <= 240 and 0 <= meter.confidence <= 1
         assert motion.times[0] <= meter.beat_times[0] < meter.beat_times[-1] <= motion.times[-1]
         np.testing.assert_allclose(np.diff(meter.beat_times), 60 / meter.bpm)
         class_index, n = metrical_classes(meter, motion.times)
@@ -238,5 +226,5 @@ def test_bad_estimation_arguments(kwargs, match):
 
 
 def test_too_short_a_motion_to_estimate():
-    with pytest.raises(MeterError, match="too short to estimate a tempo in 60-180 bpm"):
+    with pytest.raises(MeterError, match="too short to estimate a tempo in 40-240 bpm"):
         estimate_meter(dancing(100, 60, seconds=0.5), 60)

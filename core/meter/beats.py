@@ -25,6 +25,14 @@ SUBDIVISIONS = {"bar": 1, "beat": 1, "half": 2, "quarter": 4}
 
 
 @dataclass(frozen=True)
+class TempoCandidate:
+    """A tempo [beats/min] and the strength (0..1) of the evidence for it."""
+
+    bpm: float
+    strength: float
+
+
+@dataclass(frozen=True)
 class Meter:
     """A beat grid with bars.
 
@@ -35,8 +43,16 @@ class Meter:
         source: "file", "bpm" or "estimated".
         bpm: Tempo [beats/min] (the median beat interval's, for a file).
         offset_s: Time of the first downbeat [s].
-        confidence: 1.0 for "file" and "bpm"; for "estimated", how strongly the movement
-            repeats after one beat (autocorrelation at the beat lag, 0..1).
+        confidence: How far the grid can be trusted, 0..1. 1.0 for "file" and "bpm" (the
+            user's own); for "estimated" and "audio", how strongly the signal the beats were
+            read from (the body's summed speed, the music's onset strength) repeats after one
+            beat: its autocorrelation at the beat period, negative values clipped to 0. 1 is a
+            signal that repeats exactly every beat, 0 one with no repetition at the beat; below
+            about 0.3 the grid is a guess.
+        strength: For "estimated" and "audio", the strength (0..1) of the evidence for
+            ``bpm`` against its octave relatives; None otherwise.
+        runner_up: For "estimated" and "audio", the tempo at half or double ``bpm`` that was
+            the closest alternative, with its strength; None otherwise or when there is none.
     """
 
     beat_times: np.ndarray
@@ -46,6 +62,8 @@ class Meter:
     bpm: float
     offset_s: float
     confidence: float
+    strength: float | None = None
+    runner_up: TempoCandidate | None = None
 
     @property
     def downbeat_index(self) -> int:
@@ -266,4 +284,5 @@ def _nearest(sorted_values: np.ndarray, queries: np.ndarray) -> np.ndarray:
     return np.where(closer_left, left, right)
 
 
-__all__ = ["Meter", "grid_points", "meter_from_beat_file", "meter_from_bpm", "metrical_classes"]
+__all__ = ["Meter", "TempoCandidate", "grid_points", "meter_from_beat_file", "meter_from_bpm",
+           "metrical_classes"]
