@@ -56,8 +56,10 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
     assert set(document) == {"meter", "keyposes"}
-    assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence"}
+    assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence",
+                                      "strength", "runner_up", "beat_times"}  # fmt: skip
     assert document["meter"]["source"] == "estimated"
+    assert set(document["meter"]["runner_up"]) == {"bpm", "strength"}
     assert document["meter"]["beats_per_bar"] == 2
     for row in document["keyposes"]:
         assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised"}
@@ -76,8 +78,12 @@ def test_same_seed_same_table_to_the_last_digit(tmp_path, capsys):
 
 def test_meter_from_bpm_and_from_a_beat_file(tmp_path, capsys):
     by_bpm = json.loads(table(tmp_path, "--bpm", "100", "--offset", "0.25"))
+    beat_times = by_bpm["meter"].pop("beat_times")
     assert by_bpm["meter"] == {"source": "bpm", "bpm": 100.0, "offset_s": 0.25,
-                               "beats_per_bar": 2, "confidence": 1.0}  # fmt: skip
+                               "beats_per_bar": 2, "confidence": 1.0, "strength": None,
+                               "runner_up": None}  # fmt: skip
+    np.testing.assert_allclose(np.diff(beat_times), 0.6)
+    assert (beat_times[0] - 0.25) % 0.6 == pytest.approx(0.0, abs=1e-9)
     beats = tmp_path / "clip.beats"
     beats.write_text("".join(f"{0.3 + 0.6 * k:.3f}\n" for k in range(20)))
     by_file = json.loads(table(tmp_path, "--beats", str(beats), "--beats-per-bar", "2"))

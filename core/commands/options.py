@@ -23,9 +23,15 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
         "--beats", metavar="FILE", help="beat annotations: one 'time [bar position]' a line"
     )
     source.add_argument("--bpm", type=float, help="tempo [beats/min] of a regular beat grid")
+    source.add_argument("--audio", metavar="FILE", help="the music (WAV, FLAC, OGG, MP3): beats "
+                        "tracked with librosa, bars placed by the motion's accents")  # fmt: skip
     meter.add_argument(
         "--offset", type=float, metavar="S", help="time of a downbeat [s], with --bpm (default 0)"
     )
+    meter.add_argument(
+        "--audio-offset", type=float, metavar="S", dest="audio_offset",
+        help="where the clip starts in the --audio song [s] (default 0)",
+    )  # fmt: skip
     meter.add_argument(
         "--beats-per-bar", type=int, default=2, metavar="N", help="beats in a bar (default 2)"
     )

@@ -274,6 +274,31 @@ def metrical_classes(
     return class_index, n_classes
 
 
+def beat_f_measure(estimated, reference, window_s: float = 0.07) -> float:
+    """The beat-tracking F-measure (MIREX): each reference beat matches at most one estimated
+    beat within ``window_s`` [s] and vice versa; F = 2 P R / (P + R) with P the matched share
+    of the estimated beats and R of the reference beats. 0 when either is empty."""
+    estimated = np.sort(np.asarray(estimated, dtype=float))
+    reference = np.sort(np.asarray(reference, dtype=float))
+    if estimated.size == 0 or reference.size == 0:
+        return 0.0
+    # Greedy matching in time order is optimal here: a window narrower than half the beat
+    # interval lets a beat reach at most one neighbour on either side.
+    matched, i, j = 0, 0, 0
+    while i < estimated.size and j < reference.size:
+        gap = estimated[i] - reference[j]
+        if abs(gap) <= window_s:
+            matched, i, j = matched + 1, i + 1, j + 1
+        elif gap < 0:
+            i += 1
+        else:
+            j += 1
+    if matched == 0:
+        return 0.0
+    precision, recall = matched / estimated.size, matched / reference.size
+    return 2 * precision * recall / (precision + recall)
+
+
 def _nearest(sorted_values: np.ndarray, queries: np.ndarray) -> np.ndarray:
     """Index of the nearest element of ``sorted_values`` for each query."""
     right = np.clip(np.searchsorted(sorted_values, queries), 1, sorted_values.size - 1)
@@ -284,5 +309,5 @@ def _nearest(sorted_values: np.ndarray, queries: np.ndarray) -> np.ndarray:
     return np.where(closer_left, left, right)
 
 
-__all__ = ["Meter", "TempoCandidate", "grid_points", "meter_from_beat_file", "meter_from_bpm",
-           "metrical_classes"]
+__all__ = ["Meter", "TempoCandidate", "beat_f_measure", "grid_points", "meter_from_beat_file",
+           "meter_from_bpm", "metrical_classes"]

@@ -56,13 +56,28 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         raise DanceBenchError(f"--variability must be >= 0, got {args.variability!r}")
     if args.beats is not None and not Path(args.beats).is_file():
         raise DanceBenchError(f"{args.beats}: no such beat file")
+    audio, audio_offset = getattr(args, "audio", None), getattr(args, "audio_offset", None)
+    _check_audio_options(audio, audio_offset)
     return DanceInputs(
         mocap=path,
         fps=args.fps,
-        meter=MeterOptions(args.beats, args.bpm, args.offset, args.beats_per_bar),
+        meter=MeterOptions(args.beats, args.bpm, args.offset, args.beats_per_bar, audio=audio,
+                           audio_offset_s=audio_offset),
         seed=args.seed,
         variability=args.variability,
         retarget=getattr(args, "retarget", "analytic"),
         balance=getattr(args, "balance", False),
         repair_collisions=getattr(args, "repair_collisions", False),
     )
+
+
+def _check_audio_options(audio, offset) -> None:
+    """``--audio`` names a file; ``--audio-offset`` is a time >= 0 and needs ``--audio``."""
+    from dancebench.run.pipeline import AUDIO_OFFSET_ALONE
+
+    if offset is not None and audio is None:
+        raise DanceBenchError(AUDIO_OFFSET_ALONE)
+    if offset is not None and not (math.isfinite(offset) and offset >= 0):
+        raise DanceBenchError(f"--audio-offset must be a time >= 0 in seconds, got {offset!r}")
+    if audio is not None and not Path(audio).is_file():
+        raise DanceBenchError(f"{audio}: no such audio file")

@@ -29,12 +29,15 @@ from dancebench.retarget.trajectory import dance_trajectory, keypose_trajectory
 
 @dataclass(frozen=True)
 class MeterOptions:
-    """Where the musical meter comes from: a beat file, a bpm grid, or (neither) the motion."""
+    """Where the musical meter comes from: a beat file, a bpm grid, the music, or (none of
+    these) the motion."""
 
     beats: str | None = None  #: beat annotation file
     bpm: float | None = None  #: tempo [beats/min] of a regular grid
     offset_s: float | None = None  #: time of a downbeat of the bpm grid [s]
     beats_per_bar: int = 2
+    audio: str | None = None  #: the music: beats tracked in this audio file
+    audio_offset_s: float | None = None  #: where the clip starts in the song [s] (default 0)
 
 
 @dataclass(frozen=True)
@@ -78,12 +81,26 @@ class Dance:
     collision_repair: object = None
 
 
+AUDIO_OFFSET_ALONE = ("--audio-offset sets where the clip starts in the --audio song; give "
+                      "--audio too")
+
+
 def meter_for(options: MeterOptions, motion) -> Meter:
     """The meter ``options`` ask for, over ``motion``'s duration."""
     if options.offset_s is not None and options.bpm is None:
         raise MeterError("--offset sets the downbeat of a --bpm grid; give --bpm too")
     if options.beats is not None and options.bpm is not None:
         raise MeterError("give either --beats or --bpm, not both")
+    if options.audio is not None:
+        if options.beats is not None or options.bpm is not None:
+            raise MeterError("give one of --audio, --beats and --bpm")
+        from dancebench.meter.audio import meter_from_audio
+
+        offset = 0.0 if options.audio_offset_s is None else options.audio_offset_s
+        return meter_from_audio(options.audio, motion, offset_s=offset,
+                                beats_per_bar=options.beats_per_bar)  # fmt: skip
+    if options.audio_offset_s is not None:
+        raise MeterError(AUDIO_OFFSET_ALONE)
     if options.beats is not None:
         return meter_from_beat_file(options.beats, motion.duration_s, options.beats_per_bar)
     if options.bpm is not None:
@@ -97,18 +114,25 @@ def _meter_source(options: MeterOptions) -> str:
         return str(options.beats)
     if options.bpm is not None:
         return f"--bpm {options.bpm:g}"
+    if options.audio is not None:
+        return f"the beats of {options.audio}"
     return "the meter estimated from the motion"
 
 
 def meter_record(meter: Meter) -> dict:
     """The meter as JSON data (the ``meter`` object of keyposes' and run's JSON)."""
+    runner_up = meter.runner_up
     return {
         "source": meter.source,
         "bpm": meter.bpm,
         "offset_s": meter.offset_s,
         "beats_per_bar": meter.beats_per_bar,
         "confidence": meter.confidence,
-    }
+        "strength": meter.strength,
+        "runner_up": None if runner_up is None else {"bpm": runner_up.bpm,
+                                                      "strength": runner_up.strength},
+        "beat_times": [float(t) for t in meter.beat_times],
+    }  # fmt: skip
 
 
 def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
