@@ -43,6 +43,8 @@ def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_
     record = {
         "mocap": describe_file(inputs.mocap),
         "beats": describe_file(inputs.meter.beats),
+        "audio": describe_file(inputs.meter.audio),
+        "audio_offset_s": inputs.meter.audio_offset_s,
         "fps": inputs.fps,
         "bpm": inputs.meter.bpm,
         "offset_s": inputs.meter.offset_s,

@@ -77,7 +77,8 @@ def _check_inputs(case: Case) -> None:
     differ on another machine of a cluster)."""
     from dancebench.run.provenance import sha256
 
-    for name, path in (("mocap", case.inputs.mocap), ("beats", case.inputs.meter.beats)):
+    for name, path in (("mocap", case.inputs.mocap), ("beats", case.inputs.meter.beats),
+                       ("audio", case.inputs.meter.audio)):  # fmt: skip
         expected = case.identity[name]
         if path is not None and sha256(path) != expected["sha256"]:
             raise DanceBenchError(

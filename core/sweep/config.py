@@ -4,20 +4,24 @@ TOML (every key optional; paths relative to the TOML file's folder; a bare name 
 ``cmu_05_03_modern_dance_cc`` is a bundled clip)::
 
     clips = ["cmu_05_03_modern_dance_cc.bvh",                  # default: every bundled clip
-             {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3}]
+             {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3},
+             {path = "mine/salsa.bvh", audio = "mine/salsa.flac", audio_offset = 3.2}]
     seeds = [0, 1, 2]                                          # default [0]
     variability = [0.5, 1.0]                                   # default [1.0]
     backends = ["pybullet", "mujoco", "dart"]                  # default: all three
     mode = "kinematic"                                         # kinematic | dynamic | both
-    fps = 120.0                    # these five apply to every clip that does not set its own
+    fps = 120.0                    # these apply to every clip that does not set its own
     bpm = 110.0
     offset = 0.25
     beats = "one.beats"
     beats_per_bar = 2
+    audio = "song.wav"             # instead of beats/bpm: beats tracked from the music
+    audio_offset = 12.5            # where the clips start in the song [s] (default 0)
 
 Options given on the command line replace the TOML's top-level values; a clip's own values
-replace both. A clip that names its own meter source (``beats`` or ``bpm``) drops the one it
-would inherit. Errors name the file and the field, before anything is written.
+replace both. A clip that names its own meter source (``beats``, ``bpm`` or ``audio``) drops
+the one it would inherit. Errors name the file and the field, before anything is written; an
+``audio`` file that is not audio too (a song shorter than its clip fails that case).
 """
 
 from __future__ import annotations
@@ -34,11 +38,12 @@ from dancebench.common.errors import DanceBenchError
 from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
-            "beats", "beats_per_bar", "retarget", "balance", "repair_collisions")  # fmt: skip
+            "beats", "beats_per_bar", "retarget", "balance", "repair_collisions", "audio",
+            "audio_offset")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
 METHOD_DEFAULTS = {"retarget": "analytic", "balance": False, "repair_collisions": False}
-CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
-METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
+CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar", "audio", "audio_offset")
+METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar", "audio", "audio_offset")
 DEFAULT_MODE = "both"  # as `dancebench run`
 
 
@@ -132,7 +137,7 @@ def _toml_meter(source: str, prefix: str, table: dict, base: Path) -> dict:
         if key not in table:
             continue
         value, field = table[key], prefix + key
-        if key == "beats":
+        if key in ("beats", "audio"):
             if not isinstance(value, str):
                 raise DanceBenchError(f"{source}: {field}: expected a file path, got {value!r}")
             out[key] = str((base / value).resolve())
@@ -232,11 +237,12 @@ def _toml_clip(source: str, index: int, entry, base: Path) -> dict:
 def _overlay(base: dict, top: dict) -> dict:
     """``top``'s meter keys over ``base``'s; a meter source in ``top`` replaces ``base``'s."""
     out = dict(base)
-    if "beats" in top:
-        out.pop("bpm", None)
-        out.pop("offset", None)
-    if "bpm" in top:
-        out.pop("beats", None)
+    drops = {"beats": ("bpm", "offset", "audio", "audio_offset"), "bpm": ("beats", "audio",
+             "audio_offset"), "audio": ("beats", "bpm", "offset")}  # fmt: skip
+    for source, dropped in drops.items():
+        if source in top:
+            for key in dropped:
+                out.pop(key, None)
     out.update({k: v for k, v in top.items() if k in METER_KEYS})
     return out
 
@@ -265,9 +271,9 @@ def command_line_settings(args: argparse.Namespace) -> dict:
         if value != default:
             settings[key] = value
     for key in METER_KEYS:
-        value = getattr(args, key)
+        value = getattr(args, key, None)
         if value is not None:
-            settings[key] = str(Path(value).resolve()) if key == "beats" else value
+            settings[key] = str(Path(value).resolve()) if key in ("beats", "audio") else value
     return settings
 
 
@@ -290,6 +296,7 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
         options = argparse.Namespace(
             fps=_float(meter.get("fps")), beats=meter.get("beats"), bpm=_float(meter.get("bpm")),
             offset=_float(meter.get("offset")), beats_per_bar=meter.get("beats_per_bar", 2),
+            audio=meter.get("audio"), audio_offset=_float(meter.get("audio_offset")),
             seed=0, variability=1.0,
             **{key: settings.get(key, default) for key, default in METHOD_DEFAULTS.items()},
         )  # fmt: skip
@@ -327,6 +334,12 @@ def _check_beat_files(templates) -> None:
     for beats, per_bar in {(t.meter.beats, t.meter.beats_per_bar) for t in templates}:
         if beats is not None:
             meter_from_beat_file(beats, math.inf, per_bar)
+    audio = sorted({t.meter.audio for t in templates if t.meter.audio is not None})
+    if audio:  # a file that is not audio, now; a song shorter than a clip fails that case
+        from dancebench.meter.audio import check_audio_file
+
+        for path in audio:
+            check_audio_file(path)
 
 
 def default_out_dir(definition: SweepDefinition) -> Path:

@@ -75,6 +75,8 @@ class SweepDefinition:
                     "bpm": c.meter.bpm,
                     "offset_s": c.meter.offset_s,
                     "beats_per_bar": c.meter.beats_per_bar,
+                    "audio": c.meter.audio,
+                    "audio_offset_s": c.meter.audio_offset_s,
                 }
                 for c in self.clips
             ],  # fmt: skip
@@ -121,7 +123,8 @@ def identity_from_record(inputs_record: dict) -> dict:
         return None if record is None else {"name": record["name"], "sha256": record["sha256"]}
 
     return {**inputs_record, "mocap": file(inputs_record["mocap"]),
-            "beats": file(inputs_record["beats"])}  # fmt: skip
+            "beats": file(inputs_record["beats"]),
+            "audio": file(inputs_record.get("audio"))}  # fmt: skip
 
 
 def identity_key(identity: dict) -> str:
