@@ -220,3 +220,75 @@ def test_the_audio_meter_refuses_bad_arguments(tmp_path):
         meter_from_audio(song, points, 100.0, offset_s=-0.5)
     with pytest.raises(MeterError, match="fps must be a positive number"):
         meter_from_audio(song, points, 0.0)
+
+
+# --- sweeps: an audio key in the TOML, per clip too ---------------------------------------
+
+
+def sweep_definition_of(*options):
+    from dancebench.cli import build_parser
+    from dancebench.sweep.config import sweep_definition
+
+    return sweep_definition(build_parser().parse_args(["sweep", *options]))
+
+
+def test_sweep_toml_takes_audio_at_the_top_and_per_clip(tmp_path):
+    (tmp_path / "music").mkdir()
+    song = write_wav(tmp_path / "music" / "song.wav", click_track(120.0, 30.0)[0])
+    own = write_wav(tmp_path / "music" / "own.wav", click_track(150.0, 30.0)[0])
+    beats = tmp_path / "clip.beats"
+    beats.write_text("0.5\n1.0\n1.5\n")
+    config = tmp_path / "sweep.toml"
+    config.write_text(f"""
+clips = ["cmu_05_03_modern_dance_cc",
+         {{path = "cmu_61_05_salsa_follow", audio = "music/own.wav", audio_offset = 4}},
+         {{path = "cmu_05_02_modern_dance_pirouette_cc", beats = "{beats}"}}]
+audio = "music/song.wav"
+audio_offset = 2.5
+backends = ["mujoco"]
+""")
+    modern, follow, pirouette = sweep_definition_of("--config", str(config)).clips
+    assert (modern.meter.audio, modern.meter.audio_offset_s) == (str(song), 2.5)
+    assert (follow.meter.audio, follow.meter.audio_offset_s) == (str(own), 4.0)
+    assert (pirouette.meter.audio, pirouette.meter.beats) == (None, str(beats))  # its own wins
+    # the command line replaces the file's song
+    cli = sweep_definition_of("--config", str(config), "--audio", str(own))
+    assert cli.clips[0].meter.audio == str(own) and cli.clips[0].meter.audio_offset_s == 2.5
+    # the song is part of a case's identity: another song is another case
+    from dancebench.sweep.definition import case_identity
+
+    first = case_identity(modern, ("mujoco",), ("kinematic",))
+    assert first["audio"]["name"] == "song.wav" and first["audio_offset_s"] == 2.5
+    assert case_identity(cli.clips[0], ("mujoco",), ("kinematic",))["audio"]["name"] == "own.wav"
+
+
+def test_a_sweep_with_a_file_that_is_not_audio_stops_before_writing(tmp_path, capsys):
+    fake = tmp_path / "song.wav"
+    fake.write_text("not music\n")
+    out = tmp_path / "sweep"
+    code = main(["sweep", "--clips", "cmu_05_03_modern_dance_cc", "--audio", str(fake),
+                 "--backends", "mujoco", "--mode", "kinematic", "--out", str(out), "--quiet"])
+    assert code == 2 and not out.exists()
+    assert f"{fake}: not an audio file" in capsys.readouterr().err
+
+
+# --- run: the beats in metrics.json ------------------------------------------------------
+
+
+def test_run_with_audio_records_the_song_and_its_beats(tmp_path):
+    clip = next(c for c in data.clips() if "05_03" in c.name)  # 3.6 s of modern dance
+    song, reference = drum_pattern(128.0, 12.0)
+    path = write_wav(tmp_path / "song.wav", song)
+    out = tmp_path / "run"
+    assert main(["run", "--mocap", str(clip), "--audio", str(path), "--audio-offset", "4",
+                 "--backends", "mujoco", "--mode", "kinematic", "--out", str(out),
+                 "--quiet"]) == 0  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    meter, inputs = metrics["meter"], metrics["inputs"]
+    assert inputs["audio"]["name"] == "song.wav" and inputs["audio_offset_s"] == 4.0
+    assert len(inputs["audio"]["sha256"]) == 64
+    assert meter["source"] == "audio" and meter["bpm"] == pytest.approx(128.0, rel=0.02)
+    expected = reference - 4.0
+    expected = expected[(expected >= 0) & (expected <= 3.6)]
+    assert beat_f_measure(meter["beat_times"], expected) >= 0.95
+    assert 0 <= meter["confidence"] <= 1
