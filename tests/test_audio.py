@@ -91,7 +91,7 @@ def test_beats_are_tracked_from_music(tmp_path, kind, bpm):
     expected = reference - offset
     expected = expected[(expected >= motion.times[0]) & (expected <= motion.times[-1])]
     assert beat_f_measure(meter.beat_times, expected, 0.07) >= 0.95
-    assert meter.bpm == pytest.approx(bpm, rel=0.02)
+    assert meter.bpm == pytest.approx(bpm, rel=0.005)
     # clear music: above the 0.3 below which a grid is a guess
     assert 0.3 < meter.confidence <= 1 and 0 < meter.strength <= 1
     assert meter.runner_up.strength < meter.strength

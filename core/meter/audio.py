@@ -93,7 +93,7 @@ def meter_from_audio(
 
     Returns:
         A Meter with ``source = "audio"``: the tracked beats inside the clip, in motion time;
-        ``bpm`` from the median beat interval; ``confidence`` the onset strength's
+        ``bpm`` from the beats' period (:func:`beat_period`); ``confidence`` the onset strength's
         autocorrelation at one beat over the clip (0..1); ``strength`` and ``runner_up`` how
         well the grid's beats and its half or double tempo's coincide with the music's strong
         onsets (:func:`_octave_grids`); of librosa's tempo, its half and its double, the one
@@ -142,15 +142,16 @@ def meter_from_audio(
         raise MeterError(f"{path}: {beats.size} beat(s) found in the music over the clip "
                          f"({clip_start:.2f}-{clip_end:.2f} s of the song); at least two "
                          "are needed")  # fmt: skip
-    period = float(np.median(np.diff(beats)))
+    period = beat_period(beats)
     bpm = 60.0 / period
     rho = autocorrelation(envelope[env_first:env_stop])
     lag = period * env_rate
     confidence = float(np.interp(lag, np.arange(rho.size), rho)) if lag < rho.size - 1 else 0.0
-    others = [k for k in tracked if k != chosen and tracked[k][0].size >= 2]
+    others = [k for k in tracked if k != chosen]
     runner = max(others, key=lambda k: tracked[k][1]) if others else None
+    # its own beats fit the music worse, so its tempo is taken as the octave it stands for
     runner_up = None if runner is None else TempoCandidate(
-        60.0 / float(np.median(np.diff(tracked[runner][0]))),
+        bpm * runner / chosen,
         float(np.clip(tracked[runner][1], 0.0, 1.0)))  # fmt: skip
     strength = float(np.clip(strength, 0.0, 1.0))
     speed = summed_speed(positions, fps)
@@ -161,6 +162,26 @@ def meter_from_audio(
     from dataclasses import replace
 
     return replace(meter, strength=strength, runner_up=runner_up)
+
+
+def beat_period(beats: np.ndarray) -> float:
+    """The beat period [s] of beat times: the slope of a line through them, each numbered by
+    its distance from the first in periods (a missed beat keeps its number).
+
+    librosa tracks at a whole number of onset frames per beat and catches up with the music by
+    a frame now and then, so the median interval is off by up to half a frame (2 % at 120
+    bpm); the fit averages the catching up.
+    """
+    beats = np.asarray(beats, dtype=float)
+    period = float(np.median(np.diff(beats)))
+    if beats.size < 3:
+        return period
+    for _ in range(3):  # the median may be half a frame off: number again with the fit's
+        index = np.round((beats - beats[0]) / period)
+        if np.unique(index).size < 2:
+            break
+        period = float(np.polyfit(index, beats, 1)[0])
+    return period
 
 
 def _octave_grids(librosa, envelope, window) -> dict[float, tuple[np.ndarray, float]]:
