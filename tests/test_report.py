@@ -24,7 +24,7 @@ from dancebench.report.plots import render_plots
 from dancebench.report.results_folder import write_results
 from dancebench.retarget.similarity import similarity
 from dancebench.run.benchmark import run_benchmark
-from dancebench.run.pipeline import DanceInputs
+from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
 PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")
@@ -40,7 +40,11 @@ def full(tmp_path_factory):
         patch.setitem(backends._classes, "crashing", CrashingMuJoCo)
         patch.delitem(backends._classes, "dart", raising=False)
         patch.setitem(backends.unavailable, "dart", "ImportError: no dartpy here")
-        result = run_benchmark(DanceInputs(SHORT), [*ENGINES, "crashing", "dart"])
+        # A fixed grid, not the estimated one: this tests the report, and on some trajectories
+        # PyBullet misses a grazing self-contact by a frame, which the agreement section then
+        # rightly reports (the estimated 05_03 grid gives one since the tempo estimator changed).
+        dance = DanceInputs(SHORT, meter=MeterOptions(bpm=100.0, offset_s=0.2))
+        result = run_benchmark(dance, [*ENGINES, "crashing", "dart"])
     out = write_results(result, tmp_path_factory.mktemp("report") / "full")
     return result, out, (out / "report.md").read_text(), (out / "report.html").read_text()
 

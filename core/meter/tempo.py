@@ -231,41 +231,6 @@ def estimate_tempo(
     )  # fmt: skip
 
 
-def octave_strengths(
-    signal: np.ndarray, rate: float, bpm: float, bpm_range: tuple[float, float]
-) -> tuple[float, TempoCandidate | None]:
-    """How strongly ``signal`` shows ``bpm`` against its half and double tempo.
-
-    The strengths are the shares of the frequency-weighted spectral energy at the three
-    tempi (those inside ``bpm_range``), as in :func:`estimate_tempo`.
-
-    Args:
-        signal: Shape (samples,), e.g. a music's onset strength.
-        rate: Its sample rate [1/s].
-        bpm: The tempo [beats/min].
-        bpm_range: Tempi considered for the half and the double [beats/min].
-
-    Returns:
-        The strength of ``bpm`` (0..1) and the runner-up (half or double, the stronger), or
-        None when neither is in the range or the signal is too short to hold it twice.
-    """
-    signal = np.asarray(signal, dtype=float)
-    freqs, magnitude = _spectrum(signal - signal.mean())
-    base = bpm / 60.0 / rate  # [cycles/sample]
-    low = max(bpm_range[0] / 60.0 / rate, 2.0 / signal.size)
-    high = min(bpm_range[1] / 60.0 / rate, 0.5)
-    ratios = [r for r in (0.5, 1.0, 2.0) if r == 1.0 or low <= r * base <= high]
-    weights = np.array([_peak_near(freqs, magnitude, r * base)[1] * r for r in ratios])
-    total = weights.sum()
-    shares = weights / total if total > 0 else np.full(weights.size, 1.0 / weights.size)
-    chosen = ratios.index(1.0)
-    others = [k for k in range(len(ratios)) if k != chosen]
-    if not others:
-        return float(shares[chosen]), None
-    runner = max(others, key=lambda k: shares[k])
-    return float(shares[chosen]), TempoCandidate(bpm * ratios[runner], float(shares[runner]))
-
-
 def folded_mean(signal: np.ndarray, period: float, phases: np.ndarray) -> np.ndarray:
     """Mean of ``signal`` at ``phase + k * period`` over all k inside it, for each phase.
 
@@ -374,4 +339,4 @@ def downbeat_phase(speed, fps, start_s, beat_times, beats_per_bar) -> int:
 
 
 __all__ = ["DEFAULT_BPM_RANGE", "TempoEstimate", "downbeat_phase", "estimate_meter",
-           "estimate_tempo", "movement_points", "octave_strengths", "summed_speed"]
+           "estimate_tempo", "movement_points", "summed_speed"]

@@ -54,6 +54,21 @@ def _setting_table(fairness: dict) -> Table | None:
     return table(("setting", *names), rows, "l" * (len(names) + 1))
 
 
+def _music_rows(inputs: dict, meter: dict) -> list:
+    """The song (with --audio) and the octave the tempo was chosen over (audio, estimated)."""
+    rows = []
+    audio = inputs.get("audio")
+    if audio:
+        rows.append(("music", f"{audio.get('path')} (sha256 {str(audio.get('sha256'))[:12]}…), "
+                              f"the clip from {fmt(inputs.get('audio_offset_s') or 0.0, 's')}"))
+    runner = meter.get("runner_up")
+    if runner:
+        rows.append(("tempo runner-up", f"{fmt(runner.get('bpm'))} bpm, strength "
+                                        f"{fmt(runner.get('strength'))} (chosen: "
+                                        f"{fmt(meter.get('strength'))})"))
+    return rows  # fmt: skip
+
+
 def input_blocks(metrics: dict) -> list:
     """Inputs, meter, motion, versions and the fairness protocol as realised per engine."""
     inputs = metrics.get("inputs") or {}
@@ -73,6 +88,7 @@ def input_blocks(metrics: dict) -> list:
                   f"confidence {fmt(meter.get('confidence'))}"),
         ("beat file", "none" if not beats else f"{beats.get('path')} (sha256 "
                                                f"{str(beats.get('sha256'))[:12]}…)"),
+        *_music_rows(inputs, meter),
         ("seed, variability", f"{inputs.get('seed')}, {inputs.get('variability')}"),
         ("trajectory", f"{trajectory.get('samples')} samples at "
                        f"{fmt(trajectory.get('rate_hz'))} Hz, "
