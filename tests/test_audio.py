@@ -292,3 +292,17 @@ def test_run_with_audio_records_the_song_and_its_beats(tmp_path):
     expected = expected[(expected >= 0) & (expected <= 3.6)]
     assert beat_f_measure(meter["beat_times"], expected) >= 0.95
     assert 0 <= meter["confidence"] <= 1
+
+
+@pytest.mark.parametrize("extension", ["flac", "ogg", "mp3"])
+def test_compressed_formats_decode_without_ffmpeg(tmp_path, extension):
+    # soundfile's own libsndfile decodes these; the song is encoded here by the same library
+    import soundfile
+
+    song, reference = click_track(128.0, 14.0)
+    path = tmp_path / f"song.{extension}"
+    soundfile.write(str(path), song, RATE)
+    meter = meter_from_audio(path, stepping(100.0, 10.0, 128.0, 0.5), 100.0, offset_s=1.0)
+    expected = reference - 1.0
+    expected = expected[(expected >= 0) & (expected <= 9.99)]
+    assert beat_f_measure(meter.beat_times, expected, 0.07) >= 0.95
