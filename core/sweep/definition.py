@@ -78,6 +78,8 @@ class SweepDefinition:
                     "retarget": c.retarget,
                     "balance": c.balance,
                     "repair_collisions": c.repair_collisions,
+                    "audio": c.meter.audio,
+                    "audio_offset_s": c.meter.audio_offset_s,
                 }
                 for c in self.clips
             ],  # fmt: skip
@@ -142,6 +144,7 @@ def identity_from_record(inputs_record: dict) -> dict:
     rig = inputs_record.get("rig")
     return {**inputs_record, "mocap": file(inputs_record["mocap"]),
             "beats": file(inputs_record["beats"]),
+            "audio": file(inputs_record.get("audio")),
             **({"rig": file(rig)} if isinstance(rig, dict) else {})}  # fmt: skip
 
 
