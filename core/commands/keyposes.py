@@ -6,7 +6,11 @@ pose, (iii) the angles retargeted from the key-pose synthesised without adaptati
 arms, legs and total, in mm (sec. 4.2), and, beyond the paper, (iv) NAO in the
 similarity-optimised angles (within joint and velocity limits). Lower is more similar. The
 last columns are the normalised similarity 1 - s / s(neutral) of (i) and (iv): 1 identical,
-0 no better than standing still. --retarget chooses which of (i) and (iv) the trajectory uses.
+0 no better than standing still. --retarget chooses which of (i) and (iv) the dance starts
+from; (v) "danced" is what the trajectory really plays: with --dance refined (default) the
+refined key-poses (standing, collision-free, legs dancing), with --dance paper the
+retargeted ones. Below the table: what the danced key-poses cost or gained against (i) and
+(iv), and the legs' motion against the paper's trajectory.
 
 The clip's leading rest-pose ramp, if any, is trimmed (dancebench.mocap.load, trim_frames="auto").
 """
@@ -45,10 +49,12 @@ def format_table(rows: list[dict]) -> list[str]:
     comparisons = ["adapted", "neutral", "non_adapted"]
     titles = ["s(synthPose,poseAdapted)", "s(synthPose,poseNeutral)", "s(synthPose,poseNormal)"]
     normalised_of = ["adapted"]
-    if rows and "optimised" in rows[0]:
-        comparisons.append("optimised")
-        titles.append("s(synthPose,poseOptimised)")
-        normalised_of.append("optimised")
+    for column, title in (("optimised", "s(synthPose,poseOptimised)"),
+                          ("danced", "s(synthPose,poseDanced)")):  # fmt: skip
+        if rows and column in rows[0]:
+            comparisons.append(column)
+            titles.append(title)
+            normalised_of.append(column)
     width = 8 * len(_GROUPS)
     lines = [
         "pose " + " | ".join(f"{t:^{width}}" for t in titles) + " | normalised",
@@ -71,6 +77,32 @@ def format_table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def format_refinement(rows: list[dict], record: dict | None) -> list[str]:
+    """What the danced key-poses cost or gained against the adapted and optimised columns
+    (mean eq. 16, mm), and what the refinement left."""
+    if not rows or "danced" not in rows[0]:
+        return []
+
+    def mean(column, group):
+        return sum(r[column][group] for r in rows) / len(rows)
+
+    lines = ["danced against      " + "".join(f"{g:>8}" for g in _GROUPS)]
+    for column in ("adapted", "optimised"):
+        if column in rows[0]:
+            cells = "".join(f"{mean('danced', g) - mean(column, g):+8.0f}" for g in _GROUPS)
+            lines.append(f"{column + ' [mm]':<20}{cells}")
+    if record is not None and record.get("method") == "refined":
+        left = record["collisions_left"]
+        lines.append(
+            f"refined: shrink {record['shrink']:g}, ZMP margin {record['zmp_margin_min_mm']:.1f}"
+            f" mm, CoM margin {record['com_margin_min_mm']:.1f} mm, clearance "
+            f"{record['clearance_min_mm']:.1f} mm"
+            + (f"; self-collision left at key-poses {left['keyposes']} ({', '.join(left['pairs'])})"
+               if left["pairs"] else "")
+        )
+    return lines
+
+
 def format_balance(record: dict) -> list[str]:
     """The balance refinement as text lines: margins and eq. 16 before and after."""
     before, after = record["kinematic_before"], record["kinematic_after"]
@@ -90,6 +122,10 @@ def format_balance(record: dict) -> list[str]:
             f" ({pairs}); closest pair now {repaired['min_distance_mm']:.1f} mm"
         )
     return lines
+
+
+def _number(value) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
 
 
 def format_comparison(comparison: dict) -> list[str]:
@@ -129,8 +165,15 @@ def run(args: argparse.Namespace) -> int:
         "quarter-beat resolution; eq. 16 in mm, lower is more similar"
     )
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
-    print(f"the trajectory uses the {dance.inputs.retarget} angles")
+    print(f"dance {dance.inputs.dance}: from the {dance.inputs.retarget} angles")
     print("\n".join(format_table(rows)))
+    from dancebench.run.benchmark import leg_record, refinement_record
+
+    refinement = refinement_record(dance)
+    legs = leg_record(dance)
+    print("\n".join(format_refinement(rows, refinement)))
+    print(f"legs motion ratio {_number(legs['legs_motion_ratio'])}, single support kept "
+          f"{_number(legs['single_support_kept'])}")
     balance = None
     if dance.balance is not None:
         from dancebench.refine.balance import balance_record
@@ -143,7 +186,8 @@ def run(args: argparse.Namespace) -> int:
         comparison = _compare_ik(dance)
         print("\n".join(format_comparison(comparison)))
     if args.json:
-        document = {"meter": meter_record(meter), "keyposes": rows}
+        document = {"meter": meter_record(meter), "keyposes": rows, "dance": dance.inputs.dance,
+                    "trajectory": legs, "refinement": refinement}  # fmt: skip
         if comparison is not None:
             document["ik_comparison"] = comparison
         if balance is not None:

@@ -6,12 +6,12 @@ import argparse
 from pathlib import Path
 
 from dancebench.common.errors import DanceBenchError
-from dancebench.run.pipeline import RETARGET_METHODS
+from dancebench.run.pipeline import DANCES, RETARGET_METHODS
 
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:
     """``--mocap``, the meter options, ``--fps``, ``--seed``, ``--variability`` and
-    ``--retarget``."""
+    ``--dance``, ``--retarget``, ``--balance`` and ``--repair-collisions``."""
     if mocap:
         parser.add_argument(
             "--mocap", metavar="PATH",
@@ -38,19 +38,27 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
         help="TGA sphere radius in RMS spreads (default 1)",
     )  # fmt: skip
     parser.add_argument(
+        "--dance", choices=DANCES, default=DANCES[0],
+        help="refined: the dance NAO really performs (closest to the human, standing, "
+        "collision-free, legs dancing); paper: the seed paper's retargeting as printed "
+        "(clamped, no refinement) (default refined)",
+    )  # fmt: skip
+    parser.add_argument(
         "--retarget", choices=RETARGET_METHODS, default="analytic",
-        help="joint angles the trajectory uses: the paper's analytic extraction (eqs. 6-15) "
-        "or the similarity-optimised ones (default analytic)",
+        help="joint angles retargeted from the key-poses: the paper's analytic extraction "
+        "(eqs. 6-15) or the similarity-optimised ones; --dance paper plays them, --dance "
+        "refined starts from them (default analytic)",
     )  # fmt: skip
     parser.add_argument(
         "--balance", action="store_true",
-        help="balance-safe key-poses: both soles flat on the floor, CoM and ZMP inside the "
-        "support polygon, then self-collisions repaired (arms)",
+        help="with --dance paper: balance-safe key-poses (both soles flat on the floor, CoM "
+        "and ZMP inside the support polygon at the key-poses), then self-collisions repaired "
+        "(arms)",
     )  # fmt: skip
     parser.add_argument(
         "--repair-collisions", action="store_true",
-        help="move self-colliding key-poses (and transitions) to the nearest collision-free "
-        "ones (implied by --balance)",
+        help="with --dance paper: move self-colliding key-poses (and transitions) to the "
+        "nearest collision-free ones (implied by --balance)",
     )  # fmt: skip
 
 

@@ -314,6 +314,8 @@ class CollisionRepair:
         colliding_before / colliding_after: Key-poses whose pose or outgoing transition had
             an overlapping pair, before and after (tuples of indices).
         pairs_before: Pairs that overlapped anywhere before, as "a|b".
+        pairs_after: Pairs still overlapping somewhere after (the repair could not separate
+            them: the best poses found are returned, not an error).
         min_distance_m: Smallest signed distance over all pairs, key-poses and transitions
             after repair (checked at CHECK_SAMPLES points per transition).
         eq16_mm / start_eq16_mm: eq. 16 against the adapted key-poses (if given), per group.
@@ -325,6 +327,7 @@ class CollisionRepair:
     colliding_before: tuple[int, ...]
     colliding_after: tuple[int, ...]
     pairs_before: tuple[str, ...]
+    pairs_after: tuple[str, ...]
     min_distance_m: float
     eq16_mm: dict[str, np.ndarray]
     start_eq16_mm: dict[str, np.ndarray]
@@ -430,8 +433,11 @@ def repair_collisions(
             :data:`ARM_VARIABLES` keeps balance-refined legs as they are.
         target: The adapted key-poses (label -> (n, 3) [m]) to report eq. 16 against.
 
+    A collision left after :data:`MAX_ROUNDS` rounds is reported (``colliding_after``,
+    ``pairs_after``, ``min_distance_m``), not raised: valid input always gives a dance.
+
     Raises:
-        RetargetError: a collision is left after :data:`MAX_ROUNDS` rounds.
+        RetargetError: unknown joints.
     """
     begin = time.perf_counter()
     unknown = sorted(set(joints) - set(VARIABLES))
@@ -464,11 +470,6 @@ def repair_collisions(
                                max_nfev=MAX_NFEV)  # fmt: skip
         x = problem.variables(result.x)
     hit_after, worst = _colliding(x, all_pairs)
-    if hit_after.any():
-        raise RetargetError(
-            f"self-collision repair left key-poses {np.flatnonzero(hit_after).tolist()} "
-            f"colliding ({1e3 * -worst.min():.1f} mm deep)"
-        )
     angles, start_angles = angles_of(x), angles_of(start)
     keep_other_joints(angles, start_angles, keypose_angles)
     scores = before_after_similarity(target, angles, start_angles)
@@ -476,8 +477,10 @@ def repair_collisions(
         angles=angles,
         start=start_angles,
         colliding_before=tuple(int(k) for k in np.flatnonzero(hit_before)),
-        colliding_after=(),
+        colliding_after=tuple(int(k) for k in np.flatnonzero(hit_after)),
         pairs_before=pairs_before,
+        pairs_after=tuple(f"{a}|{b}" for (a, b), d in zip(all_pairs, worst.min(axis=0),
+                                                          strict=True) if d < 0),  # fmt: skip
         min_distance_m=float(worst.min()),
         eq16_mm=scores[0],
         start_eq16_mm=scores[1],

@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from dancebench.common.errors import RetargetError
 from dancebench.meter.beats import Meter
 
 
@@ -15,7 +14,8 @@ def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *,
     (:func:`dancebench.refine.balance.refine_balance`) and then free of self-collisions by moving
     the arms only (the legs hold the balance); without, free of self-collisions by moving
     every retargeted joint. Moving the arms shifts the CoM a little, so a balance-safe result
-    is refined and checked again (up to :data:`REFINE_ROUNDS` times) until both hold.
+    is refined and checked again (up to :data:`REFINE_ROUNDS` times) until both hold; what is
+left then is reported by the repair, never raised.
 
     Returns: (angles, BalanceRefinement or None, CollisionRepair).
     """
@@ -36,11 +36,8 @@ def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *,
             break
         repair = repair_collisions(refined.angles, spacing, joints=ARM_VARIABLES, target=target)
         refined = refine_balance(repair.angles, spacing, target=target)
-    else:
-        if collides(refined.angles):
-            raise RetargetError(
-                f"no balance-safe, collision-free key-poses after {REFINE_ROUNDS} rounds"
-            )
+    # a collision left after the rounds is the repair's to report (colliding_after): the
+    # run plays the best key-poses found rather than stop
     # the balance report runs from the retargeted key-poses to the final ones
     report = replace(refined, start=first.start, start_eq16_mm=first.start_eq16_mm,
                      seconds=time.perf_counter() - begin)  # fmt: skip

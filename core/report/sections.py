@@ -189,6 +189,12 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
             " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
             "velocity limits (`dancebench.refine.optimise`), beyond the paper."
         )
+    if "danced" in comparisons:
+        text += (
+            " Danced: the key-poses the trajectory plays "
+            f"(dance: {metrics['inputs'].get('dance', 'paper')})"
+            f"{_refinement_words(metrics, mean)}."
+        )
     if "adapted" in mean and "neutral" in mean and mean["adapted"]["total"] > 0:
         gain = mean["neutral"]["total"] / mean["adapted"]["total"] - 1
         text += (
@@ -205,6 +211,20 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
         Heading(2, "Key-poses"),
         *_image(plots, "keyposes"),
     ]
+
+
+def _refinement_words(metrics: dict, mean: dict) -> str:
+    """What the refinement cost or gained against the adapted (and optimised) columns, and
+    any self-collision it left."""
+    danced = mean["danced"]["total"]
+    words = f"; total {fmt(danced - mean['adapted']['total'])} mm against adapted"
+    if "optimised" in mean:
+        words += f", {fmt(danced - mean['optimised']['total'])} mm against optimised"
+    left = ((metrics.get("refinement") or {}).get("collisions_left") or {})
+    if left.get("pairs"):
+        words += (f"; self-collision left at key-poses {', '.join(map(str, left['keyposes']))}"
+                  f" ({', '.join(left['pairs'])}, {fmt(left['depth_mm'])} mm short)")
+    return words
 
 
 def _agreement_table(result: dict):

@@ -20,7 +20,7 @@ COMMANDED_COLOUR = "#222222"
 HUMAN_COLOURS = ("#1f4e9c", "#7fa7e0")  # left, right side of the adapted human key-pose
 NAO_COLOURS = ("#c2410c", "#f4a261")  # left, right side of NAO's key-pose
 COMPARISON_COLOURS = {"adapted": "#1f77b4", "neutral": "#9e9e9e", "non_adapted": "#ff7f0e",
-                      "optimised": "#2ca02c"}  # fmt: skip
+                      "optimised": "#2ca02c", "danced": "#9467bd"}  # fmt: skip
 RC = {
     "font.size": 8,
     "axes.titlesize": 9,

@@ -52,11 +52,14 @@ def extract(metrics: dict) -> dict[str, dict]:
     rows = metrics.get("keyposes") or []
     if rows:
         for group in ("arms", "legs", "total"):
-            for column in ("adapted", "optimised"):
+            for column in ("adapted", "optimised", "danced"):
                 if all(column in r for r in rows):
                     mean = sum(r[column][group] for r in rows) / len(rows)
                     out[f"keyposes.{column}.{group}_mean_mm"] = {"value": round(mean, 6),
                                                                 "better": "lower"}  # fmt: skip
+    ratio = metrics["trajectory"].get("legs_motion_ratio")
+    if ratio is not None:
+        out["trajectory.legs_motion_ratio"] = {"value": ratio, "better": "higher"}
     out["trajectory.limit_violations"] = {
         "value": len(metrics["trajectory"]["limit_violations"]), "better": "lower"
     }
@@ -78,6 +81,7 @@ def make_baseline(metrics: dict) -> dict:
             "mocap": inputs["mocap"],
             "seed": inputs["seed"],
             "variability": inputs["variability"],
+            "dance": inputs.get("dance", "paper"),
             "meter": metrics["meter"],
             "backends": inputs["backends"],
             "modes": inputs["modes"],

@@ -74,6 +74,63 @@ def keypose_series(dance) -> dict[str, np.ndarray]:
     return out
 
 
+def _round(value, digits: int = 6):
+    return None if value is None else round(float(value), digits)
+
+
+def leg_record(dance) -> dict:
+    """``legs_motion_ratio`` and ``single_support_kept`` of the played trajectory against the
+    paper's clamped analytic trajectory of the same key-poses."""
+    from dancebench.retarget.leg_motion import legs_motion_ratio, single_support_kept
+
+    played, paper = dance.trajectory.angles, dance.paper_trajectory.angles
+    return {"legs_motion_ratio": _round(legs_motion_ratio(played, paper)),
+            "single_support_kept": _round(single_support_kept(played, paper))}  # fmt: skip
+
+
+def refinement_record(dance) -> dict | None:
+    """What the refinement (``dance: refined``) or the expert post-steps (``paper`` with
+    balance/repair) did and left: eq. 16 before/after (mean mm), the checked margins, and any
+    self-collision left (pairs, depth, key-poses). None for the paper dance as printed."""
+    def mean(scores):
+        return {g: round(float(np.mean(v)), 3) for g, v in scores.items()}
+
+    r = dance.refinement
+    if r is not None:
+        c = r.check
+        return {
+            "method": "refined",
+            "eq16_before_mm": mean(r.start_eq16_mm),
+            "eq16_after_mm": mean(r.eq16_mm),
+            "shrink": r.shrink,
+            "solved_feasible": r.solved_check.ok,
+            "feasible": c.ok,
+            "zmp_margin_min_mm": round(1e3 * c.zmp_margin_m, 3),
+            "com_margin_min_mm": round(1e3 * c.com_margin_m, 3),
+            "clearance_min_mm": round(1e3 * c.clearance_m, 3),
+            "collisions_left": _left(c.pairs_left, c.colliding_keyposes, c.clearance_m),
+        }
+    repair = dance.collision_repair
+    if repair is None and dance.balance is None:
+        return None
+    out = {"method": "balance" if dance.balance is not None else "repair-collisions"}
+    if repair is not None:
+        out["clearance_min_mm"] = round(1e3 * repair.min_distance_m, 3)
+        out["collisions_left"] = _left(repair.pairs_after, repair.colliding_after,
+                                       repair.min_distance_m, overlap=True)  # fmt: skip
+    return out
+
+
+def _left(pairs, keyposes, distance_m: float, overlap: bool = False) -> dict:
+    """Self-collision left: pairs ("a|b"), key-poses (1-based, as Table 1) and the depth [mm]
+    below the clearance (or below touching, for the repair's overlap check)."""
+    from dancebench.refine.dance import CLEARANCE
+
+    short = (0.0 if overlap else CLEARANCE) - distance_m
+    return {"pairs": list(pairs), "keyposes": [k + 1 for k in keyposes],
+            "depth_mm": round(1e3 * short, 3) if pairs else 0.0}  # fmt: skip
+
+
 def _violations(items) -> list[dict]:
     out = []
     for v in items:
@@ -283,7 +340,9 @@ def run_benchmark(
             "duration_s": round(float(times[-1]), 9),
             "limit_violations": _violations(trajectory.limit_violations),
             "velocity_violations": _violations(trajectory.velocity_violations),
+            **leg_record(dance),
         },
+        "refinement": refinement_record(dance),
         "kinematic_balance": kinematic_balance(times, q),
         "backends": per_backend,
         "agreement": agreement,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from dancebench.common.errors import DanceBenchError
 from dancebench.meter.beats import MAX_BPM
-from dancebench.run.pipeline import DanceInputs, MeterOptions
+from dancebench.run.pipeline import DANCES, DanceInputs, MeterOptions
 
 MAX_BEATS_PER_BAR = 16
 
@@ -54,6 +54,13 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
                               f"{args.beats_per_bar}")  # fmt: skip
     if not (math.isfinite(args.variability) and args.variability >= 0):
         raise DanceBenchError(f"--variability must be >= 0, got {args.variability!r}")
+    dance = getattr(args, "dance", DANCES[0])
+    if dance not in DANCES:
+        raise DanceBenchError(f"--dance: expected one of {', '.join(DANCES)}, got {dance!r}")
+    if dance == "refined" and (getattr(args, "balance", False)
+                               or getattr(args, "repair_collisions", False)):  # fmt: skip
+        raise DanceBenchError("--balance and --repair-collisions are post-steps of --dance "
+                              "paper; the refined dance is balanced and collision-free")
     if args.beats is not None and not Path(args.beats).is_file():
         raise DanceBenchError(f"{args.beats}: no such beat file")
     return DanceInputs(
@@ -65,4 +72,5 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         retarget=getattr(args, "retarget", "analytic"),
         balance=getattr(args, "balance", False),
         repair_collisions=getattr(args, "repair_collisions", False),
+        dance=dance,
     )

@@ -4,7 +4,11 @@ mocap -> body model (body frame) -> meter -> metrical classes -> TGA -> key-pose
 NAO (eqs. 1-5) -> joint angles (eqs. 6-15), limits reported and clamped -> beat-synchronous
 trajectory (sec. 3.3), plus the paper's Table 1 on the way. With ``retarget="optimised"`` the
 trajectory uses the similarity-optimised angles of :mod:`dancebench.refine.optimise` instead of the
-analytic ones; Table 1 has both either way. Every command that needs a dance
+analytic ones; Table 1 has both either way. With ``dance="refined"`` (the default) the
+key-poses are then refined into the dance NAO really performs (:mod:`dancebench.refine.dance`:
+closest to the human, standing, collision-free, legs dancing); ``dance="paper"`` plays the
+retargeted key-poses as the paper does (clamped, no refinement; ``balance`` and
+``repair_collisions`` are its expert post-steps). Every command that needs a dance
 (``keyposes``, ``run``, ``sweep``) goes through :func:`prepare_dance`.
 """
 
@@ -21,6 +25,7 @@ from dancebench.meter.beats import Meter, meter_from_beat_file, meter_from_bpm, 
 from dancebench.meter.tempo import estimate_meter
 from dancebench.mocap.body_model import body_points, to_body_frame
 from dancebench.mocap.load import load_motion
+from dancebench.refine.dance import refine_dance
 from dancebench.refine.optimise import optimise_keyposes
 from dancebench.refine.post_steps import refined_keyposes
 from dancebench.retarget.similarity import keypose_table
@@ -53,10 +58,14 @@ class DanceInputs:
     #: self-collision repair (dancebench.refine.collision_repair) of every retargeted joint,
     #: without balance
     repair_collisions: bool = False
+    #: "refined" (dancebench.refine.dance) or "paper" (the retargeted key-poses as printed)
+    dance: str = "refined"
 
 
 #: The retargeting methods :class:`DanceInputs` accepts.
 RETARGET_METHODS = ("analytic", "optimised")
+#: The dances :class:`DanceInputs` accepts, the default first.
+DANCES = ("refined", "paper")
 
 
 @dataclass(frozen=True)
@@ -76,6 +85,10 @@ class Dance:
     balance: object = None  #: dancebench.refine.balance.BalanceRefinement (with inputs.balance)
     #: dancebench.refine.collision_repair.CollisionRepair (if asked)
     collision_repair: object = None
+    #: dancebench.refine.dance.DanceRefinement (with dance="refined")
+    refinement: object = None
+    #: the paper's clamped analytic trajectory of the same key-poses (the legs' reference)
+    paper_trajectory: object = None
 
 
 def meter_for(options: MeterOptions, motion) -> Meter:
@@ -120,6 +133,13 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         raise RetargetError(
             f"unknown retargeting {inputs.retarget!r}; choose one of {', '.join(RETARGET_METHODS)}"
         )
+    if inputs.dance not in DANCES:
+        raise RetargetError(f"unknown dance {inputs.dance!r}; choose one of {', '.join(DANCES)}")
+    if inputs.dance == "refined" and (inputs.balance or inputs.repair_collisions):
+        raise RetargetError(
+            "--balance and --repair-collisions are post-steps of --dance paper; the refined "
+            "dance is balanced and collision-free by construction"
+        )
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto")
     body = to_body_frame(body_points(motion))
     meter = meter_for(inputs.meter, motion)
@@ -132,19 +152,38 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)
     duration = float(motion.times[-1])
     retargeting = None
-    if with_table or inputs.retarget == "optimised":
+    if with_table or inputs.retarget == "optimised" or inputs.dance == "refined":
         retargeting = optimise_keyposes(keyposes, meter, duration)
     optimised = None if retargeting is None else retargeting.angles
     table = keypose_table(tga, lengths, inputs.seed, optimised=optimised) if with_table else []
+    paper = dance_trajectory(keyposes, meter, duration)
     if inputs.retarget == "optimised":
         trajectory = keypose_trajectory(retargeting.angles, meter, duration)
     else:
-        trajectory = dance_trajectory(keyposes, meter, duration)
-    balance = repair = None
+        trajectory = paper
+    balance = repair = refinement = None
+    if inputs.dance == "refined":
+        # the refinement starts from the similarity-optimised angles whatever --retarget says:
+        # the problem is not convex and that start measured 13-30 % closer than the analytic
+        refinement = refine_dance(retargeting.angles, keyposes.points, meter, duration)
+        trajectory = keypose_trajectory(refinement.angles, meter, duration)
     if inputs.balance or inputs.repair_collisions:
         angles, balance, repair = refined_keyposes(
             trajectory.keypose_angles, keyposes.points, meter, duration, balance=inputs.balance
         )
         trajectory = keypose_trajectory(angles, meter, duration, trajectory.limit_violations)
+    if with_table:
+        table = with_danced(table, keyposes.points, trajectory.keypose_angles)
     return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting,
-                 balance, repair)  # fmt: skip
+                 balance, repair, refinement, paper)  # fmt: skip
+
+
+def with_danced(table: list, target, keypose_angles) -> list:
+    """Table-1 rows with ``danced``: eq. 16 [mm] of the key-poses the trajectory plays against
+    the adapted human key-poses (``target``, label -> (n, 3) [m])."""
+    from dancebench.retarget.similarity import GROUPS, similarity
+    from dancebench.robots.nao.labels import robot_points
+
+    scores = similarity(target, robot_points(keypose_angles))
+    return [row | {"danced": {g: float(scores[g][i]) for g in GROUPS}}
+            for i, row in enumerate(table)]  # fmt: skip

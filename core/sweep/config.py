@@ -34,9 +34,9 @@ from dancebench.common.errors import DanceBenchError
 from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
-            "beats", "beats_per_bar", "retarget", "balance", "repair_collisions")  # fmt: skip
+            "beats", "beats_per_bar", "dance", "retarget", "balance", "repair_collisions")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
-METHOD_DEFAULTS = {"retarget": "analytic", "balance": False, "repair_collisions": False}
+METHOD_DEFAULTS = {"dance": "refined", "retarget": "analytic", "balance": False, "repair_collisions": False}
 CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
 METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
 DEFAULT_MODE = "both"  # as `dancebench run`
@@ -196,6 +196,13 @@ def read_toml(path: str | Path) -> dict:
             raise DanceBenchError(f"{source}: mode: expected one of {', '.join(MODE_CHOICES)}, "
                                   f"got {data['mode']!r}")  # fmt: skip
         settings["mode"] = data["mode"]
+    if "dance" in data:
+        from dancebench.run.pipeline import DANCES
+
+        if data["dance"] not in DANCES:
+            raise DanceBenchError(f"{source}: dance: expected one of {', '.join(DANCES)}, "
+                                  f"got {data['dance']!r}")  # fmt: skip
+        settings["dance"] = data["dance"]
     if "retarget" in data:
         from dancebench.run.pipeline import RETARGET_METHODS
 

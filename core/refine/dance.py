@@ -1,0 +1,487 @@
+"""The refined dance: the key-poses closest to the human (eq. 16) that NAO can dance standing,
+free of self-collision, within its joint and velocity limits, legs still dancing.
+
+One problem over all key-poses at once (they repeat every bar: the transitions are cyclic).
+
+Variables per key-pose (:data:`ARM_VARIABLES` + pelvis): the eight arm joints, and the torso's
+position from the left sole (3, [m]) with both soles flat on the floor at
+:data:`dancebench.refine.balance.STANCE` and the torso upright. The legs follow in closed form
+(:func:`dancebench.refine.balance.leg_angles`): moving the torso sideways is the pelvis sway,
+down the squat (knees, hips and ankles bend together), forward/back the lean of the shanks.
+This is the task-space view of Nakaoka et al.'s leg task models (the waist trajectory is what
+is modified), with the legs' joints the dance's only free leg motion once both feet are down.
+
+Objective: eq. 16 "total" of each key-pose against the adapted human key-pose, in the rounded
+(pseudo-Huber) form of :mod:`dancebench.refine.optimise` - hips, knees, ankles and feet count as
+in eq. 16, so the squat and sway follow the dance's hips and knees.
+
+Constraints (squared hinges with a continuation of weights, :data:`WEIGHTS`; solved to a
+margin beyond the target so the check below passes at the target):
+
+- joint limits: arms as bounds, legs as hinges; leg reach (the straight knee);
+- velocity: every joint's step between key-poses within the sine transition's limit
+  (:func:`dancebench.refine.variables.step_limits`, shortest spacing of each transition);
+- the CoM and the cart-table ZMP at every point of every transition
+  (:mod:`dancebench.refine.path_balance`, the shortest and longest spacing) at least
+  :data:`MARGIN` inside the support rectangle of both soles;
+- self-collision: every pair of the shared list watched at the key-poses and along each
+  transition's segment, clearance :data:`CLEARANCE`
+  (:func:`dancebench.refine.collision_repair.pair_distances_and_jacobian`).
+
+It always ends feasible: the result is checked on the whole 100 Hz trajectory
+(:func:`check_dance`); if a constraint is missed, the key-poses are shrunk toward
+:func:`safe_stance` (a constant, collision-free stance with the CoM mid-support, feasible by
+construction and checked by the tests) by the largest factor in :data:`SHRINK` that passes.
+
+Single support: the dance is played with both feet planted. A quarter-beat (0.14-0.18 s on the
+bundled clips) is too short to carry the CoM the 50 mm onto one sole and back within the sole
+(:mod:`dancebench.refine.balance`), so no lift is kept (``single_support_kept`` reports it).
+
+Angles in radians, positions in metres (torso frame, z-up), eq. 16 in millimetres.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import least_squares
+
+from dancebench.refine.balance import (
+    _SUPPORT_HIGH,
+    _SUPPORT_LOW,
+    LEG_VARIABLES,
+    leg_angles,
+    reach_excess,
+)
+from dancebench.refine.collision_repair import pair_distances_and_jacobian, path_clearance
+from dancebench.refine.optimise import F_SCALE, _rounded, distance_residuals
+from dancebench.refine.path_balance import segment_com, segment_zmp, segment_zmp_derivative
+from dancebench.refine.variables import (
+    LOWER,
+    UPPER,
+    VARIABLES,
+    angles_of,
+    keep_other_joints,
+    step_limits,
+    variables_of,
+)
+from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
+from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.robots.nao.labels import robot_points
+
+MARGIN = 0.020  #: [m] CoM and ZMP inside the support polygon, checked on the 100 Hz trajectory
+CLEARANCE = 0.010  #: [m] self-collision clearance, checked along every transition
+SOLVE_MARGIN = MARGIN + 0.004  # the solve aims beyond the check (the 100 Hz ZMP differs a hair)
+SOLVE_CLEARANCE = CLEARANCE + 0.006
+WATCH = 0.040  # [m] pairs closer than this at the start or after a round are watched
+PATH_SAMPLES = 11  # points inside each transition checked for clearance during the solve
+CHECK_SAMPLES = 41  # the same in the final check
+#: Constraint weights of the continuation [1/m or 1/rad, against metres of rounded eq. 16]
+WEIGHTS = (10.0, 100.0, 1000.0)
+MAX_NFEV = 30  # per stage
+ROUNDS = 2  # solve, watch newly close pairs, solve again
+#: Factors tried, largest first, when the solved dance fails its check (0: the stance).
+SHRINK = (0.9, 0.75, 0.6, 0.45, 0.3, 0.15, 0.0)
+ARM_VARIABLES = tuple(v for v in VARIABLES if "Shoulder" in v or "Elbow" in v)
+_ARM = np.array([VARIABLES.index(v) for v in ARM_VARIABLES])
+_LEG = np.array([VARIABLES.index(v) for v in LEG_VARIABLES])
+_U = len(ARM_VARIABLES) + 3  # variables per key-pose
+_FD = 1e-6  # [m] finite-difference step of the pelvis
+#: Straight-leg torso height from the left sole is 0.333 m; the squat starts 15 mm below it.
+_PELVIS_START = np.array([0.005, -0.050, 0.318])
+#: Arms of the stance: hanging by the sides, elbows slightly bent (NAOqi's rest-like pose).
+_STANCE_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
+                "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
+                "RElbowYaw": 1.2, "RElbowRoll": 0.45}  # fmt: skip
+
+
+def pose_variables(u: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    """Variables (n, 19) [rad] from task variables ``u`` (n, 11): arms, then the torso
+    position from the left sole [m] (legs by closed form)."""
+    u = np.atleast_2d(u)
+    x = np.zeros((len(u), len(VARIABLES))) if base is None else base.copy()
+    x[:, _ARM] = u[:, : len(_ARM)]
+    legs = leg_angles(u[:, len(_ARM):])
+    x[:, _LEG] = np.stack([legs[v] for v in LEG_VARIABLES], axis=1)
+    return x
+
+
+def _leg_jacobian(pelvis: np.ndarray) -> np.ndarray:
+    """d(leg variables)/d(torso position) (n, 10, 3) [rad/m] (central differences of the
+    closed form)."""
+    out = np.zeros((len(pelvis), len(_LEG), 3))
+    for c in range(3):
+        step = np.zeros(3)
+        step[c] = _FD
+        hi, lo = leg_angles(pelvis + step), leg_angles(pelvis - step)
+        out[:, :, c] = np.stack([(hi[v] - lo[v]) / (2 * _FD) for v in LEG_VARIABLES], axis=1)
+    return out
+
+
+def _x_jacobian(pelvis: np.ndarray) -> np.ndarray:
+    """d x / d u (n, 19, 11)."""
+    out = np.zeros((len(pelvis), len(VARIABLES), _U))
+    out[:, _ARM, np.arange(len(_ARM))] = 1.0
+    out[:, _LEG[:, None], len(_ARM) + np.arange(3)] = _leg_jacobian(pelvis)
+    return out
+
+
+def _outside(points: np.ndarray, d_points: np.ndarray, margin: float):
+    """How far (..., 4) points (..., 2) are closer than ``margin`` to each rectangle side,
+    and its derivative (..., 4, m) from the points' (..., 2, m)."""
+    low = (_SUPPORT_LOW + margin) - points
+    high = points - (_SUPPORT_HIGH - margin)
+    over = np.concatenate([low, high], axis=-1)
+    active = (over > 0)[..., None]
+    d = np.concatenate([-d_points, d_points], axis=-2) * active
+    return np.maximum(over, 0.0), d
+
+
+def support_residuals(com, d_com, spacing, margin):
+    """Support shortfalls per transition (n, r) [m] of the CoM and the ZMPs along each
+    segment ``C(w)`` (n, k, 3) played in ``spacing`` (n, spacings) [s], and their
+    derivatives (n, r, 19) with respect to the segment's first and last key-pose, given
+    ``d_com`` (n, k, 3, 19) = dC/dx at each point (:func:`segment_com`)."""
+    n, k = com.shape[:2]
+    w = np.linspace(0.0, 1.0, k)
+    zmp = segment_zmp(com, spacing)
+    out = []
+    for weight in (1.0 - w, w):
+        d = d_com * weight[None, :, None, None]
+        c_r, c_d = _outside(com[..., :2], d[:, :, :2], margin)
+        z_r, z_d = _outside(zmp, segment_zmp_derivative(com, d, spacing), margin)
+        out.append(np.concatenate([c_d.reshape(n, -1, d.shape[-1]),
+                                   z_d.reshape(n, -1, d.shape[-1])], axis=1))  # fmt: skip
+    values = np.concatenate([c_r.reshape(n, -1), z_r.reshape(n, -1)], axis=1)
+    return values, out[0], out[1]
+
+
+class _Problem:
+    def __init__(self, base, target, spacing_min, spacing_range, pairs, weight):
+        self.base, self.target, self.pairs, self.weight = base, target, pairs, weight
+        self.n = len(base)
+        self.next = (np.arange(self.n) + 1) % self.n
+        self.limit = step_limits(spacing_min)
+        self.spacing = spacing_range
+        self.s = (np.arange(PATH_SAMPLES) + 1.0) / (PATH_SAMPLES + 1.0)
+        self._key = None
+
+    def _evaluate(self, flat):
+        if self._key is not None and np.array_equal(flat, self._key):
+            return self._value
+        n, w = self.n, self.weight
+        u = flat.reshape(n, _U)
+        x = pose_variables(u, self.base)
+        dx = _x_jacobian(u[:, len(_ARM):])  # (n, 19, 11)
+        blocks, jacs = [], []  # residual blocks (n, r) and their jacobians on own/next pose
+
+        # eq. 16, rounded
+        e, d_jac = distance_residuals(x, self.target)
+        t, slope = _rounded(e, F_SCALE)
+        blocks.append(t)
+        jacs.append((np.einsum("npv,nvu->npu", d_jac * slope[..., None], dx), None))
+
+        # velocity
+        step = x[self.next] - x
+        over = np.abs(step) - self.limit
+        on = over > 0
+        blocks.append(w * np.maximum(over, 0.0))
+        g = w * np.sign(step) * on
+        jacs.append((-g[:, :, None] * dx, g[:, :, None] * dx[self.next]))
+
+        # leg joint limits and reach
+        legs = x[:, _LEG]
+        low, high = LOWER[_LEG] - legs, legs - UPPER[_LEG]
+        blocks.append(w * np.maximum(np.concatenate([low, high], axis=1), 0.0))
+        sign = np.concatenate([-(low > 0.0).astype(float), (high > 0.0).astype(float)], axis=1)
+        dleg = np.concatenate([dx[:, _LEG], dx[:, _LEG]], axis=1)
+        jacs.append((w * sign[:, :, None] * dleg, None))
+        pelvis = u[:, len(_ARM):]
+        reach = reach_excess(pelvis)
+        blocks.append(w * reach)
+        dr = np.zeros((n, 2, _U))
+        for c in range(3):
+            step_c = np.zeros(3)
+            step_c[c] = _FD
+            dr[:, :, len(_ARM) + c] = w * (reach_excess(pelvis + step_c)
+                                           - reach_excess(pelvis - step_c)) / (2 * _FD)
+        jacs.append((dr, None))
+
+        # support along every transition (analytic derivative of the CoM path)
+        com, d_com = segment_com(x, x[self.next], jacobian=True)
+        r, d_own, d_next = support_residuals(com, d_com, self.spacing, SOLVE_MARGIN)
+        blocks.append(w * r)
+        jacs.append((w * np.einsum("nrv,nvu->nru", d_own, dx),
+                     w * np.einsum("nrv,nvu->nru", d_next, dx[self.next])))
+
+        # self-collision at the key-poses and along the segments
+        if self.pairs:
+            configs = np.concatenate([x[:, None], x[:, None] + step[:, None]
+                                      * self.s[None, :, None]], axis=1)  # (n, 1 + S, 19)
+            d, dj = pair_distances_and_jacobian(configs.reshape(-1, len(VARIABLES)),
+                                                self.pairs, VARIABLES)  # fmt: skip
+            k, p = configs.shape[1], len(self.pairs)
+            d, dj = d.reshape(n, k, p), dj.reshape(n, k, p, len(VARIABLES))
+            short = SOLVE_CLEARANCE - d
+            blocks.append(w * np.maximum(short, 0.0).reshape(n, -1))
+            active = -w * dj * (short > 0)[..., None]
+            frac = np.concatenate([[0.0], self.s])[None, :, None, None]
+            jo = np.einsum("nkpv,nvu->nkpu", active * (1 - frac), dx).reshape(n, k * p, _U)
+            jn = np.einsum("nkpv,nvu->nkpu", active * frac, dx[self.next]).reshape(n, k * p, _U)
+            jacs.append((jo, jn))
+
+        values = np.concatenate([b.ravel() for b in blocks])
+        rows, cols, vals = [], [], []
+        row = 0
+        for block, (j_own, j_next) in zip(blocks, jacs, strict=True):
+            r = block.shape[1]
+            rr = row + np.arange(n * r).reshape(n, r)
+            for poses, part in ((np.arange(n), j_own), (self.next, j_next)):
+                if part is None:
+                    continue
+                keep = part != 0.0
+                cc = np.broadcast_to((poses[:, None] * _U + np.arange(_U))[:, None, :], part.shape)
+                rows.append(np.broadcast_to(rr[:, :, None], part.shape)[keep])
+                cols.append(cc[keep])
+                vals.append(part[keep])
+            row += n * r
+        jac = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                np.concatenate(cols))), shape=(len(values), n * _U))  # fmt: skip
+        self._key, self._value = flat.copy(), (values, jac)
+        return self._value
+
+    def fun(self, flat):
+        return self._evaluate(flat)[0]
+
+    def jac(self, flat):
+        return self._evaluate(flat)[1]
+
+
+def spacing_range(meter, duration_s: float, resolution: str = "quarter") -> np.ndarray:
+    """Shortest and longest time [s] (n_classes, 2) from key-pose ``c`` to ``c + 1`` in the
+    trajectory built on ``meter`` over ``duration_s``."""
+    from dancebench.common.errors import RetargetError
+    from dancebench.retarget.trajectory import keypose_schedule
+
+    times, classes, n = keypose_schedule(meter, duration_s, resolution)
+    low, high = np.full(n, np.inf), np.full(n, -np.inf)
+    np.minimum.at(low, classes[:-1], np.diff(times))
+    np.maximum.at(high, classes[:-1], np.diff(times))
+    if not np.isfinite(low).all():
+        raise RetargetError("the trajectory is too short to contain every key-pose transition")
+    return np.stack([low, high], axis=1)
+
+
+def safe_stance() -> np.ndarray:
+    """Task variables (11,) of the fallback stance: arms by the sides, knees bent, the torso
+    placed so that the CoM is mid-support (a few fixed-point steps of the CoM offset)."""
+    arms = np.array([_STANCE_ARMS[v] for v in ARM_VARIABLES])
+    pelvis = _PELVIS_START.copy()
+    centre = 0.5 * (_SUPPORT_LOW + _SUPPORT_HIGH)
+    for _ in range(5):
+        from dancebench.refine.path_balance import com_from_left_sole
+
+        com = com_from_left_sole(pose_variables(np.concatenate([arms, pelvis])[None]))[0]
+        pelvis[:2] += centre - com[:2]
+    return np.concatenate([arms, pelvis])
+
+
+@dataclass(frozen=True)
+class DanceCheck:
+    """What the whole 100 Hz trajectory of refined key-poses asks of NAO.
+
+    Attributes:
+        ok: Every constraint holds.
+        zmp_margin_m / com_margin_m: Smallest margin of the kinematic ZMP / CoM [m].
+        clearance_m: Smallest signed distance over all pairs, key-poses and transitions [m].
+        colliding_keyposes: Key-poses whose pose or outgoing transition is under CLEARANCE.
+        pairs_left: Pairs under CLEARANCE anywhere, "a|b".
+        limit_excess_rad / speed_excess: Largest position excess [rad] / velocity ratio - 1.
+    """
+
+    ok: bool
+    zmp_margin_m: float
+    com_margin_m: float
+    clearance_m: float
+    colliding_keyposes: tuple[int, ...]
+    pairs_left: tuple[str, ...]
+    limit_excess_rad: float
+    speed_excess: float
+
+
+def check_dance(x: np.ndarray, meter, duration_s: float) -> DanceCheck:
+    """Check refined key-poses (n, 19) on the trajectory they make (100 Hz, the whole dance)."""
+    from dancebench.retarget.kinematic_balance import kinematic_balance
+    from dancebench.retarget.trajectory import build_trajectory
+    from dancebench.robots import nao
+    from dancebench.robots.nao import JOINT_NAMES
+
+    angles = angles_of(x)
+    times, traj = build_trajectory(angles, meter, duration_s)
+    q = np.stack([traj[name] for name in JOINT_NAMES], axis=1)
+    balance = kinematic_balance(times, q)
+    zmp = (balance["zmp_margin_min_mm"] or -np.inf) / 1e3
+    com = (balance["com_margin_min_mm"] or -np.inf) / 1e3
+    limits = nao.limits()
+    lo = np.array([limits[n][0] for n in JOINT_NAMES])
+    hi = np.array([limits[n][1] for n in JOINT_NAMES])
+    speed = np.array([limits[n][2] for n in JOINT_NAMES])
+    excess = float(np.max(np.maximum(lo - q, 0.0) + np.maximum(q - hi, 0.0)))
+    velocity = np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None]
+    speed_excess = float(np.max(velocity / speed) - 1.0)
+    pairs = collision_pairs()
+    at, along = path_clearance(x, CHECK_SAMPLES, pairs)
+    worst = np.minimum(at, along.min(axis=1))
+    short = worst < CLEARANCE
+    single = balance["single_support_fraction"] or 0.0
+    ok = (zmp >= MARGIN - 1e-4 and com >= MARGIN - 1e-4 and not short.any()
+          and excess <= 1e-9 and speed_excess <= 0.0 and single == 0.0)  # fmt: skip
+    return DanceCheck(
+        ok=bool(ok),
+        zmp_margin_m=zmp,
+        com_margin_m=com,
+        clearance_m=float(worst.min()),
+        colliding_keyposes=tuple(int(k) for k in np.flatnonzero(short.any(axis=1))),
+        pairs_left=tuple(f"{a}|{b}" for (a, b), s in zip(pairs, short.any(axis=0), strict=True)
+                         if s),  # fmt: skip
+        limit_excess_rad=excess,
+        speed_excess=speed_excess,
+    )
+
+
+@dataclass(frozen=True)
+class DanceRefinement:
+    """The refined key-poses and what the refinement did.
+
+    Attributes:
+        angles: All 26 joints -> (n,) [rad], the key-poses the trajectory plays.
+        start: The key-poses it started from (the retargeted ones), same form.
+        eq16_mm / start_eq16_mm: eq. 16 per group (n,) [mm] against the adapted key-poses.
+        check: :class:`DanceCheck` of the result (always ``ok``).
+        solved_check: The check of the solve's result before any shrinking.
+        shrink: Factor toward :func:`safe_stance` the result kept (1: the solve's key-poses).
+        evaluations: Residual evaluations of the solve.
+        seconds: Wall time [s].
+    """
+
+    angles: dict[str, np.ndarray]
+    start: dict[str, np.ndarray]
+    eq16_mm: dict[str, np.ndarray]
+    start_eq16_mm: dict[str, np.ndarray]
+    check: DanceCheck
+    solved_check: DanceCheck
+    shrink: float
+    evaluations: int
+    seconds: float
+
+
+def _start(x0: np.ndarray) -> np.ndarray:
+    """Task variables (n, 11) at the start: the retargeted arms, the torso at the start."""
+    u = np.zeros((len(x0), _U))
+    u[:, : len(_ARM)] = x0[:, _ARM]
+    u[:, len(_ARM):] = _PELVIS_START
+    return u
+
+
+def _watched(x: np.ndarray, pairs) -> list:
+    at, along = path_clearance(x, CHECK_SAMPLES, pairs)
+    nearest = np.minimum(at.min(axis=0), along.min(axis=(0, 1)))
+    return [pair for pair, d in zip(pairs, nearest, strict=True) if d < WATCH]
+
+
+def _fall_back(u, check, base, meter, duration_s):
+    """The solve's task variables if they pass :func:`check_dance`; else shrunk toward
+    :func:`safe_stance`: first only the key-poses a self-collision is left at (and the next,
+    which ends its transition), then, if that is not enough, all of them. Factor 0 is the
+    stance itself, which passes (checked by the tests), so this always ends feasible.
+
+    Returns: (u, its check, the smallest factor applied)."""
+    if check.ok:
+        return u, check, 1.0
+    stance = safe_stance()
+    n = len(u)
+    if check.colliding_keyposes and check.zmp_margin_m >= MARGIN - 1e-4 and check.com_margin_m \
+            >= MARGIN - 1e-4 and check.speed_excess <= 0 and check.limit_excess_rad <= 1e-9:
+        some = np.zeros(n, bool)
+        some[list(check.colliding_keyposes)] = True
+        some |= np.roll(some, 1)
+        for factor in SHRINK:
+            trial = np.where(some[:, None], stance + factor * (u - stance), u)
+            trial_check = check_dance(pose_variables(trial, base), meter, duration_s)
+            if trial_check.ok:
+                return trial, trial_check, factor
+    for factor in SHRINK:
+        trial = stance + factor * (u - stance)
+        trial_check = check_dance(pose_variables(trial, base), meter, duration_s)
+        if trial_check.ok:
+            break
+    return trial, trial_check, factor
+
+
+def refine_dance(
+    keypose_angles: Mapping[str, np.ndarray],
+    target: Mapping[str, np.ndarray],
+    meter,
+    duration_s: float,
+) -> DanceRefinement:
+    """The refined dance (module docstring) of cyclic key-poses.
+
+    Args:
+        keypose_angles: NAOqi joint -> (n,) [rad], the retargeted key-poses (warm start for
+            the arms; joints outside VARIABLES are kept).
+        target: The adapted key-poses, label -> (n, 3) [m] (eq. 16's reference).
+        meter, duration_s: The beat grid and the dance's length [s] (the trajectory's spacing).
+    """
+    from dancebench.refine.optimise import keypose_spacing
+
+    begin = time.perf_counter()
+    x0 = np.clip(variables_of(keypose_angles), LOWER, UPPER)
+    n = len(x0)
+    spacing = spacing_range(meter, duration_s)
+    spacing_min = keypose_spacing(meter, duration_s)
+    distances = pairwise_distances({k: np.asarray(target[k]) for k in TOTAL_LABELS}, TOTAL_LABELS)
+    all_pairs = collision_pairs()
+    u = _start(x0)
+    base = np.zeros_like(x0)
+    lower = np.tile(np.concatenate([LOWER[_ARM], [-np.inf] * 3]), n)
+    upper = np.tile(np.concatenate([UPPER[_ARM], [np.inf] * 3]), n)
+    watched: list = []
+    evaluations = 0
+    for _ in range(ROUNDS):
+        new = [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
+        if watched and not new:
+            break
+        watched += new
+        for weight in WEIGHTS:
+            problem = _Problem(base, distances, spacing_min, spacing, watched, weight)
+            result = least_squares(problem.fun, np.clip(u.ravel(), lower, upper),
+                                   jac=problem.jac, bounds=(lower, upper), method="trf",
+                                   tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5, xtol=1e-8)  # fmt: skip
+            u, evaluations = result.x.reshape(n, _U), evaluations + int(result.nfev)
+    solved = pose_variables(u, base)
+    solved_check = check_dance(solved, meter, duration_s)
+    u, check, kept = _fall_back(u, solved_check, base, meter, duration_s)
+    x = pose_variables(u, base)
+    angles, start_angles = angles_of(x), angles_of(x0)
+    keep_other_joints(angles, start_angles, keypose_angles)
+    return DanceRefinement(
+        angles=angles,
+        start=start_angles,
+        eq16_mm=similarity(target, robot_points(angles)),
+        start_eq16_mm=similarity(target, robot_points(start_angles)),
+        check=check,
+        solved_check=solved_check,
+        shrink=kept,
+        evaluations=evaluations,
+        seconds=time.perf_counter() - begin,
+    )
+
+
+__all__ = [
+    "ARM_VARIABLES", "CLEARANCE", "MARGIN", "DanceCheck", "DanceRefinement", "check_dance",
+    "pose_variables", "refine_dance", "safe_stance", "spacing_range", "support_residuals",
+]  # fmt: skip
