@@ -59,7 +59,13 @@ from dancebench.refine.balance import (
 )
 from dancebench.refine.collision_repair import pair_distances_and_jacobian, path_clearance
 from dancebench.refine.optimise import F_SCALE, _rounded, distance_residuals
-from dancebench.refine.path_balance import segment_com, segment_zmp, segment_zmp_derivative
+from dancebench.common.balance import GRAVITY
+from dancebench.refine.path_balance import (
+    segment_com,
+    segment_vertical_acceleration,
+    segment_zmp,
+    segment_zmp_derivative,
+)
 from dancebench.refine.variables import (
     LOWER,
     UPPER,
@@ -75,6 +81,10 @@ from dancebench.robots.nao.labels import robot_points
 
 MARGIN = 0.020  #: [m] CoM and ZMP inside the support polygon, checked on the 100 Hz trajectory
 CLEARANCE = 0.010  #: [m] self-collision clearance, checked along every transition
+#: [m/s^2] largest vertical CoM acceleration: a squat accelerating down at a fraction of g
+#: unloads the soles by that fraction (friction with them), and the cart-table ZMP neglects
+#: it. Measured on the bundled salsa: without it the feet slid 56-140 mm and MuJoCo fell.
+VERTICAL_ACCELERATION = 0.15 * GRAVITY
 SOLVE_MARGIN = MARGIN + 0.004  # the solve aims beyond the check (the 100 Hz ZMP differs a hair)
 SOLVE_CLEARANCE = CLEARANCE + 0.006
 WATCH = 0.040  # [m] pairs closer than this at the start or after a round are watched
@@ -154,9 +164,14 @@ def support_residuals(com, d_com, spacing, margin):
         d = d_com * weight[None, :, None, None]
         c_r, c_d = _outside(com[..., :2], d[:, :, :2], margin)
         z_r, z_d = _outside(zmp, segment_zmp_derivative(com, d, spacing), margin)
+        a, a_d = segment_vertical_acceleration(com, d, spacing)
+        a_r = np.maximum(np.abs(a) - VERTICAL_ACCELERATION, 0.0) / GRAVITY
+        a_d = a_d * (np.sign(a) * (a_r > 0))[..., None] / GRAVITY
         out.append(np.concatenate([c_d.reshape(n, -1, d.shape[-1]),
-                                   z_d.reshape(n, -1, d.shape[-1])], axis=1))  # fmt: skip
-    values = np.concatenate([c_r.reshape(n, -1), z_r.reshape(n, -1)], axis=1)
+                                   z_d.reshape(n, -1, d.shape[-1]),
+                                   a_d.reshape(n, -1, d.shape[-1])], axis=1))  # fmt: skip
+    values = np.concatenate([c_r.reshape(n, -1), z_r.reshape(n, -1), a_r.reshape(n, -1)],
+                            axis=1)  # fmt: skip
     return values, out[0], out[1]
 
 

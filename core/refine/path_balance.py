@@ -134,5 +134,24 @@ def segment_zmp_derivative(com: np.ndarray, d_com: np.ndarray, spacing_s: np.nda
     return d_com[:, None, :, :2] - (d_height * acc[..., None] + height * d_acc) / GRAVITY
 
 
+def segment_vertical_acceleration(com, d_com, spacing_s):
+    """The CoM's vertical acceleration (n, spacings, samples + 1) [m/s^2] along segments
+    ``C(w)`` played in ``spacing_s`` (n, spacings), and its derivative (..., m) given
+    ``d_com`` (n, samples + 1, 3, m)."""
+    samples = com.shape[1] - 1
+    _, w1, w2 = blend_grid(samples)
+    dw = 1.0 / samples
+    t2 = (np.asarray(spacing_s, dtype=float) ** 2)[:, :, None]
+
+    def shape_of(c):
+        d1 = np.gradient(c, dw, axis=1, edge_order=2)
+        d2 = np.gradient(d1, dw, axis=1, edge_order=2)
+        extra = (1,) * (c.ndim - 2)
+        return d2 * (w1**2).reshape(-1, *extra) + d1 * w2.reshape(-1, *extra)
+
+    return (shape_of(com[..., 2])[:, None] / t2,
+            shape_of(d_com[:, :, 2])[:, None] / t2[..., None])  # fmt: skip
+
+
 __all__ = ["SAMPLES", "blend_grid", "com_from_left_sole", "segment_com", "segment_zmp",
-           "segment_zmp_derivative"]
+           "segment_zmp_derivative", "segment_vertical_acceleration"]

@@ -1,0 +1,128 @@
+"""The refined dance (dancebench.refine.dance): its ZMP kernel against the time-sampled
+cart-table ZMP, its result checked independently on the 100 Hz trajectory (kinematic ZMP,
+clearance, limits, feet), the fallback that always ends feasible, and the legs' measures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dancebench.refine.dance as refine
+from dancebench.data import clips
+from dancebench.refine.balance import STANCE, feet_and_com, leg_angles
+from dancebench.refine.collision_repair import pair_distances
+from dancebench.refine.path_balance import com_from_left_sole, segment_com, segment_zmp
+from dancebench.refine.variables import variables_of
+from dancebench.retarget.kinematic_balance import kinematic_balance
+from dancebench.retarget.leg_motion import legs_motion_ratio, single_support_kept
+from dancebench.retarget.limits import joint_limit_violations, velocity_violations
+from dancebench.retarget.trajectory import build_trajectory
+from dancebench.robots.nao import JOINT_NAMES, sample_configurations
+from dancebench.run.pipeline import DanceInputs, prepare_dance
+
+SALSA = next(c for c in clips() if "salsa_lead" in c.name)
+
+
+def _q(angles) -> np.ndarray:
+    return np.stack([angles[n] for n in JOINT_NAMES], axis=1)
+
+
+@pytest.fixture(scope="module")
+def salsa():
+    return prepare_dance(DanceInputs(SALSA), with_table=False)
+
+
+def test_com_jacobian_matches_finite_differences():
+    x = variables_of(sample_configurations(5, 3))
+    _, jac = com_from_left_sole(x, jacobian=True)
+    h = 1e-6
+    for k in range(x.shape[1]):
+        step = np.zeros(x.shape[1])
+        step[k] = h
+        numeric = (com_from_left_sole(x + step) - com_from_left_sole(x - step)) / (2 * h)
+        np.testing.assert_allclose(jac[:, :, k], numeric, atol=1e-8)
+
+
+def test_segment_zmp_is_the_cart_table_zmp_of_the_sampled_transition():
+    """One sine transition with the pelvis swaying and squatting over planted feet, sampled
+    at 5 kHz in time and differentiated there (common.balance.cart_table_zmp over the left
+    sole), against the closed form along the segment."""
+    pelvis = np.array([[0.01, -0.03, 0.31], [-0.01, -0.07, 0.29]])
+    x = np.zeros((2, 19))
+    x[:, :8] = variables_of(sample_configurations(2, 7))[:, :8]
+    legs = leg_angles(pelvis)
+    from dancebench.refine.balance import LEG_VARIABLES
+    from dancebench.refine.variables import VARIABLES
+
+    for name in LEG_VARIABLES:
+        x[:, VARIABLES.index(name)] = legs[name]
+    duration = 0.2
+    times = np.linspace(0.0, duration, 1001)
+    w = 0.5 - 0.5 * np.cos(np.pi * times / duration)
+    path = x[0] + (x[1] - x[0]) * w[:, None]
+    from dancebench.common.balance import cart_table_zmp
+
+    com = com_from_left_sole(path)
+    reference = cart_table_zmp(com, times, 0.0)
+    closed = segment_zmp(segment_com(x[:1], x[1:], samples=400), np.array([[duration]]))[0, 0]
+    grid = np.linspace(0.0, 1.0, 401)
+    for k in (100, 300, 500, 700, 900):  # away from the one-sided ends of np.gradient
+        j = int(np.argmin(np.abs(grid - w[k])))
+        np.testing.assert_allclose(closed[j], reference[k], atol=1.5e-3)
+
+
+def test_the_safe_stance_passes_every_check(salsa):
+    """The fallback's floor: a constant stance stands, is collision-free and within limits."""
+    duration = float(salsa.motion.times[-1])
+    x = refine.pose_variables(np.tile(refine.safe_stance(), (8, 1)))
+    check = refine.check_dance(x, salsa.meter, duration)
+    assert check.ok, check
+
+
+def test_refined_salsa_checked_independently(salsa):
+    """Every constraint on the whole played trajectory, with the checks of other modules."""
+    r, trajectory = salsa.refinement, salsa.trajectory
+    assert r is not None and r.check.ok
+    times, q = trajectory.times, _q(trajectory.angles)
+    # the kinematic ZMP at 1 kHz (time differences, over the planted sole)
+    fine_t, fine = build_trajectory(trajectory.keypose_angles, salsa.meter, float(times[-1]),
+                                    1000.0)  # fmt: skip
+    fine_balance = kinematic_balance(fine_t, _q(fine))
+    assert fine_balance["zmp_margin_min_mm"] >= 1e3 * refine.MARGIN - 0.5
+    assert fine_balance["com_margin_min_mm"] >= 1e3 * refine.MARGIN
+    assert fine_balance["single_support_fraction"] == 0.0
+    assert not joint_limit_violations(trajectory.keypose_angles)
+    assert not velocity_violations(times, trajectory.angles)
+    # clearance at every 100 Hz sample, on the shared pair list
+    assert pair_distances(trajectory.angles).min() >= refine.CLEARANCE - 1e-6
+    # both soles flat, at the stance, at every sample
+    feet = feet_and_com(trajectory.angles)
+    assert np.abs(feet["LSole_rot"]).max() < 1e-6 and np.abs(feet["RSole_rot"]).max() < 1e-6
+    assert np.abs(feet["RSole"] - feet["LSole"] - STANCE).max() < 3e-3
+    # the legs really move (squat and sway), and eq. 16 is what the table says
+    assert legs_motion_ratio(trajectory.angles, salsa.paper_trajectory.angles) > 0.2
+    assert single_support_kept(salsa.paper_trajectory.angles,
+                               salsa.paper_trajectory.angles) in (None, 1.0)  # fmt: skip
+
+
+def test_a_failed_solve_still_ends_feasible(salsa, monkeypatch):
+    """With the constraints switched off in the solve, the result breaks them; the fallback
+    must shrink it until the whole trajectory passes."""
+    monkeypatch.setattr(refine, "WEIGHTS", (0.0,))
+    duration = float(salsa.motion.times[-1])
+    r = refine.refine_dance(salsa.retargeting.angles, salsa.keyposes.points, salsa.meter,
+                            duration)  # fmt: skip
+    assert not r.solved_check.ok
+    assert r.check.ok and r.shrink < 1.0
+    assert r.check == refine.check_dance(variables_of(r.angles), salsa.meter, duration)
+
+
+def test_legs_motion_ratio_by_hand():
+    t = np.linspace(0, 1, 101)
+    reference = {n: np.zeros_like(t) for n in JOINT_NAMES}
+    played = {n: np.zeros_like(t) for n in JOINT_NAMES}
+    reference["LKneePitch"] = np.sin(2 * np.pi * t)
+    played["LKneePitch"] = 0.5 * np.sin(2 * np.pi * t) + 0.3  # a constant offset is no motion
+    played["LShoulderPitch"] = np.cos(2 * np.pi * t)  # arms do not count
+    assert legs_motion_ratio(played, reference) == pytest.approx(0.5)
+    assert legs_motion_ratio(played, played | {"LKneePitch": 0 * t}) is None
