@@ -85,7 +85,9 @@ CLEARANCE = 0.010  #: [m] self-collision clearance, checked along every transiti
 #: unloads the soles by that fraction (friction with them), and the cart-table ZMP neglects
 #: it. Measured on the bundled salsa: without it the feet slid 56-140 mm and MuJoCo fell.
 VERTICAL_ACCELERATION = 0.15 * GRAVITY
-SOLVE_MARGIN = MARGIN + 0.004  # the solve aims beyond the check (the 100 Hz ZMP differs a hair)
+#: Fraction of the vendor's speed the legs may use (the arms: all of it, as the optimiser).
+LEG_SPEED = 0.5
+SOLVE_MARGIN = MARGIN + 0.015  # the solve aims beyond the check: the cart-table ZMP neglects the arms' angular momentum
 SOLVE_CLEARANCE = CLEARANCE + 0.006
 WATCH = 0.040  # [m] pairs closer than this at the start or after a round are watched
 PATH_SAMPLES = 11  # points inside each transition checked for clearance during the solve
@@ -94,6 +96,7 @@ CHECK_SAMPLES = 41  # the same in the final check
 WEIGHTS = (10.0, 100.0, 1000.0)
 MAX_NFEV = 30  # per stage
 ROUNDS = 2  # solve, watch newly close pairs, solve again
+POLISH = 2  # stiffer stages while the check fails
 #: Factors tried, largest first, when the solved dance fails its check (0: the stance).
 SHRINK = (0.9, 0.75, 0.6, 0.45, 0.3, 0.15, 0.0)
 ARM_VARIABLES = tuple(v for v in VARIABLES if "Shoulder" in v or "Elbow" in v)
@@ -176,11 +179,13 @@ def support_residuals(com, d_com, spacing, margin):
 
 
 class _Problem:
-    def __init__(self, base, target, spacing_min, spacing_range, pairs, weight):
+    def __init__(self, base, target, spacing_min, spacing_range, pairs, weight, clearance):
         self.base, self.target, self.pairs, self.weight = base, target, pairs, weight
+        self.clearance = clearance
         self.n = len(base)
         self.next = (np.arange(self.n) + 1) % self.n
         self.limit = step_limits(spacing_min)
+        self.limit[:, _LEG] *= LEG_SPEED
         self.spacing = spacing_range
         self.s = (np.arange(PATH_SAMPLES) + 1.0) / (PATH_SAMPLES + 1.0)
         self._key = None
@@ -241,7 +246,7 @@ class _Problem:
                                                 self.pairs, VARIABLES)  # fmt: skip
             k, p = configs.shape[1], len(self.pairs)
             d, dj = d.reshape(n, k, p), dj.reshape(n, k, p, len(VARIABLES))
-            short = SOLVE_CLEARANCE - d
+            short = self.clearance - d
             blocks.append(w * np.maximum(short, 0.0).reshape(n, -1))
             active = -w * dj * (short > 0)[..., None]
             frac = np.concatenate([[0.0], self.s])[None, :, None, None]
@@ -466,19 +471,33 @@ def refine_dance(
     upper = np.tile(np.concatenate([UPPER[_ARM], [np.inf] * 3]), n)
     watched: list = []
     evaluations = 0
+
+    def solve(u, weights, clearance):
+        nonlocal evaluations
+        for weight in weights:
+            problem = _Problem(base, distances, spacing_min, spacing, watched, weight, clearance)
+            result = least_squares(problem.fun, np.clip(u.ravel(), lower, upper),
+                                   jac=problem.jac, bounds=(lower, upper), method="trf",
+                                   tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5,
+                                   xtol=1e-8)  # fmt: skip
+            u, evaluations = result.x.reshape(n, _U), evaluations + int(result.nfev)
+        return u
+
     for _ in range(ROUNDS):
         new = [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
         if watched and not new:
             break
         watched += new
-        for weight in WEIGHTS:
-            problem = _Problem(base, distances, spacing_min, spacing, watched, weight)
-            result = least_squares(problem.fun, np.clip(u.ravel(), lower, upper),
-                                   jac=problem.jac, bounds=(lower, upper), method="trf",
-                                   tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5, xtol=1e-8)  # fmt: skip
-            u, evaluations = result.x.reshape(n, _U), evaluations + int(result.nfev)
-    solved = pose_variables(u, base)
-    solved_check = check_dance(solved, meter, duration_s)
+        u = solve(u, WEIGHTS, SOLVE_CLEARANCE)
+    solved_check = check_dance(pose_variables(u, base), meter, duration_s)
+    # the box distances are not smooth: a pair can stay a little short after the
+    # continuation; a stiffer stage aiming further usually clears it
+    for extra in range(POLISH):
+        if solved_check.ok:
+            break
+        watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
+        u = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (extra + 1))
+        solved_check = check_dance(pose_variables(u, base), meter, duration_s)
     u, check, kept = _fall_back(u, solved_check, base, meter, duration_s)
     x = pose_variables(u, base)
     angles, start_angles = angles_of(x), angles_of(x0)
