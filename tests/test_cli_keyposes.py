@@ -55,13 +55,16 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
-    assert set(document) == {"meter", "keyposes"}
+    assert set(document) == {"meter", "keyposes", "dance", "trajectory", "refinement"}
+    assert document["dance"] == "refined"
+    assert set(document["trajectory"]) == {"legs_motion_ratio", "single_support_kept"}
+    assert document["refinement"]["feasible"] is True
     assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence"}
     assert document["meter"]["source"] == "estimated"
     assert document["meter"]["beats_per_bar"] == 2
     for row in document["keyposes"]:
-        assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised"}
-        for name in ("adapted", "neutral", "non_adapted", "optimised"):
+        assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised", "danced"}
+        for name in ("adapted", "neutral", "non_adapted", "optimised", "danced"):
             assert set(row[name]) == {"arms", "legs", "total"}
             assert all(isinstance(v, float) and v >= 0 for v in row[name].values())
 

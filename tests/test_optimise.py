@@ -44,7 +44,7 @@ CLIPS = clips()
 @pytest.fixture(scope="module")
 def dances():
     """Every bundled clip's dance, default options, optimised trajectory."""
-    return {c.name: prepare_dance(DanceInputs(c, retarget="optimised")) for c in CLIPS}
+    return {c.name: prepare_dance(DanceInputs(c, retarget="optimised", dance="paper")) for c in CLIPS}
 
 
 def test_label_points_are_naos_forward_kinematics():
@@ -184,7 +184,7 @@ def test_bad_inputs_say_what_is_wrong():
     with pytest.raises(RetargetError, match="transitions"):
         optimise_points(points, spacing_s=[0.1, 0.2, 0.3, 0.4])
     with pytest.raises(RetargetError, match="analytic, optimised"):
-        prepare_dance(DanceInputs(CLIPS[0], retarget="magic"), with_table=False)
+        prepare_dance(DanceInputs(CLIPS[0], retarget="magic", dance="paper"), with_table=False)
 
 
 def test_cli_retarget_option_and_optimised_column(tmp_path, capsys):

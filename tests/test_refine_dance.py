@@ -126,3 +126,56 @@ def test_legs_motion_ratio_by_hand():
     played["LShoulderPitch"] = np.cos(2 * np.pi * t)  # arms do not count
     assert legs_motion_ratio(played, reference) == pytest.approx(0.5)
     assert legs_motion_ratio(played, played | {"LKneePitch": 0 * t}) is None
+
+
+def test_a_repair_that_cannot_reach_its_clearance_reports_what_is_left(monkeypatch):
+    """Issue 12 item 4: the repair returns the best poses and what is left, never raises."""
+    import dancebench.refine.collision_repair as repair
+    from dancebench.refine.optimise import keypose_spacing
+    from dancebench.run.benchmark import refinement_record
+
+    dance = prepare_dance(DanceInputs(SALSA, dance="paper"), with_table=False)
+    monkeypatch.setattr(repair, "MAX_ROUNDS", 0)  # no round at all: nothing is repaired
+    duration = float(dance.motion.times[-1])
+    result = repair.repair_collisions(dance.trajectory.keypose_angles,
+                                      keypose_spacing(dance.meter, duration))  # fmt: skip
+    assert result.colliding_after and result.pairs_after and result.min_distance_m < 0
+    assert set(result.pairs_after) <= set(result.pairs_before)
+    record = refinement_record(type(dance)(**{**dance.__dict__, "collision_repair": result}))
+    left = record["collisions_left"]
+    assert left["pairs"] == list(result.pairs_after)
+    assert left["keyposes"] == [k + 1 for k in result.colliding_after]
+    assert left["depth_mm"] == pytest.approx(-1e3 * result.min_distance_m, abs=1e-3)
+
+
+def test_dance_option_choices_and_combinations(capsys):
+    from dancebench.cli import main
+
+    assert main(["keyposes", "--balance"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("dancebench: error:") and "--dance paper" in err[0]
+    with pytest.raises(SystemExit):
+        main(["keyposes", "--dance", "wild"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("clip", clips(), ids=lambda c: c.stem)
+def test_the_refined_dance_stands_in_every_engine(clip):
+    """The default dance of every bundled clip (seed 0) in every available engine: no fall,
+    no self-collision frame in either mode, nothing commanded beyond a position or velocity
+    limit."""
+    from dancebench import backends
+    from dancebench.run.benchmark import run_benchmark
+
+    names = [n for n in backends.NAMES if n not in backends.unavailable]
+    assert names, "no engine installed"
+    result = run_benchmark(DanceInputs(clip), names, jobs=2)
+    for name in names:
+        block = result.metrics["backends"][name]
+        assert block["status"] == "ok", (name, block["reason"])
+        assert block["dynamic"]["balance"]["fell"] is False, name
+        for mode in ("kinematic", "dynamic"):
+            assert block[mode]["self_collisions"]["frames"] == 0, (name, mode)
+            assert block[mode]["limits_commanded"]["position_frames"] == 0, (name, mode)
+            assert block[mode]["limits_commanded"]["velocity_frames"] == 0, (name, mode)
+    assert result.metrics["refinement"]["feasible"] is True

@@ -306,12 +306,12 @@ def test_time_left_is_the_rate_so_far_times_the_cases_left():
 
 def test_retargeting_options_reach_every_case_from_the_cli_and_the_toml(tmp_path):
     """--retarget/--balance/--repair-collisions (or the TOML keys) decide each case's dance."""
-    cli = definition("--clips", "cmu_05_03_modern_dance_cc.bvh", "--retarget", "optimised",
-                     "--balance")  # fmt: skip
+    cli = definition("--clips", "cmu_05_03_modern_dance_cc.bvh", "--dance", "paper",
+                     "--retarget", "optimised", "--balance")  # fmt: skip
     assert {(c.inputs.retarget, c.inputs.balance) for c in cli.cases()} == {("optimised", True)}
     toml = tmp_path / "sweep.toml"
     toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\nretarget = "optimised"\n'
-                    "repair_collisions = true\n")  # fmt: skip
+                    'dance = "paper"\nrepair_collisions = true\n')  # fmt: skip
     from_toml = definition("--config", str(toml))
     assert {(c.inputs.retarget, c.inputs.repair_collisions) for c in from_toml.cases()} == {
         ("optimised", True)
@@ -319,4 +319,11 @@ def test_retargeting_options_reach_every_case_from_the_cli_and_the_toml(tmp_path
     assert cli.cases()[0].identity != definition("--clips", "cmu_05_03_modern_dance_cc.bvh"
                                                  ).cases()[0].identity  # fmt: skip
     toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\nbalance = "yes"\n')
+    assert main(["sweep", "--config", str(toml), "--out", str(tmp_path / "x")]) == 2
+    assert {c.inputs.dance for c in cli.cases()} == {"paper"}
+    assert {c.inputs.dance for c in definition("--clips", "cmu_05_03_modern_dance_cc.bvh"
+                                               ).cases()} == {"refined"}  # fmt: skip
+    toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\ndance = "wild"\n')
+    assert main(["sweep", "--config", str(toml), "--out", str(tmp_path / "x")]) == 2
+    toml.write_text('clips = ["cmu_05_03_modern_dance_cc.bvh"]\nbalance = true\n')
     assert main(["sweep", "--config", str(toml), "--out", str(tmp_path / "x")]) == 2
