@@ -118,7 +118,9 @@ def test_the_console_command_prints_the_table():
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert "estimated" in lines[0]
-    assert [line.split()[0] for line in lines[-9:]] == [*map(str, range(1, 9)), "mean"]
+    end = next(k for k, line in enumerate(lines) if line.split()[:1] == ["mean"]) + 1
+    assert [line.split()[0] for line in lines[end - 9:end]] == [*map(str, range(1, 9)), "mean"]
+    assert lines[end].startswith("danced against") and "legs motion ratio" in lines[-1]
 
 
 @pytest.mark.parametrize("clip", CLIPS, ids=[c.name for c in CLIPS])

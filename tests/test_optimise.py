@@ -189,7 +189,8 @@ def test_bad_inputs_say_what_is_wrong():
 
 def test_cli_retarget_option_and_optimised_column(tmp_path, capsys):
     out = tmp_path / "t.json"
-    assert main(["keyposes", "--retarget", "optimised", "--json", str(out)]) == 0
+    assert main(["keyposes", "--dance", "paper", "--retarget", "optimised", "--json",
+                 str(out)]) == 0
     printed = capsys.readouterr().out
     assert "s(synthPose,poseOptimised)" in printed and "uses the optimised angles" in printed
     rows = json.loads(out.read_text())["keyposes"]

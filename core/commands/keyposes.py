@@ -165,7 +165,11 @@ def run(args: argparse.Namespace) -> int:
         "quarter-beat resolution; eq. 16 in mm, lower is more similar"
     )
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
-    print(f"dance {dance.inputs.dance}: from the {dance.inputs.retarget} angles")
+    if dance.inputs.dance == "paper":
+        print(f"dance paper: the trajectory uses the {dance.inputs.retarget} angles")
+    else:
+        print("dance refined: the trajectory uses the refined key-poses (from the optimised "
+              "angles)")
     print("\n".join(format_table(rows)))
     from dancebench.run.benchmark import leg_record, refinement_record
 
