@@ -183,10 +183,10 @@ def test_stick_figure_key_poses_reproduce_table_1(full):
     human = {k.split(".")[-1]: series[k] for k in series.files if k.startswith("keyposes.human.")}
     robot = {k.split(".")[-1]: series[k] for k in series.files if k.startswith("keyposes.nao.")}
     assert human["LHND"].shape == robot["LHND"].shape == (8, 3)
-    # The pair the figure draws is Table 1's "adapted" pair (the default, analytic retargeting).
+    # The pair the figure draws is Table 1's "danced" pair (the key-poses the trajectory plays).
     scores = similarity(human, robot)
     for group in ("arms", "legs", "total"):
-        expected = [row["adapted"][group] for row in result.metrics["keyposes"]]
+        expected = [row["danced"][group] for row in result.metrics["keyposes"]]
         np.testing.assert_allclose(scores[group], expected, rtol=1e-9, atol=1e-9)
 
 

@@ -75,7 +75,8 @@ def test_same_inputs_and_seed_give_identical_metrics(short_run, tmp_path):
 
 
 def test_kinematic_mode_engines_agree_on_the_salsa():
-    result = run_benchmark(DanceInputs(default_clip()), AVAILABLE, ("kinematic",))
+    # the paper's dance: it self-collides, so the engines have collisions to agree on
+    result = run_benchmark(DanceInputs(default_clip(), dance="paper"), AVAILABLE, ("kinematic",))
     agreement = result.metrics["agreement"]["kinematic"]
     assert agreement["agree"], agreement["disagreements"]
     blocks = [result.metrics["backends"][n]["kinematic"] for n in AVAILABLE]

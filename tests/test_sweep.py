@@ -27,8 +27,9 @@ from dancebench.sweep.run import time_left
 
 SHORT = "cmu_05_03_modern_dance_cc"  # 216 frames: the quickest case
 PIROUETTE = "cmu_05_02_modern_dance_pirouette_cc"
+# the paper's dance: its cases differ in what they violate, so the rankings have something to rank
 SMALL_SWEEP = ["--clips", f"{SHORT},{PIROUETTE}", "--seeds", "0,1", "--mode", "kinematic",
-               "--backends", "pybullet,mujoco,dart"]  # fmt: skip
+               "--backends", "pybullet,mujoco,dart", "--dance", "paper"]  # fmt: skip
 FOLDERS = [f"{clip}/seed{seed}-var1" for clip in (SHORT, PIROUETTE) for seed in (0, 1)]
 
 
