@@ -463,9 +463,17 @@ def refine_dance(
     n = len(x0)
     spacing = spacing_range(meter, duration_s)
     spacing_min = keypose_spacing(meter, duration_s)
+    # Overlapping boxes have a poor distance gradient (a depth estimate): start the arms
+    # from the nearest collision-free ones (in the start's own stance) so the solve begins
+    # outside every pair
+    from dancebench.refine.collision_repair import repair_collisions
+
+    start_arms = variables_of(repair_collisions(angles_of(x0), spacing_min,
+                                                joints=ARM_VARIABLES).angles)[:, _ARM]
     distances = pairwise_distances({k: np.asarray(target[k]) for k in TOTAL_LABELS}, TOTAL_LABELS)
     all_pairs = collision_pairs()
     u = _start(x0)
+    u[:, : len(_ARM)] = start_arms
     base = np.zeros_like(x0)
     lower = np.tile(np.concatenate([LOWER[_ARM], [-np.inf] * 3]), n)
     upper = np.tile(np.concatenate([UPPER[_ARM], [np.inf] * 3]), n)
