@@ -109,8 +109,9 @@ def summary(metrics: dict, out: Path) -> str:
             parts.append(text)
         lines.append(f"  {name:<9} ok: " + "; ".join(parts))
     if any(r.get("dynamic", {}).get("balance", {}).get("fell") for r in metrics["backends"].values()
-           if r["status"] == "ok") and not metrics["inputs"].get("balance"):  # fmt: skip
-        lines.append("  (the paper leaves balance out of scope; --retarget optimised --balance "
+           if r["status"] == "ok") and not metrics["inputs"].get("balance") \
+            and metrics["inputs"].get("dance") == "paper":  # fmt: skip
+        lines.append("  (the paper leaves balance out of scope; the default --dance refined "
                      "makes the dance balance-safe)")  # fmt: skip
     timings = metrics["timings"]
     if timings.get("wall_over_engine_step"):
