@@ -20,13 +20,21 @@ margin beyond the target so the check below passes at the target):
 
 - joint limits: arms as bounds, legs as hinges; leg reach (the straight knee);
 - velocity: every joint's step between key-poses within the sine transition's limit
-  (:func:`dancebench.refine.variables.step_limits`, shortest spacing of each transition);
+  (:func:`dancebench.refine.variables.step_limits`, shortest spacing of each transition), the
+  legs within :data:`LEG_SPEED` of it;
+- the CoM's vertical acceleration within :data:`VERTICAL_ACCELERATION` (a squat unloads the
+  soles; the cart-table model neglects it);
 - the CoM and the cart-table ZMP at every point of every transition
   (:mod:`dancebench.refine.path_balance`, the shortest and longest spacing) at least
   :data:`MARGIN` inside the support rectangle of both soles;
 - self-collision: every pair of the shared list watched at the key-poses and along each
   transition's segment, clearance :data:`CLEARANCE`
   (:func:`dancebench.refine.collision_repair.pair_distances_and_jacobian`).
+
+The arms start from their nearest collision-free poses
+(:func:`dancebench.refine.collision_repair.repair_collisions`: inside a pair the box distance
+is only a depth estimate, a poor gradient), the torso 15 mm below straight legs. While the
+check below fails, up to :data:`POLISH` stiffer stages aim further.
 
 It always ends feasible: the result is checked on the whole 100 Hz trajectory
 (:func:`check_dance`); if a constraint is missed, the key-poses are shrunk toward
