@@ -46,7 +46,8 @@ def _q(trajectory) -> np.ndarray:
 @pytest.fixture(scope="module")
 def salsa():
     """The salsa lead, optimised, and its balance refinement (no collision repair)."""
-    dance = prepare_dance(DanceInputs(CLIPS[2], retarget="optimised", dance="paper"), with_table=False)
+    dance = prepare_dance(DanceInputs(CLIPS[2], retarget="optimised",
+                                       dance="paper"), with_table=False)
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
     return dance, refine_balance(dance.retargeting.angles, spacing, target=dance.keyposes.points)
 
@@ -113,8 +114,8 @@ def test_an_impossible_margin_is_refused(salsa):
 
 def test_pipeline_and_cli_balance(tmp_path, capsys):
     out = tmp_path / "t.json"
-    assert main(["keyposes", "--mocap", str(CLIPS[1]), "--dance", "paper", "--retarget", "optimised", "--balance",
-                 "--json", str(out)]) == 0  # fmt: skip
+    assert main(["keyposes", "--mocap", str(CLIPS[1]), "--dance", "paper", "--retarget",
+                 "optimised", "--balance", "--json", str(out)]) == 0  # fmt: skip
     printed = capsys.readouterr().out
     assert "balance refinement" in printed and "ZMP margin min" in printed
     record = json.loads(out.read_text())["balance"]
@@ -129,7 +130,8 @@ def test_pipeline_and_cli_balance(tmp_path, capsys):
 def test_balance_safe_dances_stand_in_every_engine(clip):
     """The acceptance run: optimised + balance-safe, dynamic mode, every available engine: no
     fall, no self-collision frame (measured: none fell on seeds 0-3 in any engine)."""
-    dance = prepare_dance(DanceInputs(clip, retarget="optimised", balance=True, dance="paper"), with_table=False)
+    dance = prepare_dance(DanceInputs(clip, retarget="optimised", balance=True,
+                                       dance="paper"), with_table=False)
     times, q = dance.trajectory.times, _q(dance.trajectory)
     engines = [name for name, reason in backends.available().items() if reason is None]
     assert engines, "no physics engine installed"

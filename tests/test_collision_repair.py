@@ -93,7 +93,8 @@ def salsa_lead():
     forearm and both hands pass through the torso."""
     from dancebench.refine.balance import refine_balance
 
-    dance = prepare_dance(DanceInputs(clips()[2], retarget="optimised", dance="paper"), with_table=False)
+    dance = prepare_dance(DanceInputs(clips()[2], retarget="optimised",
+                                       dance="paper"), with_table=False)
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
     refined = refine_balance(dance.retargeting.angles, spacing)
     return dance, spacing, refined.angles

@@ -44,7 +44,8 @@ CLIPS = clips()
 @pytest.fixture(scope="module")
 def dances():
     """Every bundled clip's dance, default options, optimised trajectory."""
-    return {c.name: prepare_dance(DanceInputs(c, retarget="optimised", dance="paper")) for c in CLIPS}
+    return {c.name: prepare_dance(DanceInputs(c, retarget="optimised",
+                                                    dance="paper")) for c in CLIPS}
 
 
 def test_label_points_are_naos_forward_kinematics():

@@ -83,7 +83,7 @@ def test_refined_salsa_checked_independently(salsa):
     """Every constraint on the whole played trajectory, with the checks of other modules."""
     r, trajectory = salsa.refinement, salsa.trajectory
     assert r is not None and r.check.ok
-    times, q = trajectory.times, _q(trajectory.angles)
+    times = trajectory.times
     # the kinematic ZMP at 1 kHz (time differences, over the planted sole)
     fine_t, fine = build_trajectory(trajectory.keypose_angles, salsa.meter, float(times[-1]),
                                     1000.0)  # fmt: skip

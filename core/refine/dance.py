@@ -58,6 +58,7 @@ import numpy as np
 from scipy import sparse
 from scipy.optimize import least_squares
 
+from dancebench.common.balance import GRAVITY
 from dancebench.refine.balance import (
     _SUPPORT_HIGH,
     _SUPPORT_LOW,
@@ -66,8 +67,14 @@ from dancebench.refine.balance import (
     reach_excess,
 )
 from dancebench.refine.collision_repair import pair_distances_and_jacobian, path_clearance
+from dancebench.refine.dance_check import (
+    CHECK_SAMPLES,
+    CLEARANCE,
+    MARGIN,
+    DanceCheck,
+    check_dance,
+)
 from dancebench.refine.optimise import F_SCALE, _rounded, distance_residuals
-from dancebench.common.balance import GRAVITY
 from dancebench.refine.path_balance import (
     segment_com,
     segment_vertical_acceleration,
@@ -87,19 +94,18 @@ from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, sim
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.labels import robot_points
 
-MARGIN = 0.020  #: [m] CoM and ZMP inside the support polygon, checked on the 100 Hz trajectory
-CLEARANCE = 0.010  #: [m] self-collision clearance, checked along every transition
 #: [m/s^2] largest vertical CoM acceleration: a squat accelerating down at a fraction of g
 #: unloads the soles by that fraction (friction with them), and the cart-table ZMP neglects
 #: it. Measured on the bundled salsa: without it the feet slid 56-140 mm and MuJoCo fell.
 VERTICAL_ACCELERATION = 0.15 * GRAVITY
 #: Fraction of the vendor's speed the legs may use (the arms: all of it, as the optimiser).
 LEG_SPEED = 0.5
-SOLVE_MARGIN = MARGIN + 0.015  # the solve aims beyond the check: the cart-table ZMP neglects the arms' angular momentum
+# The solve aims beyond the check: the cart-table ZMP neglects the arms' angular momentum
+# (measured: at +4 mm MuJoCo's CoP still left the feet).
+SOLVE_MARGIN = MARGIN + 0.015
 SOLVE_CLEARANCE = CLEARANCE + 0.006
 WATCH = 0.040  # [m] pairs closer than this at the start or after a round are watched
 PATH_SAMPLES = 11  # points inside each transition checked for clearance during the solve
-CHECK_SAMPLES = 41  # the same in the final check
 #: Constraint weights of the continuation [1/m or 1/rad, against metres of rounded eq. 16]
 WEIGHTS = (10.0, 100.0, 1000.0)
 MAX_NFEV = 30  # per stage
@@ -316,69 +322,6 @@ def safe_stance() -> np.ndarray:
         com = com_from_left_sole(pose_variables(np.concatenate([arms, pelvis])[None]))[0]
         pelvis[:2] += centre - com[:2]
     return np.concatenate([arms, pelvis])
-
-
-@dataclass(frozen=True)
-class DanceCheck:
-    """What the whole 100 Hz trajectory of refined key-poses asks of NAO.
-
-    Attributes:
-        ok: Every constraint holds.
-        zmp_margin_m / com_margin_m: Smallest margin of the kinematic ZMP / CoM [m].
-        clearance_m: Smallest signed distance over all pairs, key-poses and transitions [m].
-        colliding_keyposes: Key-poses whose pose or outgoing transition is under CLEARANCE.
-        pairs_left: Pairs under CLEARANCE anywhere, "a|b".
-        limit_excess_rad / speed_excess: Largest position excess [rad] / velocity ratio - 1.
-    """
-
-    ok: bool
-    zmp_margin_m: float
-    com_margin_m: float
-    clearance_m: float
-    colliding_keyposes: tuple[int, ...]
-    pairs_left: tuple[str, ...]
-    limit_excess_rad: float
-    speed_excess: float
-
-
-def check_dance(x: np.ndarray, meter, duration_s: float) -> DanceCheck:
-    """Check refined key-poses (n, 19) on the trajectory they make (100 Hz, the whole dance)."""
-    from dancebench.retarget.kinematic_balance import kinematic_balance
-    from dancebench.retarget.trajectory import build_trajectory
-    from dancebench.robots import nao
-    from dancebench.robots.nao import JOINT_NAMES
-
-    angles = angles_of(x)
-    times, traj = build_trajectory(angles, meter, duration_s)
-    q = np.stack([traj[name] for name in JOINT_NAMES], axis=1)
-    balance = kinematic_balance(times, q)
-    zmp = (balance["zmp_margin_min_mm"] or -np.inf) / 1e3
-    com = (balance["com_margin_min_mm"] or -np.inf) / 1e3
-    limits = nao.limits()
-    lo = np.array([limits[n][0] for n in JOINT_NAMES])
-    hi = np.array([limits[n][1] for n in JOINT_NAMES])
-    speed = np.array([limits[n][2] for n in JOINT_NAMES])
-    excess = float(np.max(np.maximum(lo - q, 0.0) + np.maximum(q - hi, 0.0)))
-    velocity = np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None]
-    speed_excess = float(np.max(velocity / speed) - 1.0)
-    pairs = collision_pairs()
-    at, along = path_clearance(x, CHECK_SAMPLES, pairs)
-    worst = np.minimum(at, along.min(axis=1))
-    short = worst < CLEARANCE
-    single = balance["single_support_fraction"] or 0.0
-    ok = (zmp >= MARGIN - 1e-4 and com >= MARGIN - 1e-4 and not short.any()
-          and excess <= 1e-9 and speed_excess <= 0.0 and single == 0.0)  # fmt: skip
-    return DanceCheck(
-        ok=bool(ok),
-        zmp_margin_m=zmp,
-        com_margin_m=com,
-        clearance_m=float(worst.min()),
-        colliding_keyposes=tuple(int(k) for k in np.flatnonzero(short.any(axis=1))),
-        pairs_left=tuple(f"{a}|{b}" for (a, b), s in zip(pairs, short.any(axis=0), strict=True)
-                         if s),  # fmt: skip
-        limit_excess_rad=excess,
-        speed_excess=speed_excess,
-    )
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ Between key-poses ``a`` and ``b`` ``T`` apart the trajectory of
 and only the pace changes. So the CoM over the left sole is a function ``C(w)`` of the segment
 coordinate alone, and by the chain rule
 
-    c''(t) = (C''(w) w'(s)^2 + C'(w) w''(s)) / T^2,  w' = (pi/2) sin(pi s),  w'' = (pi^2/2) cos(pi s)
+    c''(t) = (C''(w) w'(s)^2 + C'(w) w''(s)) / T^2,
+    w' = (pi/2) sin(pi s),  w'' = (pi^2/2) cos(pi s)
 
 ``C`` is evaluated by NAO's FK on a uniform ``w`` grid (:data:`SAMPLES` intervals) and
 differentiated there; the cart-table ZMP (Kajita) is ``p = C_xy - C_z / g c''_xy`` (the sole

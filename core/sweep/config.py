@@ -34,9 +34,11 @@ from dancebench.common.errors import DanceBenchError
 from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
-            "beats", "beats_per_bar", "dance", "retarget", "balance", "repair_collisions")  # fmt: skip
+            "beats", "beats_per_bar", "dance", "retarget", "balance",
+            "repair_collisions")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
-METHOD_DEFAULTS = {"dance": "refined", "retarget": "analytic", "balance": False, "repair_collisions": False}
+METHOD_DEFAULTS = {"dance": "refined", "retarget": "analytic", "balance": False,
+                   "repair_collisions": False}  # fmt: skip
 CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar")
 METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar")
 DEFAULT_MODE = "both"  # as `dancebench run`
