@@ -48,7 +48,8 @@ def _q(trajectory) -> np.ndarray:
 @pytest.fixture(scope="module")
 def salsa():
     """The salsa lead, optimised, and its balance refinement (no collision repair)."""
-    dance = prepare_dance(DanceInputs(CLIPS[2], retarget="optimised"), with_table=False)
+    dance = prepare_dance(DanceInputs(CLIPS[2], retarget="optimised",
+                                       dance="paper"), with_table=False)
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
     return dance, refine_balance(dance.retargeting.angles, spacing, target=dance.keyposes.points)
 
@@ -115,8 +116,8 @@ def test_an_impossible_margin_is_refused(salsa):
 
 def test_pipeline_and_cli_balance(tmp_path, capsys):
     out = tmp_path / "t.json"
-    assert main(["keyposes", "--mocap", str(CLIPS[1]), "--retarget", "optimised", "--balance",
-                 "--json", str(out)]) == 0  # fmt: skip
+    assert main(["keyposes", "--mocap", str(CLIPS[1]), "--dance", "paper", "--retarget",
+                 "optimised", "--balance", "--json", str(out)]) == 0  # fmt: skip
     printed = capsys.readouterr().out
     assert "balance refinement" in printed and "ZMP margin min" in printed
     record = json.loads(out.read_text())["balance"]
@@ -142,7 +143,8 @@ def test_balance_safe_dances_stand_in_every_engine(clip):
     options = MeterOptions()
     if meter.bpm > 150 and meter.runner_up and meter.runner_up.bpm < meter.bpm:
         options = MeterOptions(bpm=meter.runner_up.bpm, offset_s=meter.offset_s)
-    dance = prepare_dance(DanceInputs(clip, retarget="optimised", balance=True, meter=options),
+    dance = prepare_dance(DanceInputs(clip, retarget="optimised", balance=True, meter=options,
+                                      dance="paper"),
                           with_table=False)  # fmt: skip
     times, q = dance.trajectory.times, _q(dance.trajectory)
     engines = [name for name, reason in backends.available().items() if reason is None]

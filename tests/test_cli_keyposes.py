@@ -55,16 +55,19 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
-    assert set(document) == {"meter", "warnings", "keyposes"}
+    assert set(document) == {"meter", "warnings", "keyposes", "dance", "trajectory", "refinement"}
     assert all(set(w) == {"kind", "message", "fix"} for w in document["warnings"])
+    assert document["dance"] == "refined"
+    assert set(document["trajectory"]) == {"legs_motion_ratio", "single_support_kept"}
+    assert document["refinement"]["feasible"] is True
     assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence",
                                       "strength", "runner_up", "beat_times"}  # fmt: skip
     assert document["meter"]["source"] == "estimated"
     assert set(document["meter"]["runner_up"]) == {"bpm", "strength"}
     assert document["meter"]["beats_per_bar"] == 2
     for row in document["keyposes"]:
-        assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised"}
-        for name in ("adapted", "neutral", "non_adapted", "optimised"):
+        assert set(row) == {"pose", "adapted", "neutral", "non_adapted", "optimised", "danced"}
+        for name in ("adapted", "neutral", "non_adapted", "optimised", "danced"):
             assert set(row[name]) == {"arms", "legs", "total"}
             assert all(isinstance(v, float) and v >= 0 for v in row[name].values())
 
@@ -122,7 +125,9 @@ def test_the_console_command_prints_the_table():
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert "estimated" in lines[0]
-    assert [line.split()[0] for line in lines[-9:]] == [*map(str, range(1, 9)), "mean"]
+    end = next(k for k, line in enumerate(lines) if line.split()[:1] == ["mean"]) + 1
+    assert [line.split()[0] for line in lines[end - 9:end]] == [*map(str, range(1, 9)), "mean"]
+    assert lines[end].startswith("danced against") and "legs motion ratio" in lines[-1]
 
 
 @pytest.mark.parametrize("clip", CLIPS, ids=[c.name for c in CLIPS])
