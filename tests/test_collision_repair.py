@@ -20,9 +20,10 @@ from dancebench.refine.collision_repair import (
 from dancebench.refine.optimise import keypose_spacing
 from dancebench.refine.variables import VARIABLES, variables_of
 from dancebench.retarget.limits import clamp_to_limits
+from dancebench.retarget.trajectory import keypose_trajectory
 from dancebench.robots.nao import JOINT_NAMES, sample_configurations
 from dancebench.robots.nao.collision_pairs import collision_pairs
-from dancebench.run.pipeline import DanceInputs, keypose_trajectory, prepare_dance
+from dancebench.run.pipeline import DanceInputs, MeterOptions, prepare_dance
 
 LEGS = [n for n in JOINT_NAMES if "Hip" in n or "Knee" in n or "Ankle" in n]
 
@@ -90,11 +91,14 @@ def test_jacobian_matches_central_differences_for_separated_pairs():
 @pytest.fixture(scope="module")
 def salsa_lead():
     """The salsa lead, optimised and balance-refined, before any collision repair: its left
-    forearm and both hands pass through the torso."""
+    wrist passes through the torso."""
     from dancebench.refine.balance import refine_balance
 
-    dance = prepare_dance(DanceInputs(clips()[2], retarget="optimised",
-                                       dance="paper"), with_table=False)
+    # at 82 bpm (the salsa's half-tempo runner-up) the arms pass through the trunk; the pinned
+    # grid keeps this a colliding start whatever the motion tempo estimate picks
+    dance = prepare_dance(DanceInputs(clips()[2], retarget="optimised", dance="paper",
+                                      meter=MeterOptions(bpm=82.0, offset_s=0.0)),
+                          with_table=False)  # fmt: skip
     spacing = keypose_spacing(dance.meter, float(dance.motion.times[-1]))
     refined = refine_balance(dance.retargeting.angles, spacing)
     return dance, spacing, refined.angles
@@ -104,7 +108,7 @@ def test_repair_moves_the_arms_until_no_frame_collides(salsa_lead):
     dance, spacing, angles = salsa_lead
     assert collides(angles)
     repair = repair_collisions(angles, spacing, joints=ARM_VARIABLES, target=dance.keyposes.points)
-    assert repair.colliding_before and "LForeArm|torso" in repair.pairs_before
+    assert repair.colliding_before and "l_wrist|torso" in repair.pairs_before
     assert not collides(repair.angles) and repair.min_distance_m > 0
     for name in LEGS:
         np.testing.assert_array_equal(repair.angles[name], angles[name])
