@@ -50,6 +50,9 @@ def test_the_dance_is_named_from_the_options_with_or_without_inputs_dance():
     # issue 13's field decides the name when present
     assert "the paper's dance" in dance_sentence({**refined, "dance": "paper"})
     assert "the refined dance" in dance_sentence({**paper, "dance": "refined"})
+    # the refined dance records retarget "analytic" but is never the unrefined paper method
+    default = dance_sentence({**paper, "dance": "refined"})
+    assert "no refinement" not in default and "soles flat" in default and "10 mm" in default
 
 
 def test_the_similarity_given_up_is_worked_out_from_table_1():
@@ -144,7 +147,8 @@ def test_warnings_and_the_dance_are_at_the_top_of_the_report(run):
     markdown = (out / "report.md").read_text()
     top = markdown.split("## Can NAO dance it?")[0]
     assert "**Warning**:" in top and "--beats" in top and "longer clip" in top
-    assert "**Danced: the paper's dance**" in top
+    assert metrics["inputs"]["dance"] == "refined"  # the default
+    assert "**Danced: the refined dance**" in top and "soles flat" in top
     # eq. 16 explained once, in plain words, before any table uses it
     first = markdown.index("eq. 16")
     assert "**Pose error** (eq. 16 of the paper)" in markdown[first - 20 : first + 30]
@@ -155,7 +159,7 @@ def test_warnings_and_the_dance_are_at_the_top_of_the_report(run):
 def test_a_refined_run_with_a_danced_column_says_what_it_cost(run, tmp_path):
     _, metrics, series = run
     refined = copy.deepcopy(metrics)
-    refined["inputs"].update(dance="refined", retarget="optimised", balance=True)
+    refined["inputs"].update(dance="refined")
     for row in refined["keyposes"]:
         row["danced"] = {g: 2 * row["adapted"][g] for g in ("arms", "legs", "total")}
     refined["trajectory"]["legs_motion_ratio"] = 0.25
@@ -163,7 +167,7 @@ def test_a_refined_run_with_a_danced_column_says_what_it_cost(run, tmp_path):
     write_report(refined, series, tmp_path)
     markdown = (tmp_path / "report.md").read_text()
     top = markdown.split("## Watch NAO dance")[0]
-    assert "**Danced: the refined dance**" in top and "balance-safe" in top
+    assert "**Danced: the refined dance**" in top and "soles flat" in top
     assert "(+100 %)" in top and "gives up" in top  # twice the paper's error in each group
     assert "The legs move 25 % as much" in top and "not kept" in top
     assert "| pose |" in markdown and "danced total |" in markdown  # Table 1's danced column
@@ -208,3 +212,21 @@ def test_a_servo_overshoot_is_said_as_one():
     assert "overshoot a velocity limit the command stays within in 12 of 300 frames (4 %)" in text
     # the count and the share agree (3 of 300 frames is 1 %, never "0 % of frames")
     assert "in 3 of 300 frames (1 %) while upright (worst RShoulderPitch, 0.0157 rad" in text
+
+
+def test_a_dance_that_stands_with_still_legs_says_so(run):
+    """Standing is not dancing with the legs: below half the paper's leg motion the verdict
+    says the legs barely move; above it, it does not."""
+    from dancebench.report.verdict import overall
+
+    _, metrics, _ = run
+    standing = copy.deepcopy(metrics)
+    for result in standing["backends"].values():
+        if isinstance(result.get("dynamic"), dict):
+            result["dynamic"]["balance"]["fell"] = False
+            result["dynamic"]["self_collisions"]["frames"] = 0
+    standing["inputs"]["dance"] = "refined"
+    standing["trajectory"]["legs_motion_ratio"] = 0.02
+    assert "legs move only 2 % as much" in overall(standing)
+    standing["trajectory"]["legs_motion_ratio"] = 0.8
+    assert "legs move only" not in overall(standing)

@@ -154,6 +154,10 @@ def summary(metrics: dict, out: Path) -> str:
             and metrics["inputs"].get("dance") == "paper":  # fmt: skip
         lines.append("  (the paper leaves balance out of scope; the default --dance refined "
                      "makes the dance balance-safe)")  # fmt: skip
+    ratio = (metrics.get("trajectory") or {}).get("legs_motion_ratio")
+    if metrics["inputs"].get("dance") == "refined" and isinstance(ratio, float):
+        lines.append(f"  the refined dance's legs move {100 * ratio:.0f} % as much as the "
+                     "paper's (legs_motion_ratio)")  # fmt: skip
     timings = metrics["timings"]
     if timings.get("wall_over_engine_step"):
         lines.append(f"  wall {timings['wall_s']:.1f} s = {timings['wall_over_engine_step']:.2f}"

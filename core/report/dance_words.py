@@ -31,8 +31,18 @@ def _mean(rows: list[dict], column: str) -> dict | None:
     return {g: sum(r[column][g] for r in rows) / len(rows) for g in GROUPS}
 
 
+#: what ``--dance refined`` does to the paper's key-poses (dancebench.refine.dance), in words
+REFINED_DANCE = (
+    "joint angles optimised for similarity to the human within NAO's position and velocity limits, "
+    "both soles flat on the floor with the centre of mass and ZMP inside the feet along the "
+    "whole trajectory, at least 10 mm between the robot's own links"
+)
+
+
 def refinements(inputs: dict) -> list[str]:
     """The options that change the paper's dance, in words."""
+    if inputs.get("dance") == "refined":
+        return [REFINED_DANCE]  # it starts from the optimised angles whatever --retarget says
     out = []
     if inputs.get("retarget") == "optimised":
         out.append("joint angles optimised for similarity within NAO's limits (instead of the "

@@ -69,6 +69,11 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
     return head + verdict + "; ".join(parts) + "."
 
 
+#: legs moving less than this fraction of the paper's dance (legs_motion_ratio) are "almost
+#: still": the dance is then danced with the arms
+LEGS_STILL = 0.5
+
+
 def _frames(count: int, of: int) -> str:
     """``count`` frames of ``of`` as words and a percentage that agree with each other."""
     return f"{count} of {of} frames ({percent(count / of)})" if of else f"{count} frames"
@@ -87,10 +92,15 @@ def overall(metrics: dict) -> str:
     clean = [n for n in upright if not (dynamic[n].get("self_collisions") or {}).get("frames")]
     if clean:
         inputs = metrics.get("inputs") or {}
-        what = "the refined dance" if inputs.get("balance") or inputs.get("retarget") == \
-            "optimised" or inputs.get("repair_collisions") else "it"
+        what = "the refined dance" if inputs.get("dance") == "refined" or inputs.get(
+            "balance") or inputs.get("retarget") == "optimised" or inputs.get(
+            "repair_collisions") else "it"  # fmt: skip
         text = f"NAO dances {what} upright and without self-collision in {', '.join(clean)}."
-        if inputs.get("balance"):
+        ratio = (metrics.get("trajectory") or {}).get("legs_motion_ratio")
+        if isinstance(ratio, float) and ratio < LEGS_STILL:
+            text += (f" But its legs move only {percent(ratio)} as much as in the paper's "
+                     "dance: it stands on both feet and dances mostly with its arms.")
+        elif inputs.get("balance"):
             text += (" The legs were changed for balance (both soles on the floor), so this "
                      "says little about the human dance's leg movement; see the similarity "
                      "below.")  # fmt: skip
