@@ -35,11 +35,15 @@ pytestmark = pytest.mark.slow
 
 CLIPS = {c.stem: c for c in clips()}
 SEEDS = range(10)
+#: the paper's dance with each retargeting and post-step, and the default refined dance
 METHODS = {
-    "analytic": {},
-    "optimised": {"retarget": "optimised"},
-    "optimised+balance": {"retarget": "optimised", "balance": True},
+    "analytic": {"dance": "paper"},
+    "optimised": {"dance": "paper", "retarget": "optimised"},
+    "optimised+balance": {"dance": "paper", "retarget": "optimised", "balance": True},
+    "refined": {"dance": "refined"},
 }
+#: the costly methods (5-60 s a case here, against 0.1-2 s for the others)
+COSTLY = ("optimised+balance", "refined")
 VARIANTS = {
     "x0.8": lambda clip, out: time_warped(clip, 0.8, out),
     "x1.25": lambda clip, out: time_warped(clip, 1.25, out),
@@ -61,9 +65,9 @@ BALANCE_SEEDS = SEEDS if FULL else range(1)
 LONG_VARIANTS = {f"{clip}-{kind}" for clip in CLIPS if "salsa" in clip
                  for kind in ("x0.8", "x1.25")}  # fmt: skip
 BASE_CASES = [(clip, seed, method) for clip in CLIPS for seed in SEEDS for method in METHODS
-              if method != "optimised+balance" or seed in BALANCE_SEEDS]  # fmt: skip
+              if method not in COSTLY or seed in BALANCE_SEEDS]  # fmt: skip
 VARIANT_CASES = [(f"{clip}-{kind}", 0, method) for clip in CLIPS for kind in VARIANTS
-                 for method in METHODS if FULL or method != "optimised+balance"
+                 for method in METHODS if FULL or method not in COSTLY
                  or f"{clip}-{kind}" not in LONG_VARIANTS]  # fmt: skip
 
 
@@ -104,7 +108,7 @@ def pipeline_outcomes(variant_files) -> dict[tuple, str | None]:
     cases = BASE_CASES + VARIANT_CASES
     jobs = [(str(_clip_path(c, variant_files)), s, m) for c, s, m in cases]
     # Heaviest first (balance), so the two workers finish together.
-    order = sorted(range(len(jobs)), key=lambda k: jobs[k][2] != "optimised+balance")
+    order = sorted(range(len(jobs)), key=lambda k: jobs[k][2] not in COSTLY)
     with multiprocessing.get_context("fork").Pool(2) as pool:
         outcomes = pool.map(_prepare, [jobs[k] for k in order], chunksize=1)
     return {cases[k]: outcome for k, outcome in zip(order, outcomes, strict=True)}
@@ -147,6 +151,8 @@ ENGINE_CASES = [
     ("cmu_05_03_modern_dance_cc-x0.8", 0, "analytic"),
     ("cmu_61_05_salsa_follow-first3s", 0, "optimised"),
     ("cmu_60_05_salsa_lead-first3s", 0, "analytic"),
+    ("cmu_61_05_salsa_follow-mirrored", 0, "refined"),
+    ("cmu_05_03_modern_dance_cc-x1.25", 0, "refined"),
 ]
 
 
@@ -155,8 +161,10 @@ def test_engines_give_a_complete_result(variant_files, tmp_path, capsys, case):
     name, seed, method = case
     available = [n for n, reason in backends.available().items() if reason is None]
     assert available == list(backends.NAMES)  # CI installs all three
-    options = {"analytic": [], "optimised": ["--retarget", "optimised"],
-               "optimised+balance": ["--retarget", "optimised", "--balance"]}[method]
+    options = {"analytic": ["--dance", "paper"],
+               "optimised": ["--dance", "paper", "--retarget", "optimised"],
+               "optimised+balance": ["--dance", "paper", "--retarget", "optimised", "--balance"],
+               "refined": []}[method]  # fmt: skip
     out = tmp_path / "run"
     code = main(["run", "--mocap", str(_clip_path(name, variant_files)), "--seed", str(seed),
                  *options, "--out", str(out), "--quiet", "--jobs", "2"])  # fmt: skip

@@ -54,7 +54,9 @@ def test_a_clip_just_within_the_limit_is_accepted(tmp_path):
     frames = len(read_bvh(SHORT).motion)
     path = with_frame_time(tmp_path, 0.98 * MAX_DURATION_S / frames)
     # a quarter-beat (the finest metrical class) longer than a frame
-    dance = prepare_dance(DanceInputs(path, meter=MeterOptions(bpm=0.8)), with_table=False)
+    # the paper's dance: the bound is the pipeline's (the refined dance takes ~1 min here)
+    dance = prepare_dance(DanceInputs(path, meter=MeterOptions(bpm=0.8), dance="paper"),
+                          with_table=False)
     assert 0.9 * MAX_DURATION_S < dance.trajectory.times[-1] <= MAX_DURATION_S
 
 

@@ -94,7 +94,9 @@ def falling():
     """The short clip's dynamic replay in one engine: once stopped after the fall, once whole."""
     if ENGINE is None:
         pytest.skip("needs one engine installed")
-    times, q = trajectory_array(prepare_dance(DanceInputs(SHORT), with_table=False))
+    # the paper's dance falls (the refined one stands)
+    times, q = trajectory_array(prepare_dance(DanceInputs(SHORT, dance="paper"),
+                                              with_table=False))
     with backends.make(ENGINE) as engine:
         stopped = play(engine, times, q, "dynamic")
     with backends.make(ENGINE) as engine:
