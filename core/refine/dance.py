@@ -86,13 +86,13 @@ from dancebench.refine.variables import (
     UPPER,
     VARIABLES,
     angles_of,
+    before_after_similarity,
     keep_other_joints,
     step_limits,
     variables_of,
 )
-from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
+from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances
 from dancebench.robots.nao.collision_pairs import collision_pairs
-from dancebench.robots.nao.labels import robot_points
 
 #: [m/s^2] largest vertical CoM acceleration: a squat accelerating down at a fraction of g
 #: unloads the soles by that fraction (friction with them), and the cart-table ZMP neglects
@@ -461,11 +461,12 @@ def refine_dance(
     x = pose_variables(u, base)
     angles, start_angles = angles_of(x), angles_of(x0)
     keep_other_joints(angles, start_angles, keypose_angles)
+    eq16_mm, start_eq16_mm = before_after_similarity(target, angles, start_angles)
     return DanceRefinement(
         angles=angles,
         start=start_angles,
-        eq16_mm=similarity(target, robot_points(angles)),
-        start_eq16_mm=similarity(target, robot_points(start_angles)),
+        eq16_mm=eq16_mm,
+        start_eq16_mm=start_eq16_mm,
         check=check,
         solved_check=solved_check,
         shrink=kept,

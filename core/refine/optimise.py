@@ -56,16 +56,17 @@ from dancebench.refine.variables import (
     UPPER,
     VARIABLES,
     angles_of,
+    before_after_similarity,
     step_limits,
     variables_of,
 )
 from dancebench.retarget.analytic import nao_angles
 from dancebench.retarget.limits import clamp_to_limits
-from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
+from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances
 from dancebench.robots.nao import MIMIC, joint, joints_above
 from dancebench.robots.nao.description import JOINTS
 from dancebench.robots.nao.kinematics import link_poses
-from dancebench.robots.nao.labels import FOOT_POINT, robot_points
+from dancebench.robots.nao.labels import FOOT_POINT
 
 F_SCALE = 1e-3  # [m] the width over which each |e| of eq. 16 is rounded off
 #: Penalty weights [m/rad] of the continuation: a radian of excess costs as much as this many
@@ -337,11 +338,12 @@ def optimise_points(
         x = enforce_step_limits(x, a, b, limit)
     seconds = time.perf_counter() - begin
     angles, start_angles = angles_of(x), angles_of(x0)
+    eq16_mm, start_eq16_mm = before_after_similarity(pose, angles, start_angles)
     return Retargeting(
         angles=angles,
         start=start_angles,
-        eq16_mm=similarity(pose, robot_points(angles)),
-        start_eq16_mm=similarity(pose, robot_points(start_angles)),
+        eq16_mm=eq16_mm,
+        start_eq16_mm=start_eq16_mm,
         seconds=seconds,
         evaluations=evaluations,
         status=status,
