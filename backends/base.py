@@ -66,6 +66,45 @@ class Sample(NamedTuple):
 
 
 FOOT_LINKS = ("l_ankle", "r_ankle")  # the links whose floor contacts are the feet's
+#: [m] contacts of consecutive engine steps closer than this (same part) are merged into one
+#: point by :func:`mean_contacts`: the same sole corner, give or take the solver
+CONTACT_MERGE = 0.005
+
+
+def mean_contacts(steps) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The mean floor contact over engine steps: ``steps`` is a list of (points (K, 3) [m],
+    normal forces (K,) [N], parts (K,) or None) per step; returns the same form, each force
+    divided by the number of steps and points merged into one (force-weighted mean position,
+    summed force): per part where the parts are known, else those within the same
+    :data:`CONTACT_MERGE` cell (one sole corner; the replay assigns them to the feet from the
+    pose). The result carries each part's mean normal force and the centre of pressure of the
+    mean floor wrench exactly: the impulse of the interval, not one step's solution of a rigid
+    contact, which hops between a sole's corners from step to step (DART, PyBullet)."""
+    points = np.concatenate([s[0] for s in steps]).reshape(-1, 3)
+    forces = np.concatenate([s[1] for s in steps]) / len(steps)
+    known = all(s[2] is not None for s in steps)
+    if len(points) == 0:
+        return points, forces, (np.zeros(0, dtype=int) if known else None)
+    if known:
+        group, size = np.concatenate([s[2] for s in steps]), 3
+    else:
+        cells = np.floor(points[:, :2] / CONTACT_MERGE).astype(np.int64)
+        cells -= cells.min(axis=0)
+        _, group = np.unique(cells[:, 0] * (int(cells[:, 1].max()) + 1) + cells[:, 1],
+                             return_inverse=True)  # fmt: skip
+        size = int(group.max()) + 1
+    # sums per group as products with its indicator (fewer numpy calls than bincounts: this
+    # runs once a sample in the replay)
+    member = (group == np.arange(size)[:, None]).astype(float)  # (groups, K)
+    present = member.any(axis=1)
+    weight = np.maximum(forces, 0.0)
+    mass = member @ weight
+    loaded = mass > 0.0
+    weighted = (member @ (weight[:, None] * points)) / np.where(loaded, mass, 1.0)[:, None]
+    plain = (member @ points) / np.maximum(member.sum(axis=1), 1.0)[:, None]
+    merged = np.where(loaded[:, None], weighted, plain)  # an unloaded point keeps its place
+    parts = np.arange(size)[present] if known else None
+    return merged[present], (member @ forces)[present], parts
 
 
 class Backend(ABC):
@@ -235,24 +274,34 @@ class Backend(ABC):
         NAMES order, hip yaw-pitch equal), then ``n`` steps; with ``start`` (26,) [rad] the
         targets move linearly from it to ``targets`` over the ``n`` steps (step i of n servos
         to ``start + (targets - start) i / n``: the fairness protocol's interpolated
-        targets). Returns the :class:`Sample` after them and the wall time [s] spent in the
-        engine's step. Same errors as :meth:`step`."""
-        if start is None or n <= 1:
+        targets). Returns the :class:`Sample` after them, its floor contacts the mean over
+        the ``n`` steps (the fairness protocol's ``CONTACTS``: :func:`mean_contacts`), and
+        the wall time [s] spent in the engine's step. Same errors as :meth:`step`."""
+        change = None if start is None else targets - start
+        if change is None:
             self._set_targets(targets)
-            begin = time.perf_counter()
-            self._guarded_step(n)
-            seconds = time.perf_counter() - begin
-        else:
-            change = targets - start
-            seconds = 0.0
-            for i in range(1, n + 1):
+        seconds = 0.0
+        steps = []
+        for i in range(1, n + 1):
+            if change is not None:
                 self._set_targets(start + change * (i / n))
-                begin = time.perf_counter()
-                self._guarded_step(1)
-                seconds += time.perf_counter() - begin
+            begin = time.perf_counter()
+            self._guarded_step(1)
+            seconds += time.perf_counter() - begin
+            if i < n:
+                steps.append(self._floor_contacts())
         sample = self._sample()
+        if steps:
+            steps.append(sample[4:])
+            sample = sample._replace(**dict(zip(Sample._fields[4:], mean_contacts(steps),
+                                                strict=True)))  # fmt: skip
         self._check_speed(self._tick_speeds(sample))
         return sample, seconds
+
+    def _floor_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The floor contacts now: points (K, 3) [m], normal forces (K,) [N], parts (K,) or
+        None (as :class:`Sample`'s)."""
+        return self._sample()[4:]
 
     def _tick_speeds(self, sample: Sample) -> np.ndarray:
         """The speeds the replay's divergence check looks at: the joints' by default; an

@@ -213,19 +213,24 @@ class DartBackend(Backend):
             world.step()
 
     def _sample(self) -> Sample:
-        # Per-tick readout. Asking DART which body each contact is on costs ~6 us a contact
-        # through the bindings, so the parts are left to the replay, which assigns contacts to
-        # the feet from the reached pose after the run. Every contact in this world is
-        # robot-floor (self-collision is off).
         robot = self._robot
         transform = self._torso.getWorldTransform()
         rotation = transform.quaternion()
-        contacts = self._world.getLastCollisionResult().getContacts()
         return Sample(
             robot.getPositions()[self._dof_index],
             robot.getVelocities()[self._dof_index],
             np.asarray(transform.translation()),
             np.array([rotation.w(), rotation.x(), rotation.y(), rotation.z()]),
+            *self._floor_contacts(),
+        )
+
+    def _floor_contacts(self):
+        # Asking DART which body each contact is on costs ~6 us a contact through the
+        # bindings, so the parts are left to the replay, which assigns contacts to the feet
+        # from the reached pose after the run. Every contact in this world is robot-floor
+        # (self-collision is off).
+        contacts = self._world.getLastCollisionResult().getContacts()
+        return (
             np.array([c.point for c in contacts]).reshape(-1, 3),
             np.abs(np.array([c.force[2] for c in contacts], dtype=float)),
             None,

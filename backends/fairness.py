@@ -30,6 +30,12 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   accelerations the trajectory does not ask for, measured on a refined pirouette as the CoP
   at the edge of the soles 21-36 % of the time in PyBullet and DART (0 % interpolated, the
   commanded whole-body ZMP 35 mm inside) and feet sliding 37 mm (5 mm).
+- Contacts: each sample's floor contacts are the mean over its engine steps (``CONTACTS``):
+  the mean normal force on each foot and the centre of pressure of the summed floor wrench
+  of the 10 ms, not the last 1 ms step's. A rigid contact (DART, PyBullet) hops between a
+  sole's corners from step to step (measured in DART on a refined salsa: the CoP at the heel
+  edge one step, at the toe edge the next, mid-sole on average); one step read every 10 ms
+  put the CoP at the edge of a sole in 4 of 20 refined dances standing flat (0 averaged).
 - Each engine's solver settings are the protocol's too (:data:`ENGINE_SETTINGS`): set
   explicitly, not left at a default, and read back from the engine after loading
   (``Backend.settings()``); a backend whose engine runs with anything else refuses to start.
@@ -47,6 +53,7 @@ SERVO_TIME_CONSTANT = 0.005  # [s] tau of the velocity servo every joint tracks 
 MUJOCO_SERVO_DAMPING = 1.0  # [N m s/rad] kv of MuJoCo's position actuators; kp = kv / tau = 200
 DIVERGENCE_SPEED = 200.0  # [rad/s] a joint faster than this means the engine has diverged
 TARGETS = "trajectory samples linearly interpolated at every engine step"
+CONTACTS = "floor contacts of each sample: the mean over its engine steps"
 
 PROTOCOL = {
     "timestep_s": DEFAULT_TIMESTEP,
@@ -55,6 +62,7 @@ PROTOCOL = {
     "servo": "velocity servo: qdot_des = (target - q) / tau, torque bounded by effort limit",
     "servo_time_constant_s": SERVO_TIME_CONSTANT,
     "targets": TARGETS,
+    "contacts": CONTACTS,
     "self_collision": "measured on the shared pair list, not simulated",
     "joint_limits": "enforced by every engine",
     "divergence_speed_rad_s": DIVERGENCE_SPEED,

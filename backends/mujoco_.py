@@ -321,13 +321,18 @@ class MuJoCoBackend(Backend):
     def _sample(self) -> Sample:
         # The replay's per-tick readout, in as few numpy calls as possible: MuJoCo steps so
         # fast that a few microseconds here are percent of its speed. The free joint's qpos
-        # is the torso pose; every floor contact is the robot's (robot-robot is off).
+        # is the torso pose.
         d = self._data
         qpos = d.qpos
         q, dq, base = qpos[self._qpos_index], d.qvel[self._dof_index], qpos[:7].copy()
+        return Sample(q, dq, base[:3], base[3:], *self._floor_contacts())
+
+    def _floor_contacts(self):
+        # every floor contact is the robot's (robot-robot is off)
+        d = self._data
         n = d.ncon
         if n == 0:
-            return Sample(q, dq, base[:3], base[3:], np.zeros((0, 3)), np.zeros(0), None)
+            return np.zeros((0, 3)), np.zeros(0), None
         contacts = d.contact
         first = contacts.efc_address[0]
         if self._four_edge_contacts and first >= 0 and d.nefc - first == 4 * n:
@@ -338,7 +343,7 @@ class MuJoCoBackend(Backend):
             forces = self._normal_forces(contacts)
         geoms = contacts.geom
         parts = self._geom_part[geoms[:, 0] + geoms[:, 1] - self._floor]
-        return Sample(q, dq, base[:3], base[3:], contacts.pos.copy(), forces, parts)
+        return contacts.pos.copy(), forces, parts
 
     def _normal_forces(self, contacts) -> np.ndarray:
         """Normal force [N] of every active contact."""

@@ -234,13 +234,18 @@ class PyBulletBackend(Backend):
         # The per-tick readout: three calls; the CoM is derived afterwards from the pose.
         states = self._p.getJointStates(self._robot, self._indices)
         position, orientation = self._torso_pose()
-        contacts = self._p.getContactPoints(self._robot, self._plane)
         x, y, z, w = orientation
         return Sample(
             np.array([s[0] for s in states]),
             np.array([s[1] for s in states]),
             np.array(position),
             np.array([w, x, y, z]),
+            *self._floor_contacts(),
+        )
+
+    def _floor_contacts(self):
+        contacts = self._p.getContactPoints(self._robot, self._plane)
+        return (
             np.array([c[6] for c in contacts]).reshape(-1, 3),
             np.array([max(c[9], 0.0) for c in contacts]),
             np.array([self._link_part.get(c[3], 2) for c in contacts], dtype=int),

@@ -277,3 +277,56 @@ def test_no_engine_caps_the_servo_velocity_at_the_joint_limit(engine):
         engine.step(1)
         peak = max(peak, abs(engine.state().dq[j]))
     assert peak > 1.2 * limits()["HeadYaw"][2], peak
+
+
+def test_a_tick_reports_the_mean_floor_contact_of_its_steps(engine):
+    """A tick's contacts are the mean over its engine steps (fairness.CONTACTS), not the last
+    step's: against a twin engine stepped one step at a time through the same interpolated
+    targets while NAO sways and squats (so the load moves from step to step), the tick's
+    normal force on each foot is the mean of the twin's per-step forces and its centre of
+    pressure that of the summed wrench. Dividing by another count, keeping only the last
+    step, or weighting the points wrongly fails."""
+    from dancebench.backends.base import validated_targets
+    from dancebench.backends.replay import _contact_summary
+
+    # two fresh engines (one used by other tests keeps solver caches a reset does not clear)
+    engine, twin = backends.make(engine.name), backends.make(engine.name)
+    try:
+        stand = {"LKneePitch": 0.5, "RKneePitch": 0.5, "LHipPitch": -0.25, "RHipPitch": -0.25,
+                 "LAnklePitch": -0.25, "RAnklePitch": -0.25}  # fmt: skip
+        for b in (engine, twin):
+            b.reset(stand)
+            b.step(300)
+        start = validated_targets(engine.state().q.copy())
+        sway = start.copy()
+        for side in "LR":  # a quick sideways sway and squat: 10 ms of a fast motion
+            sway[JOINT_NAMES.index(f"{side}HipRoll")] += 0.04
+            sway[JOINT_NAMES.index(f"{side}AnkleRoll")] -= 0.04
+            sway[JOINT_NAMES.index(f"{side}KneePitch")] += 0.05
+        n = 10
+        sample, _ = engine.tick(sway, n, start)
+        steps = []
+        for i in range(1, n + 1):
+            s, _ = twin.tick(start + (sway - start) * (i / n), 1)
+            steps.append(s)
+    finally:
+        twin.close()
+    per_step = [np.asarray(s.contact_forces) for s in steps]
+    totals = np.array([f.sum() for f in per_step])
+    assert totals.std() > 1e-3 * totals.mean()  # the load moves: the last step is not the mean
+    assert np.asarray(sample.contact_forces).sum() == pytest.approx(totals.mean(), rel=1e-6)
+    moment = sum(np.asarray(s.contact_forces) @ np.asarray(s.contact_points) for s in steps)
+    cop = np.asarray(sample.contact_forces) @ np.asarray(sample.contact_points)
+    np.testing.assert_allclose(cop / np.asarray(sample.contact_forces).sum(),
+                               moment / totals.sum(), atol=1e-9)  # fmt: skip
+    # per foot, through the replay's own summary (parts known or assigned from the pose)
+    from dancebench.robots.nao.kinematics import link_poses
+
+    def feet(s):
+        poses = link_poses(dict(zip(JOINT_NAMES, np.asarray(s.q)[:, None], strict=True)))
+        r = quaternion_to_matrix(np.asarray(s.base_quaternion)[None]).reshape(1, 3, 3)
+        return _contact_summary([(s.contact_points, s.contact_forces, s.contact_parts)], r,
+                                np.asarray(s.base_position)[None], poses)[0][0]  # fmt: skip
+
+    np.testing.assert_allclose(feet(sample), np.mean([feet(s) for s in steps], axis=0),
+                               rtol=1e-6, atol=1e-6)  # fmt: skip
