@@ -23,7 +23,10 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   the refined dances (4 clips x seeds 0-4) under ``implicitfast``, MuJoCo's NAO rocked onto
   one foot (CoP at the sole's edge in 14 of 20, feet sliding up to 68 mm) where PyBullet and
   DART stood flat; under ``discrete`` 3 of 20 touch the edge and the feet slide <= 16 mm: the
-  difference was configuration, not physics.
+  difference was configuration, not physics. Those three rocked from foot to foot where the
+  dance put the ZMP outboard of an ankle (a compliant contact lets a sole loaded on its outer
+  edge pivot); the refined dance keeps it between the ankles' lines (dancebench.refine.dance
+  SOLE_LOAD) and all 20 stand flat.
 - Targets: the replay gives every engine the trajectory's samples (100 Hz) linearly
   interpolated at every engine step (``TARGETS``), so each servo tracks a continuous
   reference. Held for the 10 ms between samples instead, the 5 ms servos chased a staircase:

@@ -133,6 +133,17 @@ def test_refined_salsa_checked_independently(salsa):
     assert fine_balance["zmp_margin_min_mm"] >= 1e3 * refine.MARGIN - 0.5
     assert fine_balance["com_margin_min_mm"] >= 1e3 * refine.MARGIN
     assert fine_balance["single_support_fraction"] == 0.0
+    # the whole-body ZMP between the ankles' lines: the weight split between them leaves
+    # each sole at least SOLE_LOAD of it (a solve target: within 2 % here)
+    from dancebench.retarget.kinematic_balance import commanded_zmp, floor_contact
+    from dancebench.robots.nao.kinematics import frame_positions
+
+    _, floor, on_floor = floor_contact(fine)
+    zmp = commanded_zmp(fine_t, fine, floor, on_floor)
+    soles = frame_positions(fine)
+    right_share = (soles["LSole"][:, 1] - zmp[:, 1]) / (soles["LSole"][:, 1] - soles["RSole"][:, 1])
+    assert right_share.min() >= refine.SOLE_LOAD - 0.02 and right_share.max() <= 1.0 - (
+        refine.SOLE_LOAD - 0.02), (right_share.min(), right_share.max())
     assert not joint_limit_violations(trajectory.keypose_angles)
     assert not velocity_violations(times, trajectory.angles)
     # clearance at every 100 Hz sample, on the shared pair list
@@ -195,6 +206,23 @@ def test_the_solve_jacobian_matches_finite_differences(salsa):
     assert (values > 0).sum() > len(u) * 136
 
 
+def test_zmp_margin_keeps_each_sole_loaded_by_hand():
+    """The support rectangle spans y = -150 ... +50 mm from the left sole (soles 100 mm
+    apart, outer edges 50 mm from the ankles); the ankles are at 0 and -100 mm. Each sole
+    keeping 10 % puts the ZMP within -90 ... -10 mm: 60 mm in from the rectangle's sides;
+    half each, on the midline (100 mm); none, a ZMP allowed to the ankle's line (50 mm). The
+    forward margin is the plain one."""
+    from dancebench.refine.balance import _SUPPORT_HIGH, _SUPPORT_LOW
+
+    np.testing.assert_allclose([_SUPPORT_LOW[1], _SUPPORT_HIGH[1]], [-0.150, 0.050], atol=1e-9)
+    np.testing.assert_allclose(refine.zmp_margin(0.035, 0.10), [0.035, 0.060], atol=1e-12)
+    np.testing.assert_allclose(refine.zmp_margin(0.035, 0.5), [0.035, 0.100], atol=1e-12)
+    np.testing.assert_allclose(refine.zmp_margin(0.035, 0.0), [0.035, 0.050], atol=1e-12)
+    np.testing.assert_allclose(refine.zmp_margin(0.070, 0.0), [0.070, 0.070], atol=1e-12)
+    np.testing.assert_allclose(refine.zmp_margin(0.035), refine.zmp_margin(0.035,
+                                                                        refine.SOLE_LOAD))
+
+
 def test_legs_motion_ratio_by_hand():
     t = np.linspace(0, 1, 101)
     reference = {n: np.zeros_like(t) for n in JOINT_NAMES}
@@ -241,7 +269,7 @@ def test_dance_option_choices_and_combinations(capsys):
 def test_the_refined_dance_stands_in_every_engine(clip):
     """The default dance of every bundled clip (seed 0) in every available engine: no fall,
     no self-collision frame in either mode, nothing commanded beyond a position or velocity
-    limit."""
+    limit, the centre of pressure at least 5 mm inside the feet."""
     from dancebench import backends
     from dancebench.run.benchmark import run_benchmark
 
@@ -257,9 +285,9 @@ def test_the_refined_dance_stands_in_every_engine(clip):
             assert block[mode]["limits_commanded"]["position_frames"] == 0, (name, mode)
             assert block[mode]["limits_commanded"]["velocity_frames"] == 0, (name, mode)
     assert result.metrics["refinement"]["feasible"] is True
-    # the CoP stays >= 5 mm inside the feet in PyBullet (21-41 mm over seeds 0-4 with the
-    # replay's interpolated targets; -0.3 mm when they were held for 10 ms); MuJoCo's
-    # compliant servo and DART's rigid-contact spikes touch the edge (README)
-    if "pybullet" in names:
-        balance = result.metrics["backends"]["pybullet"]["dynamic"]["balance"]
-        assert balance["cop_margin_min_mm"] >= 5.0, balance
+    # the CoP stays >= 5 mm inside the feet in every engine (README: seeds 0-4; it touched
+    # the edge with held replay targets, with one step's contacts read per sample (DART)
+    # and with a sole unloaded by the dance (MuJoCo rocking from foot to foot))
+    for name in names:
+        balance = result.metrics["backends"][name]["dynamic"]["balance"]
+        assert balance["cop_margin_min_mm"] >= 5.0, (name, balance)

@@ -29,7 +29,9 @@ margin beyond the target so the check below passes at the target):
   soles);
 - the CoM and the whole-body ZMP at every point of every transition
   (:mod:`dancebench.refine.path_balance`, the shortest and longest spacing) at least
-  :data:`MARGIN` inside the support rectangle of both soles: the cart-table ZMP with its
+  :data:`MARGIN` inside the support rectangle of both soles, the ZMP sideways also between
+  the ankles' lines (no sole loaded outboard of its ankle, :data:`SOLE_LOAD`,
+  :func:`zmp_margin`; a solve target, beyond the check): the cart-table ZMP with its
   analytic derivative, plus the angular momentum's and vertical acceleration's share
   (:func:`dancebench.refine.path_balance.segment_zmp_offset`) held fixed within each stage of
   the continuation and recomputed before the next (a fixed-point iteration; the check below
@@ -72,6 +74,7 @@ from dancebench.refine.balance import (
     _SUPPORT_HIGH,
     _SUPPORT_LOW,
     LEG_VARIABLES,
+    STANCE,
     leg_angles,
     reach_excess,
 )
@@ -114,6 +117,17 @@ LEG_SPEED = 0.5
 # The solve aims beyond the check: the ZMP's angular-momentum share is held fixed within a
 # stage (it moves when the stage moves the poses), and the check samples other points.
 SOLVE_MARGIN = MARGIN + 0.015
+#: Least share of the weight each sole keeps in the solve, in the split of the ZMP between
+#: the ankles' lines (the soles' origins, STANCE apart): at 0 the whole-body ZMP stays
+#: sideways between them, so neither sole carries the weight outboard of its ankle, on its
+#: outer edge, where a compliant contact lets the robot pivot. Measured on the refined dances
+#: (4 clips x seeds 0-4): with the ZMP allowed 15 mm outboard (the plain solve margin),
+#: MuJoCo's NAO rocked from foot to foot at ~3 Hz on three (torso roll RMS up to 0.75 deg,
+#: one sole unloaded 10-14 % of the time, the CoP at its outer edge) where the rigid engines'
+#: stood flat; between the lines all 20 stood flat in every engine (CoP >= 6 mm inside),
+#: the legs' motion and eq. 16 as before; at 0.10 likewise (>= 5 mm), the legs' motion
+#: ratio 0.12 -> 0.10.
+SOLE_LOAD = 0.0
 SOLVE_CLEARANCE = CLEARANCE + 0.006
 WATCH = 0.040  # [m] pairs closer than this at the start or after a round are watched
 PATH_SAMPLES = 11  # points inside each transition checked for clearance during the solve
@@ -200,9 +214,10 @@ def _x_jacobian(pelvis: np.ndarray) -> np.ndarray:
     return out
 
 
-def _outside(points: np.ndarray, d_points: np.ndarray, margin: float):
-    """How far (..., 4) points (..., 2) are closer than ``margin`` to each rectangle side,
-    and its derivative (..., 4, m) from the points' (..., 2, m)."""
+def _outside(points: np.ndarray, d_points: np.ndarray, margin):
+    """How far (..., 4) points (..., 2) are closer than ``margin`` [m] (a number, or (2,):
+    forward and sideways) to each rectangle side, and its derivative (..., 4, m) from the
+    points' (..., 2, m)."""
     low = (_SUPPORT_LOW + margin) - points
     high = points - (_SUPPORT_HIGH - margin)
     over = np.concatenate([low, high], axis=-1)
@@ -211,22 +226,34 @@ def _outside(points: np.ndarray, d_points: np.ndarray, margin: float):
     return np.maximum(over, 0.0), d
 
 
-def support_residuals(com, d_com, spacing, margin, zmp_offset=0.0):
+def zmp_margin(margin: float, sole_load: float = SOLE_LOAD) -> np.ndarray:
+    """Margins (2,) [m] (forward, sideways) of the ZMP from the support rectangle's sides
+    that keep it ``margin`` inside and, sideways, between the ankles' lines with each sole
+    carrying at least ``sole_load`` of the weight (:data:`SOLE_LOAD`)."""
+    left, right = 0.0, float(STANCE[1])  # the soles' origins, from the left one [m]
+    band = (right + sole_load * (left - right), left - sole_load * (left - right))
+    sideways = max(band[0] - _SUPPORT_LOW[1], _SUPPORT_HIGH[1] - band[1])
+    return np.array([margin, max(margin, sideways)])
+
+
+def support_residuals(com, d_com, spacing, margin, zmp_offset=0.0, zmp_margins=None):
     """Support shortfalls per transition (n, r) [m] of the CoM and the ZMPs along each
     segment ``C(w)`` (n, k, 3) played in ``spacing`` (n, spacings) [s], and their
     derivatives (n, r, 19) with respect to the segment's first and last key-pose, given
     ``d_com`` (n, k, 3, 19) = dC/dx at each point (:func:`segment_com`). ``zmp_offset``
     (n, spacings, k, 2) [m] is added to the cart-table ZMP (held fixed: the whole body's
     ZMP is the cart-table one plus :func:`dancebench.refine.path_balance.segment_zmp_offset`
-    of the iterate the stage starts from)."""
+    of the iterate the stage starts from). The CoM is kept ``margin`` [m] inside, the ZMP
+    ``zmp_margins`` (2,) [m] (forward, sideways; default ``margin`` both)."""
     n, k = com.shape[:2]
     w = np.linspace(0.0, 1.0, k)
     zmp = segment_zmp(com, spacing) + zmp_offset
+    zmp_margins = margin if zmp_margins is None else np.asarray(zmp_margins, dtype=float)
     out = []
     for weight in (1.0 - w, w):
         d = d_com * weight[None, :, None, None]
         c_r, c_d = _outside(com[..., :2], d[:, :, :2], margin)
-        z_r, z_d = _outside(zmp, segment_zmp_derivative(com, d, spacing), margin)
+        z_r, z_d = _outside(zmp, segment_zmp_derivative(com, d, spacing), zmp_margins)
         a, a_d = segment_vertical_acceleration(com, d, spacing)
         a_r = np.maximum(np.abs(a) - VERTICAL_ACCELERATION, 0.0) / GRAVITY
         a_d = a_d * (np.sign(a) * (a_r > 0))[..., None] / GRAVITY
@@ -236,6 +263,9 @@ def support_residuals(com, d_com, spacing, margin, zmp_offset=0.0):
     values = np.concatenate([c_r.reshape(n, -1), z_r.reshape(n, -1), a_r.reshape(n, -1)],
                             axis=1)  # fmt: skip
     return values, out[0], out[1]
+
+
+_ZMP_MARGINS = zmp_margin(SOLVE_MARGIN)
 
 
 class _Problem:
@@ -319,7 +349,7 @@ class _Problem:
         # support along every transition (analytic derivative of the CoM path)
         com, d_com = segment_com(x, x[self.next], jacobian=True)
         r, d_own, d_next = support_residuals(com, d_com, self.spacing, SOLVE_MARGIN,
-                                             self.zmp_offset)
+                                             self.zmp_offset, _ZMP_MARGINS)
         blocks.append(w * r)
         jacs.append((w * np.einsum("nrv,nvu->nru", d_own, dx),
                      w * np.einsum("nrv,nvu->nru", d_next, dx[self.next])))
@@ -559,5 +589,6 @@ def refine_dance(
 
 __all__ = [
     "ARM_VARIABLES", "CLEARANCE", "MARGIN", "DanceCheck", "DanceRefinement", "check_dance",
-    "pose_variables", "refine_dance", "safe_stance", "spacing_range", "support_residuals",
+    "SOLE_LOAD", "pose_variables", "refine_dance", "safe_stance", "spacing_range",
+    "support_residuals", "zmp_margin",
 ]  # fmt: skip
