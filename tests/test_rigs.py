@@ -248,6 +248,8 @@ def test_the_automatic_mapper_refuses_naming_what_it_could_not_place(tmp_path):
     assert "mixamo lacks" in message and "confidence 0.56 < 0.8" in message
     assert message.endswith("could not place CSH, LSH, RSH, LELB, RELB, LHND, RHND, MSP; "
                             "give --rig FILE.toml")  # fmt: skip
+    # one piece of advice, and not to edit the installed package's own maps
+    assert message.count("--rig FILE.toml") == 1 and "add a map file" not in message
 
 
 def test_a_left_right_swap_is_caught_by_the_sanity_checks(tmp_path):
@@ -304,3 +306,14 @@ def test_the_automatic_mapper_on_other_common_namings(tmp_path, names):
     # SMPL's left_foot is the toe joint below left_ankle
     assert motion.rig.labels["LFOOT"] == names["LeftToeBase"]
     assert_same_points(motion, [label for label in LABELS if label != "MSP"])
+
+
+def test_detect_rig_alone_says_how_to_give_a_map():
+    """The Python API's own refusal (no automatic mapper behind it) ends with the advice."""
+    from dancebench.mocap.rigs import NO_MAP_ADVICE, detect_rig
+
+    with pytest.raises(SkeletonMapError) as caught:
+        detect_rig(["j0", "j1", "j2"], "clip.bvh")
+    message = str(caught.value)
+    assert message.startswith("clip.bvh: skeleton matches no rig map (")
+    assert message.endswith(NO_MAP_ADVICE) and "--rig FILE.toml" in NO_MAP_ADVICE

@@ -49,7 +49,7 @@ from dancebench.mocap.placement import (
     up_axis,
 )
 from dancebench.mocap.reference_pose import jump_frames, reference_frames
-from dancebench.mocap.rigs import Rig, resolve_rig
+from dancebench.mocap.rigs import NO_MAP_ADVICE, Rig, resolve_rig
 from dancebench.mocap.skeleton_fk import bvh_local_motion, forward_kinematics
 
 DEFAULT_HEIGHT_M = 1.70
@@ -229,7 +229,9 @@ def _rig_for(bvh, raw, rig, unit, height_m, path) -> Rig | None:
         except SkeletonMapError as refused:
             if height_m is None and unit is not None:
                 return None  # the caller gave the unit: the skeleton needs no map to load
-            raise SkeletonMapError(f"{no_map}; {str(refused).removeprefix(path + ': ')}") from None
+            # the automatic mapper's refusal ends with its own advice (--rig FILE.toml)
+            tried = str(no_map).removesuffix(f"; {NO_MAP_ADVICE}")
+            raise SkeletonMapError(f"{tried}; {str(refused).removeprefix(path + ': ')}") from None
 
 
 def _root_translation(bvh, rig_map, offsets, translations, rotations, raw, axis, restated):

@@ -213,6 +213,10 @@ def bundled_rigs() -> tuple[Rig, ...]:
     return tuple(load_rig(path) for path in sorted(RIG_DIR.glob("*.toml")))
 
 
+#: What a skeleton no rig map fits can do (the end of :func:`detect_rig`'s error).
+NO_MAP_ADVICE = f"give a map of your own with --rig FILE.toml (like those in {RIG_DIR})"
+
+
 def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | None = None) -> Rig:
     """The rig map that best explains the skeleton (see the module docstring).
 
@@ -232,7 +236,7 @@ def detect_rig(node_names, source: str = "skeleton", rigs: tuple[Rig, ...] | Non
         )
         reports.append(f"{rig.name} lacks {shown}")
     raise SkeletonMapError(
-        f"{source}: skeleton matches no rig map ({'; '.join(reports)}); add a map file to {RIG_DIR}"
+        f"{source}: skeleton matches no rig map ({'; '.join(reports)}); {NO_MAP_ADVICE}"
     )
 
 
