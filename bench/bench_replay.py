@@ -1,8 +1,11 @@
 """Dynamic replay through dancebench's harness against a bare loop of the same engine.
 
-The bare loop steps the same model with the same servo targets at the same ticks, using the
-engine's own API and nothing else; the harness adds target validation, divergence checks and
-state recording. Target: the harness keeps at least 90 % of the bare loop's steps/s.
+The bare loop steps the same model with the same servo targets at the same steps (the
+fairness protocol's: each sample's targets interpolated linearly from the previous sample's
+at every engine step), using the engine's own API and nothing else; the harness adds target
+validation, divergence checks and state recording (the floor contacts read at every step and
+averaged over each sample: fairness.CONTACTS). Target: the harness keeps at least 90 % of
+the bare loop's steps/s.
 """
 
 from __future__ import annotations
@@ -27,33 +30,38 @@ def _bare_loop(backend) -> tuple[int, float]:
     substeps = int(round((TIMES[1] - TIMES[0]) / backend.timestep))
     backend.reset(dict(zip(JOINT_NAMES, Q[0], strict=True)))
     name = backend.name
+    # the targets of every step (sample k's reached linearly from sample k-1's), worked out
+    # before the clock starts: the bare loop is the engine's floor
+    fractions = np.arange(1, substeps + 1)[:, None] / substeps
+    previous = np.concatenate([Q[:1], Q[:-1]])
+    steps = [previous[k] + fractions * (Q[k] - previous[k]) for k in range(len(Q))]
     start = time.perf_counter()
     if name == "mujoco":
         import mujoco
 
         m, d = backend._model, backend._data
         ctrl, target = backend._ctrl_index, backend._target_index
-        for row in Q:
-            d.ctrl[ctrl] = row[target]
-            for _ in range(substeps):
+        for rows in steps:
+            for row in rows:
+                d.ctrl[ctrl] = row[target]
                 mujoco.mj_step(m, d)
     elif name == "pybullet":
         import pybullet
 
         client, robot, indices = backend._client, backend._robot, backend._indices
         gains, vgains, efforts = backend._position_gains, backend._velocity_gains, backend._efforts
-        for row in Q:
-            pybullet.setJointMotorControlArray(
-                robot,
-                indices,
-                pybullet.POSITION_CONTROL,
-                targetPositions=row.tolist(),
-                positionGains=gains,
-                velocityGains=vgains,
-                forces=efforts,
-                physicsClientId=client,
-            )
-            for _ in range(substeps):
+        for rows in steps:
+            for row in rows:
+                pybullet.setJointMotorControlArray(
+                    robot,
+                    indices,
+                    pybullet.POSITION_CONTROL,
+                    targetPositions=row.tolist(),
+                    positionGains=gains,
+                    velocityGains=vgains,
+                    forces=efforts,
+                    physicsClientId=client,
+                )
                 pybullet.stepSimulation(physicsClientId=client)
     elif name == "dart":
         from dancebench.backends.fairness import SERVO_TIME_CONSTANT
@@ -61,10 +69,9 @@ def _bare_loop(backend) -> tuple[int, float]:
         robot, world = backend._robot, backend._world
         index, target = backend._servo_index, backend._servo_target
         commands = np.zeros(robot.getNumDofs())
-        for row in Q:
-            goal = row[target]
-            for _ in range(substeps):  # DART's servo takes a velocity command every step
-                commands[index] = (goal - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
+        for rows in steps:
+            for row in rows:  # DART's servo takes a velocity command every step
+                commands[index] = (row[target] - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
                 robot.setCommands(commands)
                 world.step()
     else:  # a new engine needs its bare loop here
