@@ -164,6 +164,30 @@ def test_refined_salsa_checked_independently(salsa):
                                salsa.paper_trajectory.angles) in (None, 1.0)  # fmt: skip
 
 
+def test_only_the_arm_in_a_short_pair_retreats():
+    """The fallback's first resort moves the arm(s) whose links are in the pairs left short:
+    the right arm for a right wrist near the right thigh, both for wrists near each other,
+    all arm joints when no arm link is in the pair."""
+    right = np.array([v.startswith("R") for v in refine.ARM_VARIABLES])
+    assert right.sum() == 4
+    np.testing.assert_array_equal(refine._short_arms(("RThigh|r_wrist",)), right)
+    np.testing.assert_array_equal(refine._short_arms(("LForeArm|torso",)), ~right)
+    assert refine._short_arms(("l_wrist|r_wrist",)).all()
+    assert refine._short_arms(("LThigh|RThigh",)).all()
+
+
+@pytest.mark.slow
+def test_a_pair_left_short_is_cleared_by_the_local_polish():
+    """Salsa lead seed 1: the whole-problem stages leave RThigh|r_wrist 1.8 mm short of its
+    clearance at two key-poses; the polish of those key-poses' arms alone clears it, so
+    nothing is shrunk (the fallback moved the whole dance 70 % toward the stance: eq. 16
+    3567 mm against 3148)."""
+    dance = prepare_dance(DanceInputs(SALSA, seed=1), with_table=False)
+    r = dance.refinement
+    assert r.solved_check.ok and r.shrink == 1.0, r.solved_check
+    assert r.check.ok and np.mean(r.eq16_mm["total"]) < 3400.0
+
+
 def test_a_failed_solve_still_ends_feasible(salsa, monkeypatch):
     """With the constraints switched off in the solve, the result breaks them; the fallback
     must shrink it until the whole trajectory passes."""

@@ -43,7 +43,8 @@ margin beyond the target so the check below passes at the target):
 The arms start from their nearest collision-free poses
 (:func:`dancebench.refine.collision_repair.repair_collisions`: inside a pair the box distance
 is only a depth estimate, a poor gradient), the torso 15 mm below straight legs. While the
-check below fails, up to :data:`POLISH` stiffer stages aim further.
+check below fails, up to :data:`POLISH` stiffer stages aim further; a pair still short at a
+few key-poses is then polished with only those key-poses' arms (and the next's) free.
 
 It always ends feasible: the result is checked on the whole 100 Hz trajectory
 (:func:`check_dance`); if a constraint is missed, the key-poses are shrunk toward
@@ -466,11 +467,25 @@ def _watched(x: np.ndarray, pairs) -> list:
     return [pair for pair, d in zip(pairs, nearest, strict=True) if d < WATCH]
 
 
+_ARM_LINKS = {"L": ("LBicep", "LForeArm", "l_wrist"), "R": ("RBicep", "RForeArm", "r_wrist")}
+
+
+def _short_arms(pairs_left) -> np.ndarray:
+    """Which of :data:`ARM_VARIABLES` (8,) belong to an arm in the pairs left short
+    (``"link|link"``); all of them if none of those pairs has an arm link."""
+    links = {link for pair in pairs_left for link in pair.split("|")}
+    sides = [side for side, names in _ARM_LINKS.items() if links & set(names)]
+    if not sides:
+        return np.ones(len(ARM_VARIABLES), bool)
+    return np.array([v[0] in sides for v in ARM_VARIABLES])
+
+
 def _fall_back(u, check, base, meter, duration_s, start):
     """The solve's task variables if they pass :func:`check_dance`; else shrunk: when only
-    a self-collision is left, first the arms of the key-poses it is at (and of the next,
-    which ends its transition) toward their collision-free start (``start`` (n, 11): the
-    repaired arms the solve began from), then those key-poses toward :func:`safe_stance`;
+    a self-collision is left, first the arm(s) in the pairs left short (:func:`_short_arms`)
+    at the key-poses it is at (and at the next, which ends its transition) toward their
+    collision-free start (``start`` (n, 11): the repaired arms the solve began from), then
+    those key-poses toward :func:`safe_stance`;
     if that is not enough, all key-poses toward the stance. Factor 0 is the stance itself,
     which passes (checked by the tests), so this always ends feasible.
 
@@ -486,7 +501,7 @@ def _fall_back(u, check, base, meter, duration_s, start):
         some[list(check.colliding_keyposes)] = True
         some |= np.roll(some, 1)
         arms = np.zeros(_U, bool)
-        arms[: len(_ARM)] = True
+        arms[: len(_ARM)] = _short_arms(check.pairs_left)
         for toward, moved in ((start, some[:, None] & arms), (stance, some[:, None])):
             for factor in SHRINK:
                 trial = np.where(moved, toward + factor * (u - toward), u)
@@ -540,18 +555,30 @@ def refine_dance(
     watched: list = []
     evaluations = 0
 
-    def solve(u, weights, clearance):
+    def solve(u, weights, clearance, free=None):
+        """The continuation over ``weights``; ``free`` (n, _U) bool: the variables it may
+        move (default all; the others stay as in ``u``)."""
         nonlocal evaluations
+        free = np.ones((n, _U), bool) if free is None else free
+        cols = np.flatnonzero(free.ravel())
         for weight in weights:
             x = pose_variables(u, base)
             offset = segment_zmp_offset(x, x[np.roll(np.arange(n), -1)], spacing)
             problem = _Problem(base, distances, spacing_min, spacing, watched, weight, clearance,
                                offset)
-            result = least_squares(problem.fun, np.clip(u.ravel(), lower, upper),
-                                   jac=problem.jac, bounds=(lower, upper), method="trf",
+            full = np.clip(u.ravel(), lower, upper)
+
+            def put(z, full=full):
+                out = full.copy()
+                out[cols] = z
+                return out
+
+            result = least_squares(lambda z, problem=problem: problem.fun(put(z)), full[cols],
+                                   jac=lambda z, problem=problem: problem.jac(put(z))[:, cols],
+                                   bounds=(lower[cols], upper[cols]), method="trf",
                                    tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5,
                                    xtol=1e-8)  # fmt: skip
-            u, evaluations = result.x.reshape(n, _U), evaluations + int(result.nfev)
+            u, evaluations = put(result.x).reshape(n, _U), evaluations + int(result.nfev)
         return u
 
     for _ in range(ROUNDS):
@@ -569,6 +596,17 @@ def refine_dance(
         watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
         u = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (extra + 1))
         solved_check = check_dance(pose_variables(u, base), meter, duration_s)
+    if not solved_check.ok and solved_check.colliding_keyposes:
+        # a pair left short at a few key-poses: those and the next (which end their
+        # transitions) alone, arms only, aiming further still
+        near = np.zeros(n, bool)
+        near[list(solved_check.colliding_keyposes)] = True
+        near |= np.roll(near, 1)
+        free = near[:, None] & (np.arange(_U) < len(_ARM))[None, :]
+        trial = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (POLISH + 1), free)
+        trial_check = check_dance(pose_variables(trial, base), meter, duration_s)
+        if trial_check.ok:
+            u, solved_check = trial, trial_check
     u, check, kept = _fall_back(u, solved_check, base, meter, duration_s, start_u)
     x = pose_variables(u, base)
     angles, start_angles = angles_of(x), angles_of(x0)
