@@ -66,8 +66,9 @@ class Sample(NamedTuple):
 
 
 FOOT_LINKS = ("l_ankle", "r_ankle")  # the links whose floor contacts are the feet's
-#: [m] contacts of consecutive engine steps closer than this (same part) are merged into one
-#: point by :func:`mean_contacts`: the same sole corner, give or take the solver
+#: [m] grid cell of :func:`mean_contacts` where the engine does not tell the parts: the
+#: steps' contacts in one cell are one point (a sole corner, give or take the solver), kept
+#: apart from other corners so that the replay can still assign each to a foot by the pose
 CONTACT_MERGE = 0.005
 
 
@@ -82,11 +83,12 @@ def mean_contacts(steps) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     contact, which hops between a sole's corners from step to step (DART, PyBullet)."""
     points = np.concatenate([s[0] for s in steps]).reshape(-1, 3)
     forces = np.concatenate([s[1] for s in steps]) / len(steps)
-    known = all(s[2] is not None for s in steps)
+    # a step without contacts says nothing of the parts (MuJoCo then gives None)
+    known = all(s[2] is not None for s in steps if len(s[1]))
     if len(points) == 0:
         return points, forces, (np.zeros(0, dtype=int) if known else None)
     if known:
-        group, size = np.concatenate([s[2] for s in steps]), 3
+        group, size = np.concatenate([s[2] for s in steps if len(s[1])]), 3
     else:
         cells = np.floor(points[:, :2] / CONTACT_MERGE).astype(np.int64)
         cells -= cells.min(axis=0)
@@ -102,7 +104,8 @@ def mean_contacts(steps) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     loaded = mass > 0.0
     weighted = (member @ (weight[:, None] * points)) / np.where(loaded, mass, 1.0)[:, None]
     plain = (member @ points) / np.maximum(member.sum(axis=1), 1.0)[:, None]
-    merged = np.where(loaded[:, None], weighted, plain)  # an unloaded point keeps its place
+    # a point that carried nothing has no force-weighted place (0/0): its plain mean
+    merged = np.where(loaded[:, None], weighted, plain)
     parts = np.arange(size)[present] if known else None
     return merged[present], (member @ forces)[present], parts
 
@@ -277,18 +280,20 @@ class Backend(ABC):
         targets). Returns the :class:`Sample` after them, its floor contacts the mean over
         the ``n`` steps (the fairness protocol's ``CONTACTS``: :func:`mean_contacts`), and
         the wall time [s] spent in the engine's step. Same errors as :meth:`step`."""
-        change = None if start is None else targets - start
-        if change is None:
+        if start is None or n <= 1:
             self._set_targets(targets)
+            rows = None
+        else:  # every step's targets at once: numpy per step is a share of MuJoCo's step
+            rows = start + np.outer(np.arange(1, n + 1) / n, targets - start)
         seconds = 0.0
         steps = []
-        for i in range(1, n + 1):
-            if change is not None:
-                self._set_targets(start + change * (i / n))
+        for i in range(n):
+            if rows is not None:
+                self._set_targets(rows[i])
             begin = time.perf_counter()
             self._guarded_step(1)
             seconds += time.perf_counter() - begin
-            if i < n:
+            if i < n - 1:
                 steps.append(self._floor_contacts())
         sample = self._sample()
         if steps:

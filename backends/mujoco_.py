@@ -332,7 +332,7 @@ class MuJoCoBackend(Backend):
         d = self._data
         n = d.ncon
         if n == 0:
-            return np.zeros((0, 3)), np.zeros(0), None
+            return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=int)
         contacts = d.contact
         first = contacts.efc_address[0]
         if self._four_edge_contacts and first >= 0 and d.nefc - first == 4 * n:

@@ -34,7 +34,8 @@ def _bare_loop(backend) -> tuple[int, float]:
     # before the clock starts: the bare loop is the engine's floor
     fractions = np.arange(1, substeps + 1)[:, None] / substeps
     previous = np.concatenate([Q[:1], Q[:-1]])
-    steps = [previous[k] + fractions * (Q[k] - previous[k]) for k in range(len(Q))]
+    # (sample 0 is where the harness starts: no steps before it)
+    steps = [previous[k] + fractions * (Q[k] - previous[k]) for k in range(1, len(Q))]
     start = time.perf_counter()
     if name == "mujoco":
         import mujoco
@@ -76,7 +77,7 @@ def _bare_loop(backend) -> tuple[int, float]:
                 world.step()
     else:  # a new engine needs its bare loop here
         pytest.fail(f"no bare loop for {name}")
-    return substeps * len(Q), time.perf_counter() - start
+    return substeps * (len(Q) - 1), time.perf_counter() - start
 
 
 @pytest.mark.parametrize("name", AVAILABLE)

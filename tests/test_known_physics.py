@@ -289,28 +289,26 @@ def test_a_tick_reports_the_mean_floor_contact_of_its_steps(engine):
     from dancebench.backends.base import validated_targets
     from dancebench.backends.replay import _contact_summary
 
-    # two fresh engines (one used by other tests keeps solver caches a reset does not clear)
-    engine, twin = backends.make(engine.name), backends.make(engine.name)
-    try:
+    # two fresh engines (the fixture's, used by other tests, keeps solver caches a reset
+    # does not clear)
+    with backends.make(engine.name) as first, backends.make(engine.name) as twin:
         stand = {"LKneePitch": 0.5, "RKneePitch": 0.5, "LHipPitch": -0.25, "RHipPitch": -0.25,
                  "LAnklePitch": -0.25, "RAnklePitch": -0.25}  # fmt: skip
-        for b in (engine, twin):
+        for b in (first, twin):
             b.reset(stand)
             b.step(300)
-        start = validated_targets(engine.state().q.copy())
+        start = validated_targets(first.state().q.copy())
         sway = start.copy()
         for side in "LR":  # a quick sideways sway and squat: 10 ms of a fast motion
             sway[JOINT_NAMES.index(f"{side}HipRoll")] += 0.04
             sway[JOINT_NAMES.index(f"{side}AnkleRoll")] -= 0.04
             sway[JOINT_NAMES.index(f"{side}KneePitch")] += 0.05
         n = 10
-        sample, _ = engine.tick(sway, n, start)
+        sample, _ = first.tick(sway, n, start)
         steps = []
         for i in range(1, n + 1):
             s, _ = twin.tick(start + (sway - start) * (i / n), 1)
             steps.append(s)
-    finally:
-        twin.close()
     per_step = [np.asarray(s.contact_forces) for s in steps]
     totals = np.array([f.sum() for f in per_step])
     assert totals.std() > 1e-3 * totals.mean()  # the load moves: the last step is not the mean

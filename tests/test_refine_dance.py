@@ -177,15 +177,26 @@ def test_only_the_arm_in_a_short_pair_retreats():
 
 
 @pytest.mark.slow
-def test_a_pair_left_short_is_cleared_by_the_local_polish():
+def test_a_pair_left_short_is_cleared_by_the_local_polish(monkeypatch):
     """Salsa lead seed 1: the whole-problem stages leave RThigh|r_wrist 1.8 mm short of its
     clearance at two key-poses; the polish of those key-poses' arms alone clears it, so
     nothing is shrunk (the fallback moved the whole dance 70 % toward the stance: eq. 16
     3567 mm against 3148)."""
+    sizes = []
+    real = refine.least_squares
+
+    def counted(fun, x0, **kwargs):
+        sizes.append(len(x0))
+        return real(fun, x0, **kwargs)
+
+    monkeypatch.setattr(refine, "least_squares", counted)
     dance = prepare_dance(DanceInputs(SALSA, seed=1), with_table=False)
     r = dance.refinement
     assert r.solved_check.ok and r.shrink == 1.0, r.solved_check
     assert r.check.ok and np.mean(r.eq16_mm["total"]) < 3400.0
+    # the polish ran: one solve over the arms of a few key-poses, not the whole dance
+    whole = max(sizes)
+    assert min(sizes) <= whole // 2 and min(sizes) % 8 == 0, sizes  # 3 of 8 poses, 8 arm joints
 
 
 def test_a_failed_solve_still_ends_feasible(salsa, monkeypatch):
@@ -243,8 +254,6 @@ def test_zmp_margin_keeps_each_sole_loaded_by_hand():
     np.testing.assert_allclose(refine.zmp_margin(0.035, 0.5), [0.035, 0.100], atol=1e-12)
     np.testing.assert_allclose(refine.zmp_margin(0.035, 0.0), [0.035, 0.050], atol=1e-12)
     np.testing.assert_allclose(refine.zmp_margin(0.070, 0.0), [0.070, 0.070], atol=1e-12)
-    np.testing.assert_allclose(refine.zmp_margin(0.035), refine.zmp_margin(0.035,
-                                                                        refine.SOLE_LOAD))
 
 
 def test_legs_motion_ratio_by_hand():

@@ -470,6 +470,13 @@ def _watched(x: np.ndarray, pairs) -> list:
 _ARM_LINKS = {"L": ("LBicep", "LForeArm", "l_wrist"), "R": ("RBicep", "RForeArm", "r_wrist")}
 
 
+def _only_clearance_short(check: DanceCheck) -> bool:
+    """Whether a failed check misses only self-collision clearance (at some key-poses)."""
+    return bool(check.colliding_keyposes) and check.zmp_margin_m >= MARGIN - 1e-4 \
+        and check.com_margin_m >= MARGIN - 1e-4 and check.speed_excess <= 0 \
+        and check.limit_excess_rad <= 1e-9 and check.effort_excess <= 0
+
+
 def _short_arms(pairs_left) -> np.ndarray:
     """Which of :data:`ARM_VARIABLES` (8,) belong to an arm in the pairs left short
     (``"link|link"``); all of them if none of those pairs has an arm link."""
@@ -494,9 +501,7 @@ def _fall_back(u, check, base, meter, duration_s, start):
         return u, check, 1.0
     stance = safe_stance()
     n = len(u)
-    if check.colliding_keyposes and check.zmp_margin_m >= MARGIN - 1e-4 and check.com_margin_m \
-            >= MARGIN - 1e-4 and check.speed_excess <= 0 and check.limit_excess_rad <= 1e-9 \
-            and check.effort_excess <= 0:
+    if _only_clearance_short(check):
         some = np.zeros(n, bool)
         some[list(check.colliding_keyposes)] = True
         some |= np.roll(some, 1)
@@ -596,9 +601,12 @@ def refine_dance(
         watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
         u = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (extra + 1))
         solved_check = check_dance(pose_variables(u, base), meter, duration_s)
-    if not solved_check.ok and solved_check.colliding_keyposes:
-        # a pair left short at a few key-poses: those and the next (which end their
-        # transitions) alone, arms only, aiming further still
+    if not solved_check.ok and _only_clearance_short(solved_check):
+        # A pair left short at a few key-poses: the whole problem's stiff stages trade it
+        # against every other residual of the dance; with only the arms of those key-poses
+        # (and of the next, which ends their transitions) free, the clearance hinge meets
+        # just the eq. 16 of those poses and their transitions' limits.
+        watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
         near = np.zeros(n, bool)
         near[list(solved_check.colliding_keyposes)] = True
         near |= np.roll(near, 1)
