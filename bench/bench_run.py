@@ -4,11 +4,10 @@ Run: ``python -m pytest bench -o python_files='bench_*.py' --benchmark-json
 results/benchmarks/bench.json`` (results/benchmarks/ is git-ignored).
 
 The run's target is relative, measured in the same run: its wall time at most 1.5x the time
-the engines spend in their own step functions. It is measured on the default clip made
-balance-safe (``--retarget optimised --balance``), which every engine plays to the end: the
-default dance falls in every engine while settling, and the dynamic replay stops 1 s after a
-fall, so its engines step about 1 s of the 14 s dance and fixed costs (pipeline, report,
-processes) dominate its ratio; that run is timed too, for its wall time.
+the engines spend in their own step functions. It is measured on the default run, whose
+refined dance every engine plays to the end (a dance that falls stops its replay 1 s after
+the fall, and fixed costs - pipeline, report, processes - would dominate the ratio); the
+default run is timed once more on its own, for its wall time.
 """
 
 from __future__ import annotations
@@ -40,11 +39,12 @@ def test_default_run_wall_time(benchmark, tmp_path):
 
 
 def test_full_length_run_wall_time_within_1_5x_engine_step_time(benchmark, tmp_path):
-    out = tmp_path / "balanced"
+    # the default refined dance stands in every engine, so each plays the whole clip (the
+    # paper's falls at once and its replays stop 1 s later)
+    out = tmp_path / "refined"
 
     def run():
-        assert main(["run", "--retarget", "optimised", "--balance", "--out", str(out),
-                     "--quiet"]) == 0  # fmt: skip
+        assert main(["run", "--out", str(out), "--quiet"]) == 0
 
     started = time.perf_counter()
     benchmark.pedantic(run, rounds=1, iterations=1)
@@ -53,7 +53,7 @@ def test_full_length_run_wall_time_within_1_5x_engine_step_time(benchmark, tmp_p
     ratio = timings["wall_over_engine_step"]
     benchmark.extra_info.update(wall_s=wall, engine_step_s=timings["engine_step_s"],
                                 wall_over_engine_step=ratio)  # fmt: skip
-    print(f"\nbalance-safe default clip: wall {timings['wall_s']:.2f} s, engines' step "
+    print(f"\nrefined default clip: wall {timings['wall_s']:.2f} s, engines' step "
           f"{timings['engine_step_s']:.2f} s, ratio {ratio:.2f}")
     assert ratio <= WALL_OVER_STEP_TARGET
 
