@@ -453,6 +453,18 @@ class DanceRefinement:
     seconds: float
 
 
+def _restricted(problem: _Problem, full: np.ndarray, cols: np.ndarray):
+    """``problem``'s residuals and Jacobian as functions of the variables ``cols`` alone, the
+    others held at ``full``'s values, and the map back to all variables."""
+
+    def put(z):
+        out = full.copy()
+        out[cols] = z
+        return out
+
+    return (lambda z: problem.fun(put(z))), (lambda z: problem.jac(put(z))[:, cols]), put
+
+
 def _start(x0: np.ndarray) -> np.ndarray:
     """Task variables (n, 11) at the start: the retargeted arms, the torso at the start."""
     u = np.zeros((len(x0), _U))
@@ -475,6 +487,14 @@ def _only_clearance_short(check: DanceCheck) -> bool:
     return bool(check.colliding_keyposes) and check.zmp_margin_m >= MARGIN - 1e-4 \
         and check.com_margin_m >= MARGIN - 1e-4 and check.speed_excess <= 0 \
         and check.limit_excess_rad <= 1e-9 and check.effort_excess <= 0
+
+
+def _short_keyposes(check: DanceCheck, n: int) -> np.ndarray:
+    """The key-poses (n,) bool a clearance is short at, and the next of each (which ends the
+    transition it is short along)."""
+    short = np.zeros(n, bool)
+    short[list(check.colliding_keyposes)] = True
+    return short | np.roll(short, 1)
 
 
 def _short_arms(pairs_left) -> np.ndarray:
@@ -502,9 +522,7 @@ def _fall_back(u, check, base, meter, duration_s, start):
     stance = safe_stance()
     n = len(u)
     if _only_clearance_short(check):
-        some = np.zeros(n, bool)
-        some[list(check.colliding_keyposes)] = True
-        some |= np.roll(some, 1)
+        some = _short_keyposes(check, n)
         arms = np.zeros(_U, bool)
         arms[: len(_ARM)] = _short_arms(check.pairs_left)
         for toward, moved in ((start, some[:, None] & arms), (stance, some[:, None])):
@@ -572,25 +590,23 @@ def refine_dance(
             problem = _Problem(base, distances, spacing_min, spacing, watched, weight, clearance,
                                offset)
             full = np.clip(u.ravel(), lower, upper)
-
-            def put(z, full=full):
-                out = full.copy()
-                out[cols] = z
-                return out
-
-            result = least_squares(lambda z, problem=problem: problem.fun(put(z)), full[cols],
-                                   jac=lambda z, problem=problem: problem.jac(put(z))[:, cols],
+            fun, jac, put = _restricted(problem, full, cols)
+            result = least_squares(fun, full[cols], jac=jac,
                                    bounds=(lower[cols], upper[cols]), method="trf",
                                    tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5,
                                    xtol=1e-8)  # fmt: skip
             u, evaluations = put(result.x).reshape(n, _U), evaluations + int(result.nfev)
         return u
 
-    for _ in range(ROUNDS):
+    def watch_close(u) -> bool:
+        """Watch the pairs now closer than WATCH; whether there were new ones."""
         new = [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
-        if watched and not new:
+        watched.extend(new)
+        return bool(new)
+
+    for _ in range(ROUNDS):
+        if not watch_close(u) and watched:
             break
-        watched += new
         u = solve(u, WEIGHTS, SOLVE_CLEARANCE)
     solved_check = check_dance(pose_variables(u, base), meter, duration_s)
     # the box distances are not smooth: a pair can stay a little short after the
@@ -598,7 +614,7 @@ def refine_dance(
     for extra in range(POLISH):
         if solved_check.ok:
             break
-        watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
+        watch_close(u)
         u = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (extra + 1))
         solved_check = check_dance(pose_variables(u, base), meter, duration_s)
     if not solved_check.ok and _only_clearance_short(solved_check):
@@ -606,11 +622,8 @@ def refine_dance(
         # against every other residual of the dance; with only the arms of those key-poses
         # (and of the next, which ends their transitions) free, the clearance hinge meets
         # just the eq. 16 of those poses and their transitions' limits.
-        watched += [p for p in _watched(pose_variables(u, base), all_pairs) if p not in watched]
-        near = np.zeros(n, bool)
-        near[list(solved_check.colliding_keyposes)] = True
-        near |= np.roll(near, 1)
-        free = near[:, None] & (np.arange(_U) < len(_ARM))[None, :]
+        watch_close(u)
+        free = _short_keyposes(solved_check, n)[:, None] & (np.arange(_U) < len(_ARM))[None, :]
         trial = solve(u, (10.0 * WEIGHTS[-1],), SOLVE_CLEARANCE + 0.004 * (POLISH + 1), free)
         trial_check = check_dance(pose_variables(trial, base), meter, duration_s)
         if trial_check.ok:
