@@ -52,3 +52,11 @@ def test_missing_engine_gives_the_fix_and_others_still_work(missing):
     others = [n for n in backends.NAMES if n != missing]
     assert [line for line in lines if line.startswith("OK:")] == [f"OK: {n}" for n in others]
     assert f"available: {', '.join(others)}" in error
+
+
+def test_the_test_install_has_every_engine():
+    """Tests that play every available engine would silently play fewer on a broken install;
+    the test install (README: ``pip install -e ".[all,test]"``) brings all three, so one
+    missing here fails, naming why."""
+    missing = {name: reason for name, reason in backends.available().items() if reason}
+    assert not missing, missing

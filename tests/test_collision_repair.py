@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from engines import require
 
 from dancebench.common.errors import RetargetError
 from dancebench.data import clips
@@ -36,7 +37,9 @@ def test_segment_distance_analytic_cases():
 
 
 def test_distances_are_mujocos_exact_ones_when_apart_and_negative_exactly_when_overlapping():
-    mujoco = pytest.importorskip("mujoco")
+    require("mujoco")
+    import mujoco
+
     from dancebench.backends.mujoco_ import build_spec
 
     model = build_spec().compile()
@@ -61,7 +64,8 @@ def test_distances_are_mujocos_exact_ones_when_apart_and_negative_exactly_when_o
 
 def test_the_hand_inside_the_torso_case_of_the_engine_notes():
     """Left arm down, elbow fully bent: every engine reports hand-torso at 54.9 mm."""
-    backends = pytest.importorskip("dancebench.backends")
+    from dancebench import backends
+
     pose = {"LShoulderPitch": 1.5, "LElbowRoll": -1.54462}
     angles = {n: np.atleast_1d(pose.get(n, 0.0)) for n in JOINT_NAMES}
     d = dict(zip(collision_pairs(), pair_distances(angles)[0], strict=True))
@@ -115,9 +119,9 @@ def test_repair_moves_the_arms_until_no_frame_collides(salsa_lead):
     trajectory = keypose_trajectory(repair.angles, dance.meter, float(dance.motion.times[-1]))
     assert trajectory.velocity_violations == ()
     # the oracle: MuJoCo's exact geometry on every 100 Hz frame of the first bars
-    backends = pytest.importorskip("dancebench.backends")
-    if backends.available()["mujoco"] is not None:
-        pytest.skip("needs the MuJoCo backend")
+    from dancebench import backends
+
+    require("mujoco")
     engine = backends.make("mujoco")
     for k in range(0, 400):
         engine.set_joint_positions({n: trajectory.angles[n][k] for n in JOINT_NAMES})

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from engines import require
 
 from dancebench import backends
 from dancebench.backends.fairness import (
@@ -96,8 +97,7 @@ def test_a_setting_left_at_an_engine_default_is_a_mismatch():
     ],
 )
 def test_backend_options_reach_the_engine(name, options, key, value):
-    if name not in AVAILABLE:
-        pytest.skip(f"{name} unavailable")
+    require(name)
     with backends.make(name, **options) as engine:
         settings = engine.settings()
         assert settings[key] == value and settings["options"] == options

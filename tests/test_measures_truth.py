@@ -8,6 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from engines import require
 
 from dancebench import backends
 from dancebench.backends.replay import AFTER_FALL_S, play
@@ -27,9 +28,7 @@ from dancebench.robots.nao.labels import robot_points
 from dancebench.run.benchmark import collision_series, trajectory_array
 from dancebench.run.pipeline import DanceInputs, prepare_dance
 
-ENGINE = next((n for n in ("mujoco", "pybullet", "dart") if backends.unavailable.get(n) is None),
-              None)  # fmt: skip
-needs_engine = pytest.mark.skipif(ENGINE is None, reason="needs one engine installed")
+ENGINE = "mujoco"  # the fastest of the three; the test install has all of them
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s; falls while settling
 
 
@@ -76,8 +75,8 @@ def test_kinematic_pose_error_comes_from_the_frames_not_the_angles():
     assert pose_measures(q, q, tilted)["eq16_mean_mm"]["legs"] > 5
 
 
-@needs_engine
 def test_an_engine_playing_kinematic_mode_is_measured_on_its_frames():
+    require(ENGINE)
     q = _random_angles(30, seed=3)
     times = np.arange(len(q)) * 0.01
     with backends.make(ENGINE) as engine:
@@ -92,8 +91,7 @@ def test_an_engine_playing_kinematic_mode_is_measured_on_its_frames():
 @pytest.fixture(scope="module")
 def falling():
     """The short clip's dynamic replay in one engine: once stopped after the fall, once whole."""
-    if ENGINE is None:
-        pytest.skip("needs one engine installed")
+    require(ENGINE)
     # the paper's dance falls (the refined one stands)
     times, q = trajectory_array(prepare_dance(DanceInputs(SHORT, dance="paper"),
                                               with_table=False))

@@ -10,6 +10,7 @@ import re
 import numpy as np
 import pytest
 from engine_faults import CrashingMuJoCo
+from engines import require
 
 from dancebench import backends
 from dancebench.cli import main
@@ -28,14 +29,13 @@ from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
 PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")
-ENGINES = [n for n in ("mujoco", "pybullet") if backends.unavailable.get(n) is None]
+ENGINES = ["mujoco", "pybullet"]
 
 
 @pytest.fixture(scope="module")
 def full(tmp_path_factory):
     """Both modes; real engines, one that crashes in dynamic mode, one that is unavailable."""
-    if not ENGINES:
-        pytest.skip("needs MuJoCo or PyBullet")
+    require(*ENGINES)
     with pytest.MonkeyPatch.context() as patch:
         patch.setitem(backends._classes, "crashing", CrashingMuJoCo)
         patch.delitem(backends._classes, "dart", raising=False)

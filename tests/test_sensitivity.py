@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from engines import require
 
 from dancebench import backends
 from dancebench.cli import main
@@ -48,8 +49,8 @@ def test_every_engine_has_the_three_timesteps_and_its_alternatives():
         assert any(options for _, _, options in cases), name
 
 
-@pytest.mark.skipif(backends.available()["mujoco"] is not None, reason="needs MuJoCo")
 def test_the_command_plays_every_case_with_its_settings(tmp_path, capsys):
+    require("mujoco")
     out = tmp_path / "sens"
     assert main(["sensitivity", "--mocap", str(SHORT), "--backends", "mujoco", "--out",
                  str(out), "--quiet", "--jobs", "1"]) == 0  # fmt: skip
