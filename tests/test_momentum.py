@@ -109,3 +109,19 @@ def test_a_rigid_body_motion_has_the_momentum_of_its_spin():
     com, momentum = com_and_angular_momentum(times, still)
     np.testing.assert_allclose(momentum, 0.0, atol=1e-15)
     np.testing.assert_allclose(com, com[0:1].repeat(11, axis=0))
+
+
+def test_there_is_no_zmp_where_the_floor_would_have_to_pull():
+    """By hand, CoM 0.3 m up: accelerating forward at 1 m/s^2 puts the ZMP 0.3 / 9.81 m
+    behind it; falling at 1.5 g the floor would have to pull (no ZMP, NaN); falling at
+    0.99 g it would carry 1 % of the weight, under a 2 % minimum load (NaN), and a real
+    (far) ZMP without one."""
+    com = np.array([[0.0, 0.0, 0.3]] * 3)
+    acceleration = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, -1.5 * 9.81], [1.0, 0.0, -0.99 * 9.81]])
+    rate = np.zeros((3, 3))
+    zmp = multibody_zmp(com, acceleration, rate, 9.81, min_load=0.02)
+    assert zmp[0] == pytest.approx([-0.3 / 9.81, 0.0])
+    assert np.isnan(zmp[1]).all() and np.isnan(zmp[2]).all()
+    loose = multibody_zmp(com, acceleration, rate, 9.81)
+    assert np.isnan(loose[1]).all()
+    assert loose[2] == pytest.approx([-0.3 / (0.01 * 9.81), 0.0])

@@ -13,6 +13,9 @@ import numpy as np
 GRAVITY = 9.81  # [m/s^2]
 FALL_TILT = np.radians(50.0)  # [rad] torso z axis this far from vertical = fallen
 FALL_HEIGHT_RATIO = 0.6  # torso origin below this fraction of its standing height = fallen
+#: of the weight: a foot (dynamic mode) or the floor (the commanded ZMP) carrying less than
+#: this is not in contact
+CONTACT_FRACTION = 0.02
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:

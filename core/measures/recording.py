@@ -46,7 +46,7 @@ from dancebench.robots import nao
 from dancebench.robots.nao.kinematics import frame_positions, link_poses, sole_corners
 from dancebench.robots.nao.labels import _JOINT_FRAME, FOOT_POINT, robot_points
 
-CONTACT_FRACTION = 0.02  # of the weight: a foot carrying less is not in contact
+CONTACT_FRACTION = balance.CONTACT_FRACTION  # of the weight: a foot carrying less is not in contact
 COP_WINDOW_S = 0.03  # [s] centred moving average of the centre of pressure
 CONTACT_HEIGHT = 0.002  # [m] dynamic mode: a sole this close to the floor is on it
 # [rad] Engines enforce joint limits softly (constraint or penalty); a reached angle within this

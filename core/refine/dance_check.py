@@ -90,7 +90,7 @@ def check_dance(x: np.ndarray, meter, duration_s: float) -> DanceCheck:
     effort = arm_effort_excess(times, traj)
     ok = (zmp >= MARGIN - 1e-4 and com >= MARGIN - 1e-4 and not short.any()
           and excess <= 1e-9 and speed_excess <= 0.0 and single == 0.0
-          and effort <= 0.0)  # fmt: skip
+          and effort <= 0.0 and not balance["zmp_outside_fraction"])  # fmt: skip
     return DanceCheck(
         ok=bool(ok),
         zmp_margin_m=zmp,

@@ -185,7 +185,9 @@ def segment_zmp_offset(x_a: np.ndarray, x_b: np.ndarray, spacing_s: np.ndarray,
             acceleration, rate = shape_c / t**2, shape_l / t**2
             whole = multibody_zmp(com, acceleration, rate, GRAVITY)
             cart = com[:, :2] - com[:, 2:3] / GRAVITY * acceleration[:, :2]
-            out[k, j] = whole - cart
+            # no ZMP where the floor would pull (g + a_z <= 0): no offset there either; the
+            # solve's vertical-acceleration bound (0.15 g) keeps the dance far from it
+            out[k, j] = np.nan_to_num(whole - cart, nan=0.0)
     return out
 
 

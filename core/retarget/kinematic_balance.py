@@ -6,7 +6,10 @@ about it), with the torso held upright and the lowest sole on the floor, against
 polygon of the soles on the floor. The cart-table ZMP leaves the angular momentum out: on a
 refined pirouette it put the ZMP 35 mm inside the feet where the whole body's was 6 mm inside,
 and MuJoCo's NAO tipped over there. Positions in metres in the torso frame (z-up when the torso
-is upright); margins in millimetres.
+is upright); margins in millimetres. Where the commanded CoM falls so fast that the floor
+would carry less than ``CONTACT_FRACTION`` (2 %) of the weight (as a foot in contact in the
+engines' measures) or would have to pull, there is no ZMP: NaN, counted outside, left out of
+the minimum.
 
 The CoM is accelerated relative to the floor, not to the torso: a foot on the floor stands
 still, so the CoM's acceleration is taken relative to a sole on the floor (the left one where
@@ -54,7 +57,7 @@ def trajectory_zmp(times: np.ndarray, angles: dict, reference: np.ndarray,
     acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
     rate = np.gradient(momentum, times, axis=0)
     above = com - np.stack([np.zeros_like(floor_z), np.zeros_like(floor_z), floor_z], axis=1)
-    return multibody_zmp(above, acceleration, rate, balance.GRAVITY)
+    return multibody_zmp(above, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION)
 
 
 def commanded_zmp(times: np.ndarray, angles: dict, floor: np.ndarray,

@@ -54,8 +54,8 @@ def com_and_angular_momentum(parameter: np.ndarray, angles: dict,
     return com, momentum
 
 
-def multibody_zmp(com: np.ndarray, acceleration: np.ndarray,
-                  momentum_rate: np.ndarray, gravity: float = 9.81) -> np.ndarray:
+def multibody_zmp(com: np.ndarray, acceleration: np.ndarray, momentum_rate: np.ndarray,
+                  gravity: float = 9.81, min_load: float = 0.0) -> np.ndarray:
     """The zero-moment point (..., 2) [m] on the floor z = 0 of a body of mass
     :data:`TOTAL_MASS` with CoM ``com`` (..., 3) [m], CoM acceleration (..., 3) [m/s^2] and
     rate of angular momentum about the CoM (..., 3) [N m]: the point about which gravity and
@@ -64,8 +64,12 @@ def multibody_zmp(com: np.ndarray, acceleration: np.ndarray,
         p_x = c_x - (c_z a_x + L'_y / m) / (g + a_z)
         p_y = c_y - (c_z a_y - L'_x / m) / (g + a_z)
 
-    (the cart-table ZMP when L' = 0 and a_z = 0)."""
+    (the cart-table ZMP when L' = 0 and a_z = 0). NaN where the floor would carry no more than
+    ``min_load`` of the weight, ``g + a_z <= min_load g`` (at 0: where it would have to pull
+    the body down): no ZMP there."""
     denominator = gravity + acceleration[..., 2]
+    pushes = denominator > min_load * gravity
+    denominator = np.where(pushes, denominator, np.nan)
     m = TOTAL_MASS
     x = com[..., 0] - (com[..., 2] * acceleration[..., 0] + momentum_rate[..., 1] / m) / denominator
     y = com[..., 1] - (com[..., 2] * acceleration[..., 1] - momentum_rate[..., 0] / m) / denominator
