@@ -27,3 +27,11 @@ Beside them, below every stage: :mod:`.robots` (NAO as data, its kinematics) and
 Frames: every position is in metres, in a right-handed z-up frame. Angles are radians.
 Times are seconds.
 """
+
+from importlib.metadata import PackageNotFoundError as _NotInstalled
+from importlib.metadata import version as _version
+
+try:
+    __version__ = _version("dancebench")
+except _NotInstalled:  # a source tree used without installing it
+    __version__ = "0+unknown"

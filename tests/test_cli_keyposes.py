@@ -24,7 +24,7 @@ CLIPS = clips()
 
 def table(tmp_path, *options):
     out = tmp_path / "table.json"
-    assert main(["keyposes", *options, "--json", str(out)]) == 0
+    assert main(["keyposes", *options, "--json", str(out), "--overwrite"]) == 0
     return out.read_text()
 
 
@@ -55,7 +55,9 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
-    assert set(document) == {"meter", "warnings", "keyposes", "dance", "trajectory", "refinement"}
+    assert set(document) == {"written_by", "schema", "meter", "warnings", "keyposes", "dance",
+                             "trajectory", "refinement"}  # fmt: skip
+    assert document["written_by"].startswith("dancebench ") and document["schema"] == 1
     assert all(set(w) == {"kind", "message", "fix"} for w in document["warnings"])
     assert document["dance"] == "refined"
     assert set(document["trajectory"]) == {"legs_motion_ratio", "single_support_kept"}

@@ -72,10 +72,15 @@ def test_a_failed_overwrite_keeps_the_old_result(finished, monkeypatch, failure,
     capsys.readouterr()
 
 
-def test_overwrite_replaces_the_whole_folder(tmp_path, capsys):
+def test_overwrite_replaces_the_whole_folder(finished, tmp_path, capsys):
+    import shutil
+
+    from dancebench.common.atomic import register
+
     out = tmp_path / "again"
-    out.mkdir()
-    (out / "stale.txt").write_text("from before\n")
+    shutil.copytree(finished, out)
+    (out / "stale.txt").write_text("from before\n")  # a file an earlier dancebench wrote
+    register(out, ["stale.txt"])
     (out / "metrics.json").write_text("{}\n")
     assert main(["run", *QUICK, "--out", str(out), "--overwrite"]) == 0
     assert not (out / "stale.txt").exists()
@@ -175,7 +180,7 @@ def test_sweep_refuses_a_folder_that_is_not_a_sweep(tmp_path, capsys):
     (out / "notes.txt").write_text("mine\n")
     assert main(["sweep", "--clips", SHORT.stem, "--mode", "kinematic", "--backends", "mujoco",
                  "--out", str(out), "--quiet"]) == 2  # fmt: skip
-    assert "holds no sweep" in one_line_error(capsys)
+    assert "notes.txt" in one_line_error(capsys)
     assert [p.name for p in out.iterdir()] == ["notes.txt"]
 
 

@@ -15,7 +15,7 @@ import json
 import time
 from pathlib import Path
 
-from dancebench.commands.options import add_dance_options, writable_file
+from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_file
 from dancebench.commands.run import add_engine_options, jobs_option
 from dancebench.common.errors import DanceBenchError
 from dancebench.run.benchmark import MODE_CHOICES
@@ -39,6 +39,7 @@ def register(subparsers) -> None:
     baseline = subparsers.add_parser("baseline", help="write a baseline from a run",
                                      description=description)  # fmt: skip
     baseline.add_argument("--out", required=True, metavar="FILE", help="baseline to write")
+    add_overwrite_option(baseline, "--out's baseline")
     _run_options(baseline)
     baseline.set_defaults(func=run_baseline)
 
@@ -99,12 +100,14 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_baseline(args: argparse.Namespace) -> int:
-    from dancebench.common.atomic import write_text
+    from dancebench.common.atomic import write_output
+    from dancebench.common.ownership import signed_document
     from dancebench.run.baseline import make_baseline
 
-    out = writable_file("--out", args.out)
-    document = make_baseline(_metrics(args))
-    write_text(out, json.dumps(document, indent=2) + "\n")
+    out = writable_file("--out", args.out, args.overwrite)
+    document = signed_document(make_baseline(_metrics(args)))
+    write_output(out, json.dumps(document, indent=2) + "\n", option="--out",
+                 overwrite=args.overwrite)  # fmt: skip
     print(f"wrote {len(document['measures'])} baseline measures to {args.out}")
     return 0
 

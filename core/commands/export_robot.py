@@ -4,19 +4,24 @@ from __future__ import annotations
 
 import argparse
 
+from dancebench.commands.options import add_overwrite_option
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("export-robot", help="write the NAO model as URDF or MJCF")
     parser.add_argument("--format", choices=("urdf", "mjcf"), required=True)
     parser.add_argument("--out", required=True, metavar="PATH", help="file to write")
+    add_overwrite_option(parser, "--out's model file")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from dancebench.commands.options import writable_file
-    from dancebench.common.atomic import write_text
+    from dancebench.common.atomic import write_output
+    from dancebench.common.ownership import signed_xml
 
-    out = writable_file("--out", args.out)  # before the work: not a device, FIFO or symlink
+    # before the work: not a device, FIFO or symlink, nor a file dancebench may not replace
+    out = writable_file("--out", args.out, args.overwrite)
     if args.format == "urdf":
         from dancebench.robots.nao.urdf import urdf_string
 
@@ -27,6 +32,6 @@ def run(args: argparse.Namespace) -> int:
         from dancebench.backends.mujoco_ import mjcf_string
 
         text = mjcf_string()
-    write_text(out, text)
+    write_output(out, signed_xml(text), option="--out", overwrite=args.overwrite)
     print(f"wrote the {args.format.upper()} model of NAO H25 V5 to {args.out}")
     return 0

@@ -20,10 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from dancebench.commands.options import add_dance_options, writable_file
+from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_file
 from dancebench.run.inputs import dance_inputs
 
 _GROUPS = ("arms", "legs", "total")
+#: version of the ``--json`` document's layout
+KEYPOSES_SCHEMA = 1
 
 
 def register(subparsers) -> None:
@@ -35,6 +37,7 @@ def register(subparsers) -> None:
     )
     add_dance_options(parser)
     parser.add_argument("--json", metavar="OUT", help="also write the table as JSON to OUT")
+    add_overwrite_option(parser, "--json's file")
     parser.add_argument(
         "--compare-ik", action="store_true",
         help="also solve the key-poses with mink (pip install 'dancebench[ik]') and print "
@@ -146,12 +149,13 @@ def _compare_ik(dance) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dancebench.common.atomic import write_text
+    from dancebench.common.atomic import write_output
+    from dancebench.common.ownership import signed_document
     from dancebench.run.pipeline import meter_record, prepare_dance
 
     inputs = dance_inputs(args)
     if args.json:
-        writable_file("--json", args.json)
+        writable_file("--json", args.json, args.overwrite)
     dance = prepare_dance(inputs)
     motion, meter, rows = dance.motion, dance.meter, dance.table
     print(
@@ -195,13 +199,15 @@ def run(args: argparse.Namespace) -> int:
         comparison = _compare_ik(dance)
         print("\n".join(format_comparison(comparison)))
     if args.json:
-        document = {"meter": meter_record(meter), "warnings": warnings, "keyposes": rows,
+        document = {"schema": KEYPOSES_SCHEMA, "meter": meter_record(meter),
+                    "warnings": warnings, "keyposes": rows,
                     "dance": dance.inputs.dance, "trajectory": legs,
                     "refinement": refinement}  # fmt: skip
         if comparison is not None:
             document["ik_comparison"] = comparison
         if balance is not None:
             document["balance"] = balance
-        write_text(args.json, json.dumps(document, indent=2) + "\n")
+        write_output(args.json, json.dumps(signed_document(document), indent=2) + "\n",
+                     option="--json", overwrite=args.overwrite)  # fmt: skip
         print(f"wrote {args.json}")
     return 0

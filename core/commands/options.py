@@ -75,25 +75,40 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
 
 
 def writable_folder(option: str, path: str | Path) -> Path:
-    """``path`` as a results folder: an existing folder, or one that can be made (checked
-    before any work, so a bad ``--out`` costs nothing)."""
+    """``path`` as a results folder: an existing folder, or one that can be made, and not a
+    place dancebench never writes into (checked before any work, so a bad ``--out`` costs
+    nothing). Whether what is there may be replaced is the writer's check
+    (:func:`dancebench.common.atomic.reserved_folder`)."""
+    from dancebench.common.ownership import refuse_protected
+
     path = _non_empty(option, path)
+    refuse_protected(path, option)  # a symlink is followed (and written through)
     if path.exists() and not path.is_dir():
         raise DanceBenchError(f"{option}: {path} is a file, not a folder")
     _check_creatable(option, path)
     return path
 
 
-def writable_file(option: str, path: str | Path) -> Path:
-    """``path`` as an output file: not a folder, in a folder that exists or can be made."""
-    from dancebench.common.atomic import refuse_special
+def writable_file(option: str, path: str | Path, overwrite: bool = False) -> Path:
+    """``path`` as an output file: not a folder, in a folder that exists or can be made, and
+    if it exists, a dancebench file and ``overwrite`` given
+    (:func:`dancebench.common.ownership.check_output_file`)."""
+    from dancebench.common.ownership import check_output_file
 
     path = _non_empty(option, path)
-    if path.is_dir():
+    if path.is_dir() and not path.is_symlink():
         raise DanceBenchError(f"{option}: {path} is a folder, not a file")
-    refuse_special(path, option)
+    check_output_file(path, option, overwrite)
     _check_creatable(option, path.parent)
     return path
+
+
+def add_overwrite_option(parser, what: str) -> None:
+    """``--overwrite``: replace ``what`` if it is dancebench's (README: results are never
+    destroyed)."""
+    parser.add_argument("--overwrite", action="store_true",
+                        help=f"replace {what} if it exists; only a dancebench result or file "
+                        "is ever replaced, and only once the new one is complete")  # fmt: skip
 
 
 def _non_empty(option: str, path: str | Path) -> Path:

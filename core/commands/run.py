@@ -13,7 +13,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from dancebench.commands.options import add_dance_options, writable_folder
+from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_folder
 from dancebench.common.errors import DanceBenchError
 from dancebench.run.benchmark import MODE_CHOICES
 from dancebench.run.inputs import backend_names, dance_inputs
@@ -28,15 +28,10 @@ def register(subparsers) -> None:
     add_dance_options(parser)
     add_engine_options(parser)
     parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one under "
-                        "./results/); an existing non-empty one needs --overwrite")  # fmt: skip
+                        "./results/); an earlier dancebench result there needs --overwrite, "
+                        "anything else there is never replaced")  # fmt: skip
     add_overwrite_option(parser, "--out's results folder")
     parser.set_defaults(func=run)
-
-
-def add_overwrite_option(parser: argparse.ArgumentParser, what: str) -> None:
-    parser.add_argument("--overwrite", action="store_true",
-                        help=f"replace {what} if it holds something (it is replaced only when "
-                        "the new result is complete)")  # fmt: skip
 
 
 def add_engine_options(parser: argparse.ArgumentParser) -> None:
@@ -79,19 +74,21 @@ def default_out_dir(mocap: Path, seed: int, root: Path = Path("results")) -> Pat
 
 
 def out_folder(args: argparse.Namespace, inputs) -> tuple[Path, bool]:
-    """``--out`` checked before any work (refused: empty, not writable, or an existing
-    non-empty folder without --overwrite), or a new default folder; and whether it was made
+    """``--out`` checked before any work (refused: empty, not writable, a place dancebench
+    never writes into, or what is there may not be replaced: see
+    :mod:`dancebench.common.ownership`), or a new default folder; and whether it was made
     here (then an interrupted run removes it again)."""
+    from dancebench.common.ownership import check_output_folder
+
     if args.out is None:
         return default_out_dir(inputs.mocap, inputs.seed), True
     out = writable_folder("--out", args.out)
-    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
-        raise DanceBenchError(f"--out: {out} is not empty (an earlier result?); give "
-                              "--overwrite to replace it, or another folder")  # fmt: skip
+    check_output_folder(out, "--out", args.overwrite, "run")
     return out, False
 
 
 def run(args: argparse.Namespace) -> int:
+    from dancebench.common.atomic import reserved_folder
     from dancebench.common.progress import Progress
     from dancebench.report.results_folder import write_results
     from dancebench.run.benchmark import run_benchmark
@@ -102,11 +99,13 @@ def run(args: argparse.Namespace) -> int:
     jobs = jobs_option(args)
     out, made = out_folder(args, inputs)
     try:
-        progress = Progress(quiet=args.quiet)
-        result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
-                               jobs=jobs)  # fmt: skip
-        progress.step(f"writing {out}")
-        write_results(result, out, started=started)
+        with reserved_folder(out, kind="run", overwrite=args.overwrite) as run_id:
+            progress = Progress(quiet=args.quiet)
+            result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
+                                   jobs=jobs)  # fmt: skip
+            progress.step(f"writing {out}")
+            write_results(result, out, started=started, overwrite=args.overwrite,
+                          run_id=run_id)  # fmt: skip
     except BaseException:
         if made:  # the reserved default folder, still empty: nothing of this run is left
             with contextlib.suppress(OSError):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from dancebench.commands.options import add_dance_options, writable_folder
+from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_folder
 from dancebench.commands.run import add_engine_options, default_out_dir, jobs_option
 from dancebench.common.errors import DanceBenchError
 from dancebench.run.inputs import backend_names, dance_inputs
@@ -28,12 +28,17 @@ def register(subparsers) -> None:
     add_dance_options(parser)
     add_engine_options(parser)
     parser.add_argument("--out", metavar="DIR", help="results folder (default: a new one "
-                        "under ./results/)")  # fmt: skip
+                        "under ./results/); an earlier sensitivity result there needs "
+                        "--overwrite")  # fmt: skip
+    add_overwrite_option(parser, "--out's sensitivity result")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from dancebench.common.atomic import write_text
+    import contextlib
+
+    from dancebench.common.atomic import folder_replacing, reserved_folder, write_text
+    from dancebench.common.ownership import check_output_folder
     from dancebench.common.progress import Progress
     from dancebench.report.markdown import render_markdown
     from dancebench.report.sensitivity import sensitivity_blocks
@@ -45,13 +50,28 @@ def run(args: argparse.Namespace) -> int:
     inputs = dance_inputs(args)
     names = backend_names(args.backends)
     jobs = jobs_option(args)
-    out = writable_folder("--out", args.out) if args.out else default_out_dir(
-        inputs.mocap, inputs.seed).with_name(default_out_dir(inputs.mocap, inputs.seed).name
-                                             + "-sensitivity")  # fmt: skip
-    document = run_sensitivity(inputs, names, progress=Progress(quiet=args.quiet), jobs=jobs)
-    out.mkdir(parents=True, exist_ok=True)
-    write_text(out / "sensitivity.json", json.dumps(document, indent=2, allow_nan=False) + "\n")
-    write_text(out / "sensitivity.md", render_markdown(sensitivity_blocks(document)))
+    if args.out:
+        out, made = writable_folder("--out", args.out), False
+        check_output_folder(out, "--out", args.overwrite, "sensitivity")
+    else:
+        made_here = default_out_dir(inputs.mocap, inputs.seed)
+        out, made = made_here.with_name(made_here.name + "-sensitivity"), True
+        made_here.rmdir()
+    try:
+        with reserved_folder(out, kind="sensitivity", overwrite=args.overwrite) as run_id:
+            document = run_sensitivity(inputs, names, progress=Progress(quiet=args.quiet),
+                                       jobs=jobs)  # fmt: skip
+            with folder_replacing(out, kind="sensitivity", overwrite=args.overwrite,
+                                  run_id=run_id) as staging:  # fmt: skip
+                write_text(staging / "sensitivity.md",
+                           render_markdown(sensitivity_blocks(document)))  # fmt: skip
+                write_text(staging / "sensitivity.json",
+                           json.dumps(document, indent=2, allow_nan=False) + "\n")  # fmt: skip
+    except BaseException:
+        if made:  # ./results/ too, if this run made it (empty)
+            with contextlib.suppress(OSError):
+                out.parent.rmdir()
+        raise
     print(f"results: {out}")
     for p in document["persisting"]:
         print(f"  persists: {p['measure']} {p['engines'][0]} vs {p['engines'][1]}")

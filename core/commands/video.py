@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dancebench.commands.options import writable_file
+from dancebench.commands.options import add_overwrite_option, writable_file
 from dancebench.common.errors import DanceBenchError
 
 
@@ -27,6 +27,7 @@ def register(subparsers) -> None:
         default="1280x400",
         help="video size in pixels, shared by the panels (default 1280x400)",
     )
+    add_overwrite_option(parser, "--out's video")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(func=run)
 
@@ -43,10 +44,10 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else run_dir / "dance.mp4"
     if out.suffix.lower() != ".mp4":
         raise DanceBenchError(f"--out {out}: the video is an MP4; give a name ending in .mp4")
-    writable_file("--out", str(out))
+    writable_file("--out", str(out), args.overwrite)
     progress = Progress(quiet=args.quiet)
     progress.step("rendering")
-    result = render_video(run_dir, out, size, progress.update)
+    result = render_video(run_dir, out, size, progress.update, overwrite=args.overwrite)
     print(
         f"wrote {out}: {result['frames']} frames at {result['fps']:g} fps, "
         f"{size[0]}x{size[1]}, panels {', '.join(result['panels'])}"

@@ -106,12 +106,15 @@ def metrics_csv(metrics: dict) -> str:
     return out.getvalue()
 
 
-def write_results(result, out_dir: str | Path, *, started: float | None = None) -> Path:
+def write_results(result, out_dir: str | Path, *, started: float | None = None,
+                  overwrite: bool = False, run_id: str | None = None) -> Path:  # fmt: skip
     """Write ``result`` (a :class:`dancebench.run.benchmark.RunResult`) into ``out_dir``:
     into a fresh folder beside it, renamed into place only when complete (metrics.json
-    last), so a run that fails or is interrupted leaves whatever was at ``out_dir`` intact."""
+    last), so a run that fails or is interrupted leaves whatever was at ``out_dir`` intact.
+    What is at ``out_dir`` is replaced only if it is missing, empty, reserved by ``run_id``
+    or a dancebench result and ``overwrite`` (:func:`dancebench.common.atomic.folder_replacing`)."""
     out = Path(out_dir)
-    with folder_replacing(out) as staging:
+    with folder_replacing(out, kind="run", overwrite=overwrite, run_id=run_id) as staging:
         _write_into(result, staging, started)
     return out
 

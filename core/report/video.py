@@ -10,12 +10,13 @@ collide, labelled with the panel's name and the time; encoded by the ffmpeg that
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from dancebench.common.atomic import publish_output
 from dancebench.common.errors import DanceBenchError
+from dancebench.common.ownership import mp4_metadata_args
 from dancebench.report.animation import FPS, LINKS, panel_states
 from dancebench.report.style import BACKEND_COLOURS, OTHER_COLOURS
 
@@ -81,9 +82,12 @@ def require_extra():
         raise DanceBenchError(f"dancebench video renders with PyBullet: {INSTALL}")
 
 
-def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None) -> dict:
-    """Write the MP4 of ``run_dir`` to ``out`` (atomically); returns ``{"frames", "size",
-    "fps", "panels"}``. ``progress(done, total)`` is called as frames are rendered."""
+def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None,
+                 overwrite: bool = False) -> dict:  # fmt: skip
+    """Write the MP4 of ``run_dir`` to ``out`` (atomically, signed as dancebench's; an
+    existing ``out`` is replaced only if it is a dancebench video and ``overwrite``:
+    :func:`dancebench.common.atomic.publish_output`); returns ``{"frames", "size", "fps",
+    "panels"}``. ``progress(done, total)`` is called as frames are rendered."""
     try:
         import imageio_ffmpeg
     except ImportError:
@@ -109,7 +113,8 @@ def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None) -> 
     part = out.with_name(f".{out.name}.part.mp4")
     writer = imageio_ffmpeg.write_frames(str(part), (width, height), fps=FPS, codec="libx264",
                                          pix_fmt_out="yuv420p", macro_block_size=1,
-                                         ffmpeg_log_level="error")  # fmt: skip
+                                         ffmpeg_log_level="error",
+                                         output_params=mp4_metadata_args())  # fmt: skip
     writer.send(None)
     try:
         for k, t in enumerate(clock):
@@ -131,7 +136,7 @@ def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None) -> 
             if progress is not None:
                 progress(k + 1, len(clock))
         writer.close()
-        os.replace(part, out)
+        publish_output(part, out, option="--out", overwrite=overwrite)
     except BaseException:
         writer.close()
         part.unlink(missing_ok=True)

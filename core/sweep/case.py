@@ -24,7 +24,7 @@ import time
 import traceback
 from pathlib import Path
 
-from dancebench.common.atomic import write_text
+from dancebench.common.atomic import write_into_result
 from dancebench.common.errors import DanceBenchError
 from dancebench.sweep.definition import Case, identity_from_record, identity_key
 
@@ -86,7 +86,7 @@ def record_failure(
     worker that died)."""
     document = {"key": case.key, "folder": case.folder, "identity": case.identity,
                 "error": error, "traceback": trace, "wall_s": wall_s, **(where or {})}  # fmt: skip
-    write_text(Path(folder) / ERROR_FILE, json.dumps(document, indent=2) + "\n")
+    write_into_result(folder, ERROR_FILE, json.dumps(document, indent=2) + "\n", kind="run")
 
 
 def _check_inputs(case: Case) -> None:
@@ -131,7 +131,8 @@ def run_case(case: Case, out_dir: str, jobs: int = 1) -> dict:
     try:
         _check_inputs(case)
         result = run_benchmark(case.inputs, case.backends, case.modes, jobs=jobs)
-        write_results(result, folder, started=started)
+        # overwrite: the sweep's own folder was checked to hold nothing but dancebench's
+        write_results(result, folder, started=started, overwrite=True)
     except Exception as error:  # a case's failure is recorded, and the sweep goes on
         wall_s = round(time.perf_counter() - started, 6)
         message = f"{type(error).__name__}: {error}"

@@ -13,8 +13,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dancebench.common.atomic import write_text
+from dancebench.common.atomic import open_result_folder, write_into_result
 from dancebench.common.errors import DanceBenchError
+from dancebench.common.ownership import MARKER, check_resumable_folder
 from dancebench.common.progress import Progress
 from dancebench.sweep.case import case_state, record_failure, run_case
 from dancebench.sweep.definition import SweepDefinition
@@ -103,13 +104,14 @@ def run_sweep(
     ``executor`` (``local`` or ``ray``, ``workers`` cases at once, each playing ``jobs``
     engines at once), then write the summary (``summary=False``: not).
 
-    A folder that holds another sweep (its ``sweep.json`` defines a different one) or
-    something that is not a sweep is refused unless ``overwrite``."""
+    A dancebench sweep folder that holds another sweep (its ``sweep.json`` defines a
+    different one) is refused unless ``overwrite`` (then its cases are replaced one by one as
+    the new ones complete); a folder that is not a dancebench sweep is refused always
+    (:func:`dancebench.common.atomic.open_result_folder`)."""
     check_jobs(executor, jobs)
     progress = progress or Progress(quiet=True)
-    out = Path(out_dir).resolve()
-    if out.exists() and not out.is_dir():
-        raise DanceBenchError(f"--out: {out} is a file, not a folder")
+    # refuses what is not a dancebench sweep; a symlink is followed (written through)
+    out = check_resumable_folder(Path(out_dir), "--out", "sweep").path.resolve()
     if not overwrite:
         check_same_sweep(out, definition)
     cases = definition.cases()
@@ -121,18 +123,20 @@ def run_sweep(
     record = json.dumps(sweep_record(definition, cases), indent=2) + "\n"
     try:
         if not todo:  # no pool to start (a local Ray takes seconds)
-            write_text(out / "sweep.json", record)
+            open_result_folder(out, kind="sweep")
+            write_into_result(out, "sweep.json", record)
             progress.note(_plan_text(len(cases), before, None, out))
         else:
             with pool:  # Ray starts, or joins its cluster, here: before anything is written
-                write_text(out / "sweep.json", record)
+                open_result_folder(out, kind="sweep")
+                write_into_result(out, "sweep.json", record)
                 progress.note(_plan_text(len(cases), before, pool.describe(), out))
                 _run(pool, [(case, str(out), jobs) for case in todo], outcome, progress)
     except KeyboardInterrupt:
         outcome.interrupted = True
         progress.note(f"interrupted: {outcome.count('not run')} cases not run; the same command "
                       "again runs them")  # fmt: skip
-    if summary:
+    if summary and (out / MARKER).exists():  # not when interrupted before it was opened
         from dancebench.sweep.summary import write_summary
 
         write_summary(out, cases)
@@ -140,16 +144,16 @@ def run_sweep(
 
 
 def check_same_sweep(out: Path, definition: SweepDefinition) -> None:
-    """Refuse (one line) a folder that holds something other than this sweep."""
+    """Refuse (one line) a sweep folder that holds a sweep other than this one."""
     from dancebench.sweep.case import read_json
     from dancebench.sweep.definition import same_definition
 
-    if not out.is_dir() or not any(out.iterdir()):
-        return
     document = read_json(out / "sweep.json")
     if document is None:
-        raise DanceBenchError(f"--out: {out} is not empty and holds no sweep (no readable "
-                              "sweep.json); give --overwrite to use it anyway, or another "
+        if not out.is_dir() or not [p for p in out.iterdir() if p.name != MARKER]:
+            return  # just opened
+        raise DanceBenchError(f"--out: {out} holds a sweep without a readable sweep.json; "
+                              "give --overwrite to use it anyway, or another "
                               "folder")  # fmt: skip
     if not isinstance(document, dict) or not same_definition(document.get("definition") or {},
                                                             definition.record()):  # fmt: skip

@@ -7,7 +7,7 @@ import csv
 import io
 from pathlib import Path
 
-from dancebench.common.atomic import write_text
+from dancebench.common.atomic import write_into_result
 from dancebench.sweep.definition import Case
 from dancebench.sweep.summary_html import html
 from dancebench.sweep.summary_tables import (
@@ -50,7 +50,7 @@ def write_summary(out_dir: str | Path, cases: list[Case]) -> list[CaseResult]:
     """Write summary.csv, summary.md and summary.html into ``out_dir`` (each atomically)."""
     out = Path(out_dir)
     results = gather(out, cases)
-    write_text(out / "summary.csv", summary_csv(results))
-    write_text(out / "summary.md", markdown(results))
-    write_text(out / "summary.html", html(results))
+    write_into_result(out, "summary.csv", summary_csv(results))
+    write_into_result(out, "summary.md", markdown(results))
+    write_into_result(out, "summary.html", html(results))
     return results
