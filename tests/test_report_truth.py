@@ -111,7 +111,7 @@ def test_a_short_clip_warns_in_the_terminal_and_the_json(tmp_path, capsys):
     longer = tmp_path / "longer.bvh"
     longer.write_text(header + "MOTION\nFrames: " + str(3 * len(frames)) + "\n" + lines[1]
                       + "\n" + "\n".join(frames * 3) + "\n")  # fmt: skip
-    assert main(["keyposes", "--mocap", str(longer), "--json", str(out)]) == 0
+    assert main(["keyposes", "--mocap", str(longer), "--json", str(out), "--overwrite"]) == 0
     capsys.readouterr()
     assert "few_class_frames" not in [w["kind"] for w in json.loads(out.read_text())["warnings"]]
 
