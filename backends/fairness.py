@@ -15,7 +15,8 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   bounded by the joint's effort limit from robots/nao. PyBullet (POSITION_CONTROL with
   positionGain = dt / tau, velocityGain = 1) and DART (SERVO actuators commanded with that
   velocity every step) realise exactly this as velocity constraints; MuJoCo's position
-  actuator is a PD law, given kp = kv / tau and kv = ``MUJOCO_SERVO_DAMPING``: the same
+  actuator is a PD law, given kp = kv / tau and kv = ``MUJOCO_SERVO_DAMPING`` (legs 5, upper body
+  1: :func:`mujoco_servo_damping`): the same
   first-order law (tau = kv / kp) with the same torque bound, but with a finite damping gain
   where the constraint servos have an unbounded one. MuJoCo runs its ``discrete`` integrator,
   which takes the actuators' stiffness implicitly (its ``implicitfast`` takes kp explicitly:
@@ -53,7 +54,20 @@ DEFAULT_TIMESTEP = 1e-3  # [s]
 GRAVITY = 9.81  # [m/s^2]
 FRICTION = 1.0  # Coulomb coefficient, feet and floor
 SERVO_TIME_CONSTANT = 0.005  # [s] tau of the velocity servo every joint tracks its target with
-MUJOCO_SERVO_DAMPING = 1.0  # [N m s/rad] kv of MuJoCo's position actuators; kp = kv / tau = 200
+#: [N m s/rad] kv of MuJoCo's position actuators (kp = kv / tau), by what the joint moves: the
+#: legs carry the body (about the ankle ~0.3 kg m^2: at kv = 1 a stance leg sags, the torso
+#: rolls 1 deg in single support and a stepping NAO fell by its fifth step; at kv = 5, 0.3 deg,
+#: feet still); the arms, head and hands move ~1e-3 kg m^2 or less (at kv = 5 their servos
+#: ring against the 1 ms step and the vibration turned a standing NAO 17 deg on the spot over
+#: the salsa; at kv = 1, 0.05 deg). kv = 10 is unstable at 1 ms.
+MUJOCO_SERVO_DAMPING = {"legs": 5.0, "upper body": 1.0}
+_LEG_PARTS = ("Hip", "Knee", "Ankle")
+
+
+def mujoco_servo_damping(joint: str) -> float:
+    """kv [N m s/rad] of MuJoCo's position actuator of ``joint`` (:data:`MUJOCO_SERVO_DAMPING`)."""
+    leg = any(part in joint for part in _LEG_PARTS)
+    return MUJOCO_SERVO_DAMPING["legs" if leg else "upper body"]
 DIVERGENCE_SPEED = 200.0  # [rad/s] a joint faster than this means the engine has diverged
 TARGETS = "trajectory samples linearly interpolated at every engine step"
 CONTACTS = "floor contacts of each sample: the mean over its engine steps"

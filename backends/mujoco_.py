@@ -33,6 +33,7 @@ from .fairness import (
     GRAVITY,
     MUJOCO_SERVO_DAMPING,
     SERVO_TIME_CONSTANT,
+    mujoco_servo_damping,
 )
 
 _log = logging.getLogger("dancebench.mujoco")
@@ -134,9 +135,8 @@ def build_spec(
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
             forcerange=[-j.effort, j.effort],
         )
-        actuator.set_to_position(
-            kp=MUJOCO_SERVO_DAMPING / SERVO_TIME_CONSTANT, kv=MUJOCO_SERVO_DAMPING
-        )
+        kv = mujoco_servo_damping(j.name)
+        actuator.set_to_position(kp=kv / SERVO_TIME_CONSTANT, kv=kv)
     for follower, leader in MIMIC.items():
         spec.add_equality(
             type=mujoco.mjtEq.mjEQ_JOINT,
@@ -379,7 +379,7 @@ class MuJoCoBackend(Backend):
             "impratio": float(o.impratio),
             "noslip_iterations": int(o.noslip_iterations),
             "servo_realisation": "position actuators, kp = kv / tau, "
-            f"kv = {MUJOCO_SERVO_DAMPING} N m s/rad, forcerange = effort limit; "
+            f"kv = {MUJOCO_SERVO_DAMPING} N m s/rad by joint, forcerange = effort limit; "
             "RHipYawPitch by joint equality",
             "contact": f"soft (solref/solimp defaults), primitives on a plane, friction {FRICTION}",
         }

@@ -20,6 +20,7 @@ STAGES = (
     ("keyposes",),
     ("retarget",),
     ("refine",),
+    ("stepping",),
     ("measures",),
     ("run",),
     ("report",),

@@ -96,12 +96,20 @@ def margins(points: np.ndarray, polygons: list[np.ndarray]) -> np.ndarray:
 def support_polygons(sole_corners: np.ndarray, in_contact: np.ndarray) -> list[np.ndarray]:
     """Convex hulls (xy) of the sole corners of the feet in contact, per frame.
 
-    ``sole_corners`` (T, feet, 4, 3) [m]; ``in_contact`` (T, feet) bool.
+    ``sole_corners`` (T, feet, 4, 3) [m]; ``in_contact`` (T, feet) bool. A frame whose
+    corners in contact are those of the frame before within a nanometre (a planted foot)
+    reuses its hull.
     """
-    hulls = []
+    hulls: list[np.ndarray] = []
+    previous = None
     for corners, contact in zip(sole_corners, in_contact, strict=True):
         pts = corners[contact].reshape(-1, 3)[:, :2]
+        if previous is not None and pts.shape == previous.shape and np.allclose(
+                pts, previous, rtol=0.0, atol=1e-9):  # fmt: skip
+            hulls.append(hulls[-1])
+            continue
         hulls.append(convex_hull(pts) if len(pts) else np.empty((0, 2)))
+        previous = pts
     return hulls
 
 

@@ -40,6 +40,8 @@ class TGA:
         radii: ``variability`` x RMS distance from the centre [m]. Shape (n_classes, n_labels).
         counts: Frames sampled for each class. Shape (n_classes,).
         variability: The radius multiplier used.
+        support: The human's support per class, beside the spheres
+            (:class:`dancebench.keyposes.support.MetricalSupport`), where it was measured.
     """
 
     labels: tuple[str, ...]
@@ -47,6 +49,7 @@ class TGA:
     radii: np.ndarray
     counts: np.ndarray
     variability: float
+    support: object = None
 
     @property
     def n_classes(self) -> int:

@@ -166,7 +166,7 @@ def pose_variables(u: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
     return x
 
 
-def _torque_terms(x: np.ndarray):
+def arm_torque_terms(x: np.ndarray):
     """The arm torque model (:func:`dancebench.robots.nao.arm_effort.arm_torque_model`) at
     variables ``x`` (n, 19), ordered as ARM_VARIABLES: mass matrix (n, 8, 8), gravity (n, 8)
     and their derivatives (n, 8, 8, 8) / (n, 8, 8) with respect to the arm variables (last
@@ -311,7 +311,7 @@ class _Problem:
 
         # arm effort at both ends of every transition (the blend's acceleration peaks there,
         # +-(pi^2 / 2) step / T^2 for every joint at once), as a fraction of the budget
-        mass, gravity, d_mass, d_gravity = _torque_terms(x)
+        mass, gravity, d_mass, d_gravity = arm_torque_terms(x)
         arm_step = step[:, _ARM]
         for sign, at, on_own in ((1.0, np.arange(n), True), (-1.0, self.next, False)):
             peak = sign * self.peak[:, None, None]
@@ -648,6 +648,6 @@ def refine_dance(
 
 __all__ = [
     "ARM_VARIABLES", "CLEARANCE", "MARGIN", "DanceCheck", "DanceRefinement", "check_dance",
-    "SOLE_LOAD", "pose_variables", "refine_dance", "safe_stance", "spacing_range",
+    "SOLE_LOAD", "arm_torque_terms", "pose_variables", "refine_dance", "safe_stance", "spacing_range",
     "support_residuals", "zmp_margin",
 ]  # fmt: skip

@@ -5,31 +5,37 @@ NAO (eqs. 1-5) -> joint angles (eqs. 6-15), limits reported and clamped -> beat-
 trajectory (sec. 3.3), plus the paper's Table 1 on the way. With ``retarget="optimised"`` the
 trajectory uses the similarity-optimised angles of :mod:`dancebench.refine.optimise` instead of the
 analytic ones; Table 1 has both either way. With ``dance="refined"`` (the default) the
-key-poses are then refined into the dance NAO really performs (:mod:`dancebench.refine.dance`:
-closest to the human, standing, collision-free, legs dancing); ``dance="paper"`` plays the
-retargeted key-poses as the paper does (clamped, no refinement; ``balance`` and
-``repair_collisions`` are its expert post-steps). Every command that needs a dance
-(``keyposes``, ``run``, ``sweep``) goes through :func:`prepare_dance`.
+key-poses are then refined into the dance NAO really performs with its feet
+(:mod:`dancebench.stepping`: the human's steps and weight shifts at the beat, balanced by the
+ZMP, collision-free); ``dance="standing"`` is the refined dance with both feet planted
+(:mod:`dancebench.refine.dance`); ``dance="paper"`` plays the retargeted key-poses as the paper
+does (clamped, no refinement; ``balance`` and ``repair_collisions`` are its expert
+post-steps). The human's support per metrical class (:mod:`dancebench.keyposes.support`) is
+part of the TGA for every dance. Every command that needs a dance (``keyposes``, ``run``,
+``sweep``) goes through :func:`prepare_dance`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dancebench.common.errors import MeterError, RetargetError
 from dancebench.keyposes.adapt import adapt_to_nao
+from dancebench.keyposes.support import metrical_support
 from dancebench.keyposes.synthesis import segment_lengths
 from dancebench.keyposes.tga import build_tga
 from dancebench.meter.beats import Meter, meter_from_beat_file, meter_from_bpm, metrical_classes
 from dancebench.meter.tempo import estimate_meter
 from dancebench.mocap.body_model import body_points, to_body_frame
 from dancebench.mocap.load import load_motion
+from dancebench.mocap.support import human_support
 from dancebench.refine.dance import refine_dance
 from dancebench.refine.optimise import optimise_keyposes
 from dancebench.refine.post_steps import refined_keyposes
 from dancebench.retarget.similarity import keypose_table
 from dancebench.retarget.trajectory import dance_trajectory, keypose_trajectory
+from dancebench.stepping.refinement import danced_keyposes, refine_stepping, stepping_trajectory
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,8 @@ class DanceInputs:
     repair_collisions: bool = False
     #: rig map: None (detected), a bundled name, "auto", or a .toml path (dancebench.mocap.rigs)
     rig: str | None = None
-    #: "refined" (dancebench.refine.dance) or "paper" (the retargeted key-poses as printed)
+    #: "refined" (dancebench.stepping: with steps), "standing" (dancebench.refine.dance: both
+    #: feet planted) or "paper" (the retargeted key-poses as printed)
     dance: str = "refined"
 
 
@@ -75,7 +82,7 @@ MAX_BEATS = 20_000  #: an hour at 333 beats/min
 #: The retargeting methods :class:`DanceInputs` accepts.
 RETARGET_METHODS = ("analytic", "optimised")
 #: The dances :class:`DanceInputs` accepts, the default first.
-DANCES = ("refined", "paper")
+DANCES = ("refined", "standing", "paper")
 
 
 @dataclass(frozen=True)
@@ -95,10 +102,15 @@ class Dance:
     balance: object = None  #: dancebench.refine.balance.BalanceRefinement (with inputs.balance)
     #: dancebench.refine.collision_repair.CollisionRepair (if asked)
     collision_repair: object = None
-    #: dancebench.refine.dance.DanceRefinement (with dance="refined")
+    #: dancebench.refine.dance.DanceRefinement (dance="standing", or "refined" fallen back)
     refinement: object = None
     #: the paper's clamped analytic trajectory of the same key-poses (the legs' reference)
     paper_trajectory: object = None
+    #: dancebench.stepping.refinement.SteppingRefinement (dance="refined")
+    stepping: object = None
+    #: eq. 16 [mm] per group of what the trajectory dances at each class's key-pose instants
+    #: (the stepping dance: the mean over the instants), {"arms", "legs", "total"} -> (n,)
+    danced_mm: dict | None = None
 
 
 AUDIO_OFFSET_ALONE = ("--audio-offset sets where the clip starts in the --audio song; give "
@@ -181,14 +193,15 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         )
     if inputs.dance not in DANCES:
         raise RetargetError(f"unknown dance {inputs.dance!r}; choose one of {', '.join(DANCES)}")
-    if inputs.dance == "refined" and (inputs.balance or inputs.repair_collisions):
+    if inputs.dance != "paper" and (inputs.balance or inputs.repair_collisions):
         raise RetargetError(
             "--balance and --repair-collisions are post-steps of --dance paper; the refined "
-            "dance is balanced and collision-free by construction"
+            f"dance ({inputs.dance}) is balanced and collision-free by construction"
         )
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto", rig=inputs.rig)
     check_bounds_motion(inputs, motion)
-    body = to_body_frame(body_points(motion))
+    world = body_points(motion)
+    body = to_body_frame(world)
     meter = meter_for(inputs.meter, motion)
     if len(meter.beat_times) > MAX_BEATS:
         raise MeterError(f"{_meter_source(inputs.meter)}: {len(meter.beat_times)} beats; a "
@@ -199,11 +212,13 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     except MeterError as error:  # say which meter: the grid is the user's choice
         raise MeterError(f"{_meter_source(inputs.meter)}: {error}") from None
     tga = build_tga(body, classes, n_classes, variability=inputs.variability)
+    human = human_support(world, motion.times, motion.body_height_m)
+    tga = replace(tga, support=metrical_support(human, world, meter, classes, n_classes))
     lengths = segment_lengths(body)
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)
     duration = float(motion.times[-1])
     retargeting = None
-    if with_table or inputs.retarget == "optimised" or inputs.dance == "refined":
+    if with_table or inputs.retarget == "optimised" or inputs.dance != "paper":
         retargeting = optimise_keyposes(keyposes, meter, duration)
     optimised = None if retargeting is None else retargeting.angles
     table = keypose_table(tga, lengths, inputs.seed, optimised=optimised) if with_table else []
@@ -212,10 +227,19 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         trajectory = keypose_trajectory(retargeting.angles, meter, duration)
     else:
         trajectory = paper
-    balance = repair = refinement = None
+    balance = repair = refinement = stepping = danced = None
+    # the refinements start from the similarity-optimised angles whatever --retarget says:
+    # the problem is not convex and that start measured 13-30 % closer than the analytic
     if inputs.dance == "refined":
-        # the refinement starts from the similarity-optimised angles whatever --retarget says:
-        # the problem is not convex and that start measured 13-30 % closer than the analytic
+        stepping = refine_stepping(retargeting.angles, keyposes, tga, meter, duration)
+        refinement = stepping.standing  # fallen back to standing: its refinement
+        if stepping.dance is not None:
+            danced, keypose_angles = danced_keyposes(stepping.dance, keyposes.points, meter,
+                                                     duration)  # fmt: skip
+            trajectory = stepping_trajectory(stepping.dance, keypose_angles)
+        else:
+            trajectory = keypose_trajectory(refinement.angles, meter, duration)
+    if inputs.dance == "standing":
         refinement = refine_dance(retargeting.angles, keyposes.points, meter, duration)
         trajectory = keypose_trajectory(refinement.angles, meter, duration)
     if inputs.balance or inputs.repair_collisions:
@@ -223,18 +247,25 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
             trajectory.keypose_angles, keyposes.points, meter, duration, balance=inputs.balance
         )
         trajectory = keypose_trajectory(angles, meter, duration, trajectory.limit_violations)
+    if danced is None:
+        danced = danced_scores(keyposes.points, trajectory.keypose_angles)
     if with_table:
-        table = with_danced(table, keyposes.points, trajectory.keypose_angles)
+        table = with_danced(table, danced)
     return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting,
-                 balance, repair, refinement, paper)  # fmt: skip
+                 balance, repair, refinement, paper, stepping, danced)  # fmt: skip
 
 
-def with_danced(table: list, target, keypose_angles) -> list:
-    """Table-1 rows with ``danced``: eq. 16 [mm] of the key-poses the trajectory plays against
-    the adapted human key-poses (``target``, label -> (n, 3) [m])."""
-    from dancebench.retarget.similarity import GROUPS, similarity
+def danced_scores(target, keypose_angles) -> dict:
+    """Eq. 16 [mm] per group (n,) of the key-poses a trajectory plays against the adapted
+    human key-poses (``target``, label -> (n, 3) [m])."""
+    from dancebench.retarget.similarity import similarity
     from dancebench.robots.nao.labels import robot_points
 
-    scores = similarity(target, robot_points(keypose_angles))
-    return [row | {"danced": {g: float(scores[g][i]) for g in GROUPS}}
+    return similarity(target, robot_points(keypose_angles))
+
+
+def with_danced(table: list, danced: dict) -> list:
+    """Table-1 rows with ``danced``: eq. 16 [mm] of what the trajectory dances at each
+    key-pose (:attr:`Dance.danced_mm`)."""
+    return [row | {"danced": {g: float(v[i]) for g, v in danced.items()}}
             for i, row in enumerate(table)]  # fmt: skip

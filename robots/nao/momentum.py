@@ -28,14 +28,19 @@ def inertia_matrix(six) -> np.ndarray:
 
 
 def com_and_angular_momentum(parameter: np.ndarray, angles: dict,
-                             reference: np.ndarray | None = None):
+                             reference: np.ndarray | None = None, base=None):
     """CoM ``c`` (T, 3) [m] and angular momentum about it ``L`` (T, 3) [kg m^2 / unit of
     ``parameter``] along a motion sampled at increasing ``parameter`` (T,) (e.g. times [s]),
     ``angles``: NAOqi joint -> (T,) [rad]; positions relative to ``reference`` (T, 3) [m]
-    (None: the torso origin)."""
+    (None: the torso origin). ``base``: the torso's pose ``(rotation (T, 3, 3), position
+    (T, 3) [m])`` in the frame wanted (a floating torso: the world); None: the torso frame."""
     parameter = np.asarray(parameter, dtype=float)
     poses = link_poses(angles)
     offset = 0.0 if reference is None else np.asarray(reference, dtype=float)
+    if base is not None:
+        base_r, base_p = (np.asarray(v, dtype=float) for v in base)
+        poses = {link: (base_r @ r, base_p + np.einsum("tij,tj->ti", base_r, p))
+                 for link, (r, p) in poses.items()}  # fmt: skip
     points = {link: poses[link][1] + poses[link][0] @ np.asarray(part.com) - offset
               for link, part in INERTIALS.items()}  # fmt: skip
     com = sum(INERTIALS[link].mass * p for link, p in points.items()) / TOTAL_MASS

@@ -1,0 +1,189 @@
+"""The stepping dance: the refined dance with feet - NAO shifts its weight and steps at the beat
+like the dancer, balanced by the ZMP.
+
+1. The step plan (:mod:`.plan`) from the human's support per metrical class, each sole's path
+   and the ZMP reference through the support feet (:mod:`.swing`).
+2. The upper body (arms, head) of the eq. 16-optimal retargeting, by sine interpolation on
+   the beat grid as :mod:`dancebench.retarget.trajectory` plays any key-poses.
+3. The torso's height: the adapted key-poses' (the waist over the lower ankle, at NAO's
+   segment lengths), on the beat grid, within :data:`TORSO_RANGE`; its bounce around the mean
+   scaled down as a whole where needed to stay within :data:`VERTICAL_ACCELERATION` (a CoM
+   falling at a fraction of g unloads the soles by that fraction).
+4. The CoM from the ZMP reference by preview control (:mod:`.preview`, Kajita 2003) for the
+   CoM's mean height, then the whole-body solve (:mod:`.whole_body`) per sample: the soles
+   exactly on their paths, the CoM on its path, the torso upright at its height.
+5. The dynamics filter (Kajita et al. 2003, sec. 4; :data:`FILTER_ROUNDS` rounds): the whole
+   body's ZMP (multibody, :func:`dancebench.robots.nao.momentum.multibody_zmp`: the arms'
+   and legs' angular momentum and the vertical motion included) of the solved motion is
+   compared with the reference, preview control turns the error into a CoM correction, and
+   the body is solved again. The cart-table model's error is what is corrected, not ignored.
+
+The world frame is the engines': the torso starts at the origin, yaw 0 (``Backend.reset``
+stands the robot there), the floor is z = 0. Angles in radians, positions in metres, times in
+seconds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.common.balance import GRAVITY
+from dancebench.retarget.trajectory import DEFAULT_RATE_HZ, build_trajectory
+from dancebench.robots.nao import JOINT_NAMES, joint
+from dancebench.robots.nao.description import FIXED_FRAMES
+from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
+from dancebench.stepping import preview, swing, whole_body
+from dancebench.stepping.plan import NAO_LEG_M, StepPlan, plan_steps
+
+TORSO_HEIGHT = 0.305  #: [m] the torso origin's height over the floor in NAO's stance
+TORSO_RANGE = (0.28, 0.318)  #: [m] its height stays within (straight legs: 0.333 m)
+_HIP_BELOW_TORSO = -joint("LHipYawPitch").origin[2]  # [m] 0.085
+_ANKLE_OVER_SOLE = -FIXED_FRAMES[0].origin[2]  # [m] 0.04511
+VERTICAL_ACCELERATION = 0.15 * GRAVITY  #: [m/s^2] largest vertical acceleration of the bounce
+FILTER_ROUNDS = 2  #: dynamics-filter corrections after the first solve
+UPDATE_ITERATIONS = 4  #: Newton steps of each re-solve (warm-started from the last one)
+
+
+@dataclass(frozen=True)
+class SteppingDance:
+    """The commanded stepping dance and what made it.
+
+    Attributes:
+        times: (T,) [s] at :data:`DEFAULT_RATE_HZ`.
+        q: (T, 26) [rad] joint angles, JOINT_NAMES order.
+        base_position, base_yaw: The torso's planned world position (T, 3) [m] and yaw (T,)
+            [rad] (the engines' world: it starts at the origin, yaw 0).
+        plan: The :class:`dancebench.stepping.plan.StepPlan`.
+        tracks: Each sole's planned world pose (T, 4) (x, y, z, yaw).
+        zmp_reference: (T, 2) [m] world.
+        zmp: The solved motion's whole-body ZMP (T, 2) [m] world.
+        com: Its CoM (T, 3) [m] world.
+        ik_residual: Largest whole-body-solve residual per sample (T,) [m or rad] (a swing
+            sole's orientation apart).
+        swing_tilt: Largest orientation error of a swing sole per sample (T,) [rad].
+        seconds: Wall time [s].
+    """
+
+    times: np.ndarray
+    q: np.ndarray
+    base_position: np.ndarray
+    base_yaw: np.ndarray
+    plan: StepPlan
+    tracks: dict
+    zmp_reference: np.ndarray
+    zmp: np.ndarray
+    com: np.ndarray
+    ik_residual: np.ndarray
+    swing_tilt: np.ndarray
+    seconds: float
+
+    @property
+    def angles(self) -> dict[str, np.ndarray]:
+        return dict(zip(JOINT_NAMES, self.q.T, strict=True))
+
+
+def torso_heights(points: dict, meter, duration_s: float, times: np.ndarray) -> np.ndarray:
+    """The torso's height (T,) [m] over the floor at ``times``: the bounce of the module
+    docstring (step 3), from the adapted key-poses ``points`` (label -> (n, 3) [m], NAO's
+    segment lengths, body frame z up): each one's waist over its lower ankle, plus NAO's hip
+    offset under the torso and its ankle over the sole."""
+    waist = np.asarray(points["CHIP"])[:, 2] - np.minimum(np.asarray(points["LANK"])[:, 2],
+                                                         np.asarray(points["RANK"])[:, 2])
+    per_class = waist + _HIP_BELOW_TORSO + _ANKLE_OVER_SOLE
+    wanted = build_trajectory({"LHipPitch": per_class}, meter, duration_s)[1]["LHipPitch"]
+    if len(wanted) != len(times):
+        wanted = np.interp(times, np.arange(len(wanted)) / DEFAULT_RATE_HZ, wanted)
+    wanted = np.clip(wanted, *TORSO_RANGE)
+    middle = float(np.mean(wanted))
+    deviation = wanted - middle
+    if len(times) > 2:
+        acceleration = np.gradient(np.gradient(deviation, times), times)
+        peak = float(np.max(np.abs(acceleration)))
+        if peak > VERTICAL_ACCELERATION:
+            deviation = deviation * (VERTICAL_ACCELERATION / peak)
+    return middle + deviation
+
+
+def _soles(tracks: dict) -> dict:
+    return {"LSole": tracks["left"][:, :3], "RSole": tracks["right"][:, :3],
+            "LSole_yaw": tracks["left"][:, 3], "RSole_yaw": tracks["right"][:, 3]}  # fmt: skip
+
+
+def whole_body_zmp(times, q, base_position, base_yaw):
+    """CoM (T, 3) [m] and whole-body ZMP (T, 2) [m] in the world of a floating-base motion
+    (joint angles (T, 26), torso position (T, 3), yaw (T,)); NaN where the floor would carry
+    under 2 % of the weight."""
+    from dancebench.common.balance import CONTACT_FRACTION
+
+    angles = dict(zip(JOINT_NAMES, q.T, strict=True))
+    com, momentum = com_and_angular_momentum(
+        times, angles, None, base=(whole_body.yaw_matrices(base_yaw), base_position))
+    acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
+    rate = np.gradient(momentum, times, axis=0)
+    return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
+
+
+def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
+                   plan: StepPlan | None = None) -> SteppingDance:  # fmt: skip
+    """The stepping dance (module docstring).
+
+    Args:
+        keypose_angles: Joint -> (n_classes,) [rad]: the key-poses whose upper body is danced
+            (the legs are the whole-body solve's).
+        points: The adapted key-poses, label -> (n_classes, 3) [m] (the bounce).
+        tga: The TGA representation, with its ``support``
+            (:class:`dancebench.keyposes.support.MetricalSupport`).
+        meter, duration_s: The beat grid and the dance's length [s].
+        plan: The step plan (default :func:`dancebench.stepping.plan.plan_steps`'s).
+    """
+    begin = time.perf_counter()
+    plan = plan_steps(meter, duration_s, tga.support) if plan is None else plan
+    times, upper = build_trajectory(keypose_angles, meter, duration_s)
+    upper = np.stack([upper[name] for name in JOINT_NAMES], axis=1)
+    tracks = swing.foot_tracks(plan, times)
+    reference = swing.zmp_reference(plan, times, tracks)
+    torso_z = torso_heights(points, meter, duration_s, times)
+    soles = _soles(tracks)
+    # the CoM's height over the floor for the cart-table model: standing at the mean height
+    stance = whole_body.solve(upper[:1], {k: v[:1] for k, v in soles.items()}, reference[:1],
+                              np.full(1, TORSO_HEIGHT))  # fmt: skip
+    com_height = float(whole_body.world_state(stance.q, stance.base_position,
+                                              stance.base_yaw)["com"][0, 2])  # fmt: skip
+    dt = 1.0 / DEFAULT_RATE_HZ
+    target = preview.track(reference, dt, com_height).position
+    support = plan.support_at(times)
+    in_air = np.stack([(support & 1) == 0, (support & 2) == 0], axis=1)
+    solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air)
+    com, zmp = whole_body_zmp(times, solution.q, solution.base_position, solution.base_yaw)
+    for _ in range(FILTER_ROUNDS):
+        error = np.nan_to_num(zmp - reference)
+        target = target - preview.track(error, dt, com_height, start=np.zeros(2)).position
+        solution = whole_body.solve(upper, soles, target, torso_z, start=solution,
+                                    iterations=UPDATE_ITERATIONS, in_air=in_air)  # fmt: skip
+        com, zmp = whole_body_zmp(times, solution.q, solution.base_position, solution.base_yaw)
+    # the engines' world: the torso starts at the origin
+    shift = np.append(solution.base_position[0, :2], 0.0)
+    tracks = {f: track - np.append(shift, 0.0) for f, track in tracks.items()}
+    return SteppingDance(times, solution.q, solution.base_position - shift, solution.base_yaw,
+                         _shifted(plan, shift), tracks, reference - shift[:2],
+                         zmp - shift[:2], com - shift, solution.residual,
+                         solution.swing_tilt, time.perf_counter() - begin)  # fmt: skip
+
+
+def _shifted(plan: StepPlan, shift: np.ndarray) -> StepPlan:
+    """``plan`` with its world poses moved by ``-shift`` (x, y)."""
+    from dataclasses import replace
+
+    def moved(pose):
+        return (pose[0] - shift[0], pose[1] - shift[1], pose[2])
+
+    return replace(plan, start={f: moved(p) for f, p in plan.start.items()},
+                   steps=tuple(replace(s, start=moved(s.start), end=moved(s.end),
+                                       support=moved(s.support)) for s in plan.steps))  # fmt: skip
+
+
+__all__ = ["FILTER_ROUNDS", "TORSO_HEIGHT", "TORSO_RANGE", "SteppingDance", "stepping_dance",
+           "torso_heights", "whole_body_zmp"]  # fmt: skip

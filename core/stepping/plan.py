@@ -1,0 +1,282 @@
+"""The step plan: when NAO lifts and lands which foot, and where, from the human's support on
+the meter.
+
+Each key-pose carries the support state of its metrical class (the TGA's ``support``,
+:func:`dancebench.mocap.support.class_support`). Over the dance (the key-pose schedule of
+:mod:`dancebench.retarget.trajectory`) that gives the human's flights of each foot: a foot is
+in the air from midway between the last key-pose it stands in and the first it does not, to
+midway between the last it does not and the next it stands in. NAO starts on both feet.
+
+Timing, a greedy pass over the human's flights in the order they lift:
+
+- every touchdown falls on the beat grid: a beat or a half-beat (the grid of the meter,
+  continued over the dance), the one nearest the human's landing;
+- every single support lasts at least :data:`SINGLE_SUPPORT_MIN_S` (0.25 s, the step period
+  of NAO's proven walking engines), every double support between two steps at least
+  :data:`DOUBLE_SUPPORT_MIN_S` (the weight's transfer), the first lift comes no earlier than
+  :data:`FIRST_LIFT_S` (the dance starts at rest: the CoM's first shift is prepared over the
+  preview horizon) and the last touchdown no later than :data:`LAST_LAND_S` before the end;
+- a flight still up when the dance ends lands on the last grid point before
+  :data:`LAST_LAND_S` (that touchdown is NAO's own, not the human's);
+- a flight that follows one of the same foot too closely for a double support between them is
+  **merged** with it (the foot stays up); one that cannot fit at all, or whose touchdown
+  would be more than :data:`TOUCHDOWN_SLACK_BEATS` of a beat from the human's, is **held**
+  (NAO stays on both feet). The plan counts the support changes (a foot lifting or landing)
+  of both kinds.
+
+Placement: where the human's foot lands at the touchdown's metrical class relative to the
+pelvis (:class:`dancebench.keyposes.support.MetricalSupport`, the mean of its landings there,
+its heading relative to the dancer's toe-out), scaled to NAO by leg length in NAO's home
+frame, turned out as the dancer's feet are (:func:`nao_target`, :func:`toe_out`; the
+synthesised key-poses' own feet are random draws inside their spheres, a few centimetres
+across, and would make a random walk), as a step from the other foot clipped to NAO's
+footstep range (:func:`dancebench.stepping.footsteps.clip_step`).
+Swing height: the human's, scaled by leg length, within :data:`SWING_HEIGHT` (5-40 mm; the
+lower bound raised to 15 mm: a servo-tracked sole sags about a millimetre, and a swing foot
+that scuffs the floor twists the stance foot).
+
+Times in seconds, positions in metres (the floor plane of the world, z-up), angles in radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.mocap.support import BOTH, LEFT, NAMES, RIGHT
+from dancebench.retarget.trajectory import keypose_schedule
+from dancebench.robots.nao import joint
+from dancebench.stepping.footsteps import clip_step, compose, relative
+
+SINGLE_SUPPORT_MIN_S = 0.25  #: [s] shortest single support
+DOUBLE_SUPPORT_MIN_S = 0.10  #: [s] shortest double support between two steps
+FIRST_LIFT_S = 1.0  #: [s] no foot leaves the floor before this
+LAST_LAND_S = 0.3  #: [s] the last touchdown is at least this long before the dance ends
+TOUCHDOWN_SLACK_BEATS = 0.5  #: a touchdown at most this part of a beat from the human's
+SWING_HEIGHT = (0.015, 0.040)  #: [m] swing height range the plan uses (within 5-40 mm)
+STANCE_WIDTH = 0.100  #: [m] NAO's feet at the start: side by side, ankles this far apart
+#: [rad] NAO's toe-out of each foot at most. 0: parallel feet. Tried at 0.25 (the dancer's,
+#: clipped): the turned-out heels come within millimetres of each other and three of the four
+#: bundled clips fell back to standing; eq. 16 gained 4 % on the one that stepped.
+TOE_OUT_MAX = 0.0
+NAO_LEG_M = -joint("LKneePitch").origin[2] - joint("LAnklePitch").origin[2]  #: [m] hip-ankle
+_BIT = {"left": LEFT, "right": RIGHT}
+
+
+@dataclass(frozen=True)
+class PlannedStep:
+    """One step of the plan: ``foot`` leaves the floor at ``lift_s`` and lands at ``land_s``
+    [s] at ``(dx_m, dy_m, dtheta_rad)`` from the other foot (its frame), having lifted by
+    ``height_m`` [m]; ``start`` and ``end`` are the foot's world poses (x, y, yaw) before and
+    after, ``support`` the other foot's."""
+
+    foot: str
+    lift_s: float
+    land_s: float
+    dx_m: float
+    dy_m: float
+    dtheta_rad: float
+    height_m: float
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    support: tuple[float, float, float]
+    #: the human lands this flight too (False: still up when the dance ends, NAO lands)
+    human_lands: bool = True
+
+    def record(self) -> dict:
+        """As metrics.json's ``trajectory.steps.list`` has it."""
+        return {"foot": self.foot, "lift_s": round(self.lift_s, 6),
+                "land_s": round(self.land_s, 6), "dx_m": round(self.dx_m, 6),
+                "dy_m": round(self.dy_m, 6), "dtheta_rad": round(self.dtheta_rad, 6)}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """The plan (module docstring).
+
+    Attributes:
+        steps: The planned steps, in time order.
+        start: World poses (x, y, yaw) of the left and right foot at the start.
+        human_changes: Support changes (a foot lifting or landing) the human's metrical
+            representation makes over the dance.
+        merged: Of those, the ones the plan merged away (a foot kept up between two flights).
+        held: Of those, the ones it held (NAO stayed on both feet).
+        keypose_times, keypose_support: The played key-poses' times [s] and the human
+            support code of each (:mod:`dancebench.mocap.support`).
+    """
+
+    steps: tuple[PlannedStep, ...]
+    start: dict
+    human_changes: int
+    merged: int
+    held: int
+    keypose_times: np.ndarray
+    keypose_support: np.ndarray
+
+    @property
+    def planned_changes(self) -> int:
+        """Support changes of the plan that the human makes too: a lift and a touchdown per
+        step (the lift alone where the human is still up when the dance ends)."""
+        return sum(2 if s.human_lands else 1 for s in self.steps)
+
+    @property
+    def kept_ratio(self) -> float | None:
+        """Planned over human support changes (None when the human makes none)."""
+        return None if self.human_changes == 0 else self.planned_changes / self.human_changes
+
+    def support_at(self, times: np.ndarray) -> np.ndarray:
+        """NAO's planned support code (T,) at ``times`` [s]: a foot is up from its lift to
+        its touchdown."""
+        times = np.asarray(times, dtype=float)
+        out = np.full(times.shape, BOTH, dtype=int)
+        for step in self.steps:
+            up = (times > step.lift_s) & (times < step.land_s)
+            out[up] &= BOTH - _BIT[step.foot]
+        return out
+
+    def record(self) -> dict:
+        """metrics.json ``trajectory.steps``."""
+        ratio = self.kept_ratio
+        return {"human": int(self.human_changes), "planned": int(self.planned_changes),
+                "kept_ratio": None if ratio is None else round(float(ratio), 6),
+                "merged": int(self.merged), "held": int(self.held),
+                "list": [s.record() for s in self.steps]}  # fmt: skip
+
+
+def human_flights(times: np.ndarray, support: np.ndarray) -> list[tuple[str, float, float,
+                                                                          int, int]]:
+    """The flights of each foot in a key-pose sequence (``support`` codes at ``times``):
+    ``(foot, lift_s, land_s, first, last)`` with the key-pose indices it is up at, in order of
+    lift; a flight still up at the last key-pose lands at infinity."""
+    out = []
+    for foot, bit in _BIT.items():
+        up = (np.asarray(support) & bit) == 0
+        k = 0
+        while k < len(up):
+            if not up[k]:
+                k += 1
+                continue
+            first = k
+            while k < len(up) and up[k]:
+                k += 1
+            last = k - 1
+            lift = 0.0 if first == 0 else 0.5 * (times[first - 1] + times[first])
+            land = np.inf if k == len(up) else 0.5 * (times[last] + times[k])
+            out.append((foot, float(lift), float(land), first, last))
+    out.sort(key=lambda f: (f[1], f[0]))
+    return out
+
+
+def support_changes(support: np.ndarray) -> int:
+    """Lifts and touchdowns in a support sequence that starts from both feet down."""
+    codes = np.concatenate([[BOTH], np.asarray(support, dtype=int)])
+    changed = codes[1:] ^ codes[:-1]
+    return int(np.sum(changed & LEFT > 0) + np.sum(changed & RIGHT > 0))
+
+
+def nao_target(metrical, foot: str, metrical_class: int) -> tuple[np.ndarray, float]:
+    """Where NAO's ``foot`` lands at ``metrical_class``: the human's mean landing pose of that
+    foot there in the pelvis' frame (:class:`dancebench.keyposes.support.MetricalSupport`),
+    scaled to NAO - forward by leg length, sideways the excess over half the hip width by leg
+    length, the heading as it is - in NAO's home frame (the world at the start: its pelvis'
+    place), and the human's swing height scaled by leg length; before any clipping:
+    ``((x, y, yaw), height)`` [m, m, rad], [m]. A foot the human never lands: NAO's stance.
+
+    Targets in one home frame, not steps from the other foot: a bar's steps repeat, and small
+    errors of steps chained foot to foot would add up to a walk or a spin."""
+    side = 1.0 if foot == "left" else -1.0
+    found = metrical.step(foot, metrical_class)
+    if found is None or metrical.leg_length_m <= 0:
+        return np.append(stance(metrical)[foot][:2], stance(metrical)[foot][2]), SWING_HEIGHT[0]
+    scale = NAO_LEG_M / metrical.leg_length_m
+    x, y, yaw = found.pelvis_pose
+    lateral = side * (0.5 * STANCE_WIDTH + (side * y - 0.5 * metrical.hip_width_m) * scale)
+    return np.array([x * scale, lateral, yaw + toe_out(metrical, foot)]), found.height_m * scale
+
+
+def toe_out(metrical, foot: str) -> float:
+    """NAO's toe-out of ``foot`` [rad]: the dancer's (their ankle-to-toe line against the
+    pelvis' forward direction while the foot is planted), at most :data:`TOE_OUT_MAX` (the
+    two feet then turn apart by at most NAO's largest step turn)."""
+    human = getattr(metrical, "human", None)
+    value = 0.0 if human is None or not human.toe_out else float(human.toe_out[foot])
+    side = 1.0 if foot == "left" else -1.0
+    return side * float(np.clip(side * value, 0.0, TOE_OUT_MAX))
+
+
+def stance(metrical) -> dict[str, np.ndarray]:
+    """NAO's feet (x, y, yaw) at the start, in its home frame: side by side
+    :data:`STANCE_WIDTH` apart, turned out as the dancer's (:func:`toe_out`)."""
+    return {foot: np.array([0.0, side * 0.5 * STANCE_WIDTH, toe_out(metrical, foot)])
+            for foot, side in (("left", 1.0), ("right", -1.0))}  # fmt: skip
+
+
+def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
+    """The step plan of the module docstring.
+
+    Args:
+        meter: The beat grid (:class:`dancebench.meter.beats.Meter`).
+        duration_s: The dance's length [s].
+        metrical: The human's support per class
+            (:class:`dancebench.keyposes.support.MetricalSupport`).
+    """
+    times, classes, _ = keypose_schedule(meter, duration_s)
+    inside = (times >= 0.0) & (times <= duration_s + 1e-9)
+    times, classes = times[inside], classes[inside]
+    support = np.asarray(metrical.support, dtype=int)[classes]
+    grid, _, _ = keypose_schedule(meter, duration_s, "half")
+    beat = 60.0 / meter.bpm
+    feet = stance(metrical)
+    start = {foot: tuple(float(v) for v in pose) for foot, pose in feet.items()}
+    flights = human_flights(times, support)
+    steps: list[dict] = []
+    merged = held = 0
+    last_land = -np.inf
+    for foot, lift, land, first, last in flights:
+        if steps and steps[-1]["foot"] == foot and lift < steps[-1]["human_land"] \
+                + DOUBLE_SUPPORT_MIN_S:  # fmt: skip
+            # the same foot up again before a double support would fit: keep it up
+            previous = steps.pop()
+            last_land = previous["last_land_before"]
+            lift, first = min(lift, previous["human_lift"]), previous["first"]
+            merged += 2
+        earliest = max(last_land + DOUBLE_SUPPORT_MIN_S, FIRST_LIFT_S, lift - beat)
+        candidates = grid[(grid >= earliest + SINGLE_SUPPORT_MIN_S)
+                          & (grid <= duration_s - LAST_LAND_S)]  # fmt: skip
+        to_the_end = not np.isfinite(land)  # up until the dance ends: NAO lands at its end
+        if not len(candidates):
+            held += 1 if to_the_end else 2
+            continue
+        touchdown = float(candidates[-1] if to_the_end
+                          else candidates[np.argmin(np.abs(candidates - land))])  # fmt: skip
+        if not to_the_end and abs(touchdown - land) > TOUCHDOWN_SLACK_BEATS * beat:
+            held += 2
+            continue
+        steps.append({"foot": foot, "human_lift": lift, "human_land": land, "first": first,
+                      "human_lands": not to_the_end,
+                      "last": last, "land_s": touchdown, "last_land_before": last_land,
+                      "lift_s": float(min(max(lift, earliest), touchdown
+                                          - SINGLE_SUPPORT_MIN_S))})  # fmt: skip
+        last_land = touchdown
+    planned = []
+    for s in steps:
+        foot, other = s["foot"], ("right" if s["foot"] == "left" else "left")
+        at = classes[int(np.argmin(np.abs(times - s["land_s"])))]  # the touchdown's class
+        target, height = nao_target(metrical, foot, int(at))
+        step = clip_step(relative(target, feet[other]), foot)
+        begin = feet[foot].copy()
+        feet[foot] = compose(feet[other], step)
+        planned.append(PlannedStep(
+            foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
+            float(np.clip(height, *SWING_HEIGHT)), tuple(float(v) for v in begin),
+            tuple(float(v) for v in feet[foot]), tuple(float(v) for v in feet[other]),
+            s["human_lands"],
+        ))  # fmt: skip
+    return StepPlan(tuple(planned), start, support_changes(support), merged, held,
+                    times, support)  # fmt: skip
+
+
+__all__ = ["DOUBLE_SUPPORT_MIN_S", "FIRST_LIFT_S", "LAST_LAND_S", "NAMES",
+           "SINGLE_SUPPORT_MIN_S", "STANCE_WIDTH", "SWING_HEIGHT", "PlannedStep", "StepPlan",
+           "human_flights", "nao_target", "plan_steps", "support_changes"]  # fmt: skip

@@ -1,0 +1,228 @@
+"""The refined dance with feet, always ending with a dance that passes its own check.
+
+:func:`refine_stepping` makes the arms (:mod:`.upper_body`) and the stepping dance
+(:mod:`.dance`), then checks the commanded trajectory without trusting the plan
+(:mod:`.check`). Where the check fails, the dance is made again with less asked of it, in
+this order, until one passes:
+
+1. *narrower steps*: every step's turn halved and its sideways distance kept at least
+   :data:`SAFE_WIDTH` (a swing foot turned in near the other reaches an ankle's roll limit);
+2. *calmer arms*: the arms moved toward NAO's rest arms by the factors of :data:`CALMER`
+   (less momentum for one sole to carry, more room to the body);
+3. *fewer steps*: the plan's steps dropped one by one where the check finds the trouble
+   (their single supports become double supports, counted as held);
+4. *standing*: the both-feet-planted refined dance (:func:`dancebench.refine.dance.refine_dance`),
+   feasible by construction.
+
+``fallbacks`` records what was needed. Times in seconds, angles in radians.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from dancebench.refine.optimise import keypose_spacing
+from dancebench.stepping.check import SteppingCheck, check_stepping
+from dancebench.stepping.dance import SteppingDance, stepping_dance
+from dancebench.stepping.footsteps import clip_step, compose
+from dancebench.stepping.plan import StepPlan, plan_steps
+from dancebench.stepping.upper_body import dance_arms
+
+SAFE_WIDTH = 0.10  #: [m] the narrowest foot-to-foot step of the narrower plan
+CALMER = (0.7, 0.4)  #: factors the arms keep of their motion from the rest arms
+MAX_DROPS = 6  #: steps dropped one by one before the dance stands
+REACH = 1e-3  #: [m or rad] a whole-body residual beyond this is a target not reached
+_REST_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
+              "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
+              "RElbowYaw": 1.2, "RElbowRoll": 0.45}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class SteppingRefinement:
+    """The refined dance with feet and what it took.
+
+    Attributes:
+        dance: The :class:`dancebench.stepping.dance.SteppingDance` danced (None when the
+            dance fell back to standing).
+        check: Its :class:`dancebench.stepping.check.SteppingCheck` (``ok``).
+        first_check: The check of the first attempt.
+        arms: Joint -> (n,) [rad], the key-poses whose arms the dance plays.
+        fallbacks: What was given up, in order ("narrower steps", "calmer arms 0.7", ...).
+        standing: The :class:`dancebench.refine.dance.DanceRefinement` when it stands.
+        seconds: Wall time [s].
+    """
+
+    dance: SteppingDance | None
+    check: SteppingCheck | None
+    first_check: SteppingCheck | None
+    arms: dict
+    fallbacks: tuple[str, ...]
+    standing: object
+    seconds: float
+
+
+def _check(dance: SteppingDance) -> SteppingCheck:
+    return check_stepping(dance.times, dance.q, dance.plan, dance.tracks, dance.zmp_reference)
+
+
+def narrower(plan: StepPlan) -> StepPlan:
+    """``plan`` with every turn halved and every step at least :data:`SAFE_WIDTH` wide,
+    replayed from the start (each step from the other foot's new pose)."""
+    feet = {f: np.asarray(p, dtype=float) for f, p in plan.start.items()}
+    steps = []
+    for s in plan.steps:
+        other = "right" if s.foot == "left" else "left"
+        side = 1.0 if s.foot == "left" else -1.0
+        step = clip_step(np.array([s.dx_m, side * max(side * s.dy_m, SAFE_WIDTH),
+                                   0.5 * s.dtheta_rad]), s.foot)  # fmt: skip
+        begin = feet[s.foot].copy()
+        feet[s.foot] = compose(feet[other], step)
+        steps.append(replace(s, dx_m=float(step[0]), dy_m=float(step[1]),
+                             dtheta_rad=float(step[2]), start=tuple(map(float, begin)),
+                             end=tuple(map(float, feet[s.foot])),
+                             support=tuple(map(float, feet[other]))))  # fmt: skip
+    return replace(plan, steps=tuple(steps))
+
+
+def without_step(plan: StepPlan, index: int) -> StepPlan:
+    """``plan`` without its step ``index`` (held: two support changes), the later steps
+    replayed from the feet's poses."""
+    kept = [s for k, s in enumerate(plan.steps) if k != index]
+    feet = {f: np.asarray(p, dtype=float) for f, p in plan.start.items()}
+    steps = []
+    for s in kept:
+        other = "right" if s.foot == "left" else "left"
+        begin = feet[s.foot].copy()
+        feet[s.foot] = compose(feet[other], np.array([s.dx_m, s.dy_m, s.dtheta_rad]))
+        steps.append(replace(s, start=tuple(map(float, begin)),
+                             end=tuple(map(float, feet[s.foot])),
+                             support=tuple(map(float, feet[other]))))  # fmt: skip
+    return replace(plan, steps=tuple(steps), held=plan.held + 2)
+
+
+def calmer(arms: dict, factor: float) -> dict:
+    """The arms of ``arms`` moved toward NAO's rest arms, keeping ``factor`` of their motion."""
+    out = {k: np.asarray(v, dtype=float).copy() for k, v in arms.items()}
+    for name, rest in _REST_ARMS.items():
+        out[name] = rest + factor * (out[name] - rest)
+    return out
+
+
+def _trouble_step(plan: StepPlan, dance: SteppingDance, check: SteppingCheck) -> int | None:
+    """The step whose swing, or the double support before it, holds the first sample the
+    whole-body solve could not reach or the check fails at."""
+    unreachable = np.flatnonzero(dance.ik_residual > REACH)
+    times = [float(dance.times[unreachable[0]])] if len(unreachable) else []
+    if check.first_failure_s is not None:
+        times.append(check.first_failure_s)
+    if not times or not plan.steps:
+        return None
+    ends = np.array([s.land_s for s in plan.steps])
+    return int(min(np.searchsorted(ends, min(times)), len(plan.steps) - 1))
+
+
+def passes(dance: SteppingDance, check: SteppingCheck) -> bool:
+    """The check passes and every sample's whole-body targets were reached (within
+    :data:`REACH`)."""
+    return check.ok and float(dance.ik_residual.max()) <= REACH
+
+
+def refine_stepping(retargeted: dict, keyposes, tga, meter,
+                    duration_s: float) -> SteppingRefinement:  # fmt: skip
+    """The refined dance with feet (module docstring).
+
+    Args:
+        retargeted: Joint -> (n,) [rad], the eq. 16-optimal retargeting of the key-poses.
+        keyposes: The adapted key-poses (their ``points``: eq. 16's reference).
+        tga: The TGA representation with its ``support``.
+        meter, duration_s: The beat grid and the dance's length [s].
+    """
+    begin = time.perf_counter()
+    arms = dance_arms(retargeted, keyposes.points, keypose_spacing(meter, duration_s))
+    plan = plan_steps(meter, duration_s, tga.support)
+    attempts = [("", lambda: (plan, arms)),
+                ("narrower steps", lambda: (narrower(plan), arms))]
+    attempts += [(f"calmer arms {f:g}", lambda f=f: (narrower(plan), calmer(arms, f)))
+                 for f in CALMER]  # fmt: skip
+    fallbacks: list[str] = []
+    first = None
+    for name, make in attempts:
+        trial_plan, trial_arms = make()
+        dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
+                               plan=trial_plan)
+        check = _check(dance)
+        first = first or check
+        if name:
+            fallbacks.append(name)
+        if passes(dance, check):
+            break
+    drops = 0
+    while not passes(dance, check) and drops < MAX_DROPS:
+        index = _trouble_step(dance.plan, dance, check)
+        if index is None:
+            break
+        dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
+                               plan=without_step(dance.plan, index))  # fmt: skip
+        check = _check(dance)
+        drops += 1
+    if drops:
+        fallbacks.append(f"{drops} steps held")
+    if not passes(dance, check):
+        from dancebench.refine.dance import refine_dance
+
+        standing = refine_dance(retargeted, keyposes.points, meter, duration_s)
+        fallbacks.append("standing")
+        return SteppingRefinement(None, None, first, arms, tuple(fallbacks), standing,
+                                  time.perf_counter() - begin)  # fmt: skip
+    return SteppingRefinement(dance, check, first, trial_arms, tuple(fallbacks), None,
+                              time.perf_counter() - begin)  # fmt: skip
+
+
+
+
+def danced_keyposes(dance: SteppingDance, target: dict, meter, duration_s: float):
+    """What the stepping dance dances at its key-poses: eq. 16 [mm] of the trajectory at every
+    played key-pose instant against its class's adapted key-pose, averaged per class
+    (``{"arms", "legs", "total"}: (n_classes,)``), and per class the pose (joint ->
+    (n_classes,) [rad]) of the instant closest to that mean (for stick figures)."""
+    from dancebench.retarget.similarity import GROUPS, similarity
+    from dancebench.retarget.trajectory import keypose_schedule
+    from dancebench.robots.nao import JOINT_NAMES
+    from dancebench.robots.nao.labels import robot_points
+
+    times, classes, n = keypose_schedule(meter, duration_s)
+    inside = (times >= 0.0) & (times <= dance.times[-1] + 1e-9)
+    times, classes = times[inside], classes[inside]
+    k = np.clip(np.round(times * (len(dance.times) - 1) / dance.times[-1]).astype(int), 0,
+                len(dance.times) - 1)  # fmt: skip
+    q = dance.q[k]
+    reference = {label: np.asarray(points)[classes] for label, points in target.items()}
+    scores = similarity(reference, robot_points(dict(zip(JOINT_NAMES, q.T, strict=True))))
+    mean = {g: np.array([scores[g][classes == c].mean() if (classes == c).any() else np.nan
+                         for c in range(n)]) for g in GROUPS}  # fmt: skip
+    pick = [int(np.flatnonzero(classes == c)[np.argmin(np.abs(
+        scores["total"][classes == c] - mean["total"][c]))]) if (classes == c).any() else 0
+            for c in range(n)]  # fmt: skip
+    angles = {name: q[pick, j].copy() for j, name in enumerate(JOINT_NAMES)}
+    return mean, angles
+
+
+def stepping_trajectory(dance: SteppingDance, keypose_angles: dict):
+    """The stepping dance as a :class:`dancebench.retarget.trajectory.DanceTrajectory` (its
+    ``keypose_angles``: one played pose per class, :func:`danced_keyposes`)."""
+    from dancebench.retarget.limits import velocity_violations
+    from dancebench.retarget.trajectory import DEFAULT_RATE_HZ, DanceTrajectory
+
+    angles = {name: v.copy() for name, v in dance.angles.items()}
+    return DanceTrajectory(times=dance.times, angles=angles, keypose_angles=keypose_angles,
+                           limit_violations=(),
+                           velocity_violations=tuple(velocity_violations(dance.times, angles)),
+                           rate_hz=DEFAULT_RATE_HZ)  # fmt: skip
+
+
+__all__ = ["CALMER", "SAFE_WIDTH", "SteppingRefinement", "calmer", "danced_keyposes",
+           "narrower", "passes", "refine_stepping", "stepping_trajectory",
+           "without_step"]  # fmt: skip

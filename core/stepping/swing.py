@@ -1,0 +1,134 @@
+"""The plan in time: each sole's path, the support polygon, and the ZMP reference through the
+support feet.
+
+Swing (each step, ``s`` from 0 at the lift to 1 at the touchdown): the sole stays flat; it
+rises as ``height * 16 s^2 (1 - s)^2`` (its apex at mid-swing, at rest vertically at both
+ends, 41 % up by ``s`` = 0.2) and moves over the floor - position and yaw - along a
+minimum-jerk blend over ``s`` in [0.2, 0.8], so it leaves and meets the floor vertically,
+clear of it before it travels.
+
+ZMP reference (Kajita's: through the support feet): during a single support, on the support
+foot's *ZMP point*, :data:`ZMP_FORWARD` ahead of its ankle and :data:`ZMP_INWARD` inboard of
+its line (inside the sole by 23 mm or more everywhere: the sole runs 47 mm back, 110 forward,
+38 in and 50 out of the ankle; no sole is loaded outboard of its ankle, where a compliant
+contact lets it pivot, and the torso sways no further than it must, so the swing leg keeps
+its ankle's roll range); during a double
+support it moves between the two feet's points by a minimum-jerk blend - straight to the next
+support foot when the double support is shorter than two :data:`SHIFT_S`, else to the
+midpoint and, :data:`SHIFT_S` before the next lift, on to the next support foot - so it stays
+inside the hull of both soles, transfers included. It starts and ends at the midpoint.
+
+Times in seconds; world frame z-up, the floor z = 0; poses (x, y, yaw) [m, m, rad].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dancebench.stepping.footsteps import SOLE_OUTLINE, compose
+
+ZMP_FORWARD = 0.02  #: [m] the ZMP point of a support foot, ahead of its ankle
+ZMP_INWARD = 0.015  #: [m] ... and inboard of the ankle's line, toward the other foot
+SHIFT_S = 0.30  #: [s] a weight transfer's longest duration (shorter double supports: all)
+_LIFT_FRACTION = (0.2, 0.8)  # the part of the swing the foot travels in
+
+
+def minimum_jerk(s: np.ndarray) -> np.ndarray:
+    """``10 s^3 - 15 s^4 + 6 s^5`` on [0, 1], clipped: 0 to 1 at rest at both ends."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def lift_profile(s: np.ndarray) -> np.ndarray:
+    """The swing's height over its apex, ``16 s^2 (1 - s)^2`` (0 outside [0, 1])."""
+    s = np.asarray(s, dtype=float)
+    inside = (s > 0.0) & (s < 1.0)
+    return np.where(inside, 16.0 * s * s * (1.0 - s) ** 2, 0.0)
+
+
+def foot_tracks(plan, times: np.ndarray) -> dict[str, np.ndarray]:
+    """Each sole's world pose over ``times`` (T,) [s]: ``{"left", "right": (T, 4)}`` as
+    (x, y, z, yaw) [m, m, m, rad] of the sole frame (the ankle's projection on the sole)."""
+    times = np.asarray(times, dtype=float)
+    out = {}
+    for foot in ("left", "right"):
+        track = np.tile(np.append(np.asarray(plan.start[foot])[:2], [0.0, plan.start[foot][2]]),
+                        (len(times), 1))  # fmt: skip
+        for step in (s for s in plan.steps if s.foot == foot):
+            begin, end = np.asarray(step.start), np.asarray(step.end)
+            during = (times > step.lift_s) & (times < step.land_s)
+            s = (times[during] - step.lift_s) / (step.land_s - step.lift_s)
+            blend = minimum_jerk((s - _LIFT_FRACTION[0]) / np.diff(_LIFT_FRACTION)[0])
+            track[during, 0:2] = begin[:2] + (end[:2] - begin[:2]) * blend[:, None]
+            track[during, 2] = step.height_m * lift_profile(s)
+            track[during, 3] = begin[2] + (end[2] - begin[2]) * blend
+            after = times >= step.land_s
+            track[after, 0:2], track[after, 2], track[after, 3] = end[:2], 0.0, end[2]
+        out[foot] = track
+    return out
+
+
+def zmp_point(pose: np.ndarray, foot: str) -> np.ndarray:
+    """The ZMP point (2,) [m] of the ``foot`` ("left", "right") supporting at ``pose``."""
+    inward = -ZMP_INWARD if foot == "left" else ZMP_INWARD
+    return compose(np.asarray(pose, dtype=float), np.array([ZMP_FORWARD, inward, 0.0]))[:2]
+
+
+def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
+    """The ZMP reference (T, 2) [m] of the module docstring, at ``times`` (T,) [s], given the
+    feet's :func:`foot_tracks`."""
+    times = np.asarray(times, dtype=float)
+    poses = {f: tracks[f][:, [0, 1, 3]] for f in tracks}
+
+    def point(foot, t):
+        k = int(np.clip(np.searchsorted(times, t), 0, len(times) - 1))
+        return zmp_point(poses[foot][k], foot)
+
+    def middle(t):
+        return 0.5 * (point("left", t) + point("right", t))
+
+    # (time, point) knots the reference passes through; held in between single supports
+    knots = [(float(times[0]), middle(times[0]))]
+    previous_land = float(times[0])
+    for step in plan.steps:
+        support = "right" if step.foot == "left" else "left"
+        target = point(support, step.lift_s)
+        gap = step.lift_s - previous_land
+        if gap >= 2 * SHIFT_S:
+            knots.append((previous_land + SHIFT_S, middle(previous_land + SHIFT_S)))
+            knots.append((step.lift_s - SHIFT_S, middle(step.lift_s - SHIFT_S)))
+        knots.append((step.lift_s, target))
+        knots.append((step.land_s, target))
+        previous_land = step.land_s
+    end = float(times[-1])
+    if end - previous_land > SHIFT_S:
+        knots.append((previous_land + SHIFT_S, middle(end)))
+    knots.append((end, middle(end)))
+    out = np.empty((len(times), 2))
+    knot_t = np.array([k[0] for k in knots])
+    knot_p = np.array([k[1] for k in knots])
+    k = np.clip(np.searchsorted(knot_t, times, side="right") - 1, 0, len(knots) - 2)
+    span = np.maximum(knot_t[k + 1] - knot_t[k], 1e-12)
+    blend = minimum_jerk((times - knot_t[k]) / span)
+    out[:] = knot_p[k] + (knot_p[k + 1] - knot_p[k]) * blend[:, None]
+    return out
+
+
+def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
+    """The planned support polygon (convex hull of the soles in support) at each time."""
+    from dancebench.common.balance import support_polygons as hulls
+
+    support = plan.support_at(times)
+    corners = np.zeros((len(times), 2, 4, 3))
+    for j, foot in enumerate(("left", "right")):
+        poses = tracks[foot][:, [0, 1, 3]]
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        local = SOLE_OUTLINE[foot]
+        corners[:, j, :, 0] = poses[:, :1] + c[:, None] * local[:, 0] - s[:, None] * local[:, 1]
+        corners[:, j, :, 1] = poses[:, 1:2] + s[:, None] * local[:, 0] + c[:, None] * local[:, 1]
+    contact = np.stack([(support & 1) > 0, (support & 2) > 0], axis=1)
+    return hulls(corners, contact)
+
+
+__all__ = ["SHIFT_S", "ZMP_FORWARD", "foot_tracks", "lift_profile", "minimum_jerk",
+           "support_polygons", "zmp_point", "zmp_reference"]  # fmt: skip

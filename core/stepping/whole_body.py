@@ -1,0 +1,251 @@
+"""Whole-body inverse kinematics of the stepping dance: the legs and the floating torso that put
+both soles exactly where the plan wants them, the CoM where balance wants it, the torso at its
+height, for given upper-body angles.
+
+Per 100 Hz sample, 15 unknowns: the torso's world position (3) and yaw (1) - it stays upright,
+roll and pitch 0 - and NAO's 11 leg joints (LHipYawPitch once: the one motor that drives both
+hip yaw-pitch joints, so the coupling holds by construction; HipRoll, HipPitch, KneePitch,
+AnklePitch, AnkleRoll of each leg). 15 residuals: each sole's position (3) and orientation (3,
+flat on the floor with the plan's yaw), the CoM's horizontal position (2) and the torso's
+height (1). The torso's yaw is not asked for: with one yaw-pitch motor for two legs it is
+what makes both feet's yaws reachable (about halfway between them), and the solve finds it.
+
+Newton's method with a little Levenberg damping, all samples at once (batched 15 x 15
+solves), from each ankle put under its hip by the planar two-link leg, each step kept within
+the joint limits; a fixed number of iterations
+(:data:`ITERATIONS`), not a tolerance test, so the result does not depend on where round-off
+ends an iteration. Jacobians are analytic: a joint turns what is below it about its world
+axis (``axis x (point - joint origin)``), the torso's translation moves everything, its yaw
+turns everything about the vertical through the torso origin.
+
+Arms, head and hands are given; their mass counts in the CoM. Positions in metres, world frame
+z-up (the engines' world: the floor is z = 0), angles in radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.common.rotations import cross
+from dancebench.robots.nao import JOINT_NAMES, joint, joints_above, limits
+from dancebench.robots.nao.description import FIXED_FRAMES, INERTIALS
+from dancebench.robots.nao.kinematics import link_poses
+
+#: The leg unknowns, in column order after the torso's (x, y, z, yaw).
+LEG_JOINTS = ("LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch",
+              "LAnkleRoll", "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch",
+              "RAnkleRoll")  # fmt: skip
+ITERATIONS = 8
+MAX_STEP = 0.25  # [rad or m] largest change of any unknown in one iteration
+#: weight of a swing sole's orientation residual against 1 for every other (per m or rad)
+SWING_ORIENTATION_WEIGHT = 0.1
+_ROWS = 15  # residuals per sample: sole L pos, rot, sole R pos, rot, CoM xy, torso z
+DAMPING = 1e-8  # Levenberg term added to J^T J (units: m^2 or rad^2 per unknown^2)
+_SOLES = {f.name: f for f in FIXED_FRAMES}
+_FOOT_HEIGHT = -_SOLES["LSole"].origin[2]  # [m] ankle over sole
+_THIGH = -joint("LKneePitch").origin[2]  # [m]
+_TIBIA = -joint("LAnklePitch").origin[2]  # [m]
+_MASS = sum(i.mass for i in INERTIALS.values())
+_COLUMN = {name: k for k, name in enumerate(LEG_JOINTS)}
+_COLUMN["RHipYawPitch"] = _COLUMN["LHipYawPitch"]
+_LEG_INDEX = [JOINT_NAMES.index(n) for n in LEG_JOINTS]
+_R_HYP = JOINT_NAMES.index("RHipYawPitch")
+_UNKNOWNS = 4 + len(LEG_JOINTS)
+_LOWER = np.array([limits()[n][0] for n in LEG_JOINTS])
+_UPPER = np.array([limits()[n][1] for n in LEG_JOINTS])
+
+
+def _chain(link: str) -> list[tuple[int, str]]:
+    """(column, joint) of every leg unknown that moves ``link``."""
+    return [(_COLUMN[j], j) for j in joints_above(link) if j in _COLUMN]
+
+
+_SOLE_CHAIN = {name: _chain(frame.parent) for name, frame in _SOLES.items()}
+_COM_CHAIN = {link: _chain(link) for link in INERTIALS}
+
+
+def yaw_matrices(yaw: np.ndarray) -> np.ndarray:
+    """Rotations (T, 3, 3) about the vertical by ``yaw`` (T,) [rad]."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros((len(yaw), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1], out[:, 2, 2] = c, -s, s, c, 1.0
+    return out
+
+
+def _vee_skew(m: np.ndarray) -> np.ndarray:
+    """``vee((M - M^T) / 2)`` (T, 3): the rotation vector of a rotation near identity."""
+    return 0.5 * np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
+                           m[:, 1, 0] - m[:, 0, 1]], axis=1)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class WholeBody:
+    """A solved motion: joint angles (T, 26) [rad] in JOINT_NAMES order, the torso's world
+    position (T, 3) [m] and yaw (T,) [rad]; the largest residual of each sample (T,) [m or
+    rad] but a swing sole's orientation (0 where the targets were reachable), and the largest
+    orientation error of a swing sole (T,) [rad]."""
+
+    q: np.ndarray
+    base_position: np.ndarray
+    base_yaw: np.ndarray
+    residual: np.ndarray
+    swing_tilt: np.ndarray | None = None
+
+
+def world_state(q: np.ndarray, base_position: np.ndarray, base_yaw: np.ndarray) -> dict:
+    """Sole positions and rotations, CoM, in the world, of joint angles (T, 26) with the torso
+    at ``base_position`` (T, 3), upright with ``base_yaw`` (T,): ``{"LSole", "RSole": (T, 3),
+    "LSole_R", "RSole_R": (T, 3, 3), "com": (T, 3)}``."""
+    return _evaluate(q, base_position, base_yaw, jacobian=False)[0]
+
+
+def _evaluate(q, base_position, base_yaw, *, jacobian: bool):
+    angles = dict(zip(JOINT_NAMES, q.T, strict=True))
+    poses = link_poses(angles)
+    rz = yaw_matrices(base_yaw)
+    out, jac = {}, {}
+    axes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    def axis_of(name):
+        if name not in axes:
+            j = joint(name)
+            r, origin = poses[j.child]
+            local = np.asarray(j.axis) / np.linalg.norm(j.axis)
+            axes[name] = (np.einsum("tij,tjk,k->ti", rz, r, local),
+                          base_position + np.einsum("tij,tj->ti", rz, origin))  # fmt: skip
+        return axes[name]
+
+    for name, frame in _SOLES.items():
+        r, p = poses[frame.parent]
+        position = base_position + np.einsum("tij,tj->ti", rz, p + r @ np.asarray(frame.origin))
+        out[name], out[f"{name}_R"] = position, rz @ r
+        if jacobian:
+            j_pos = np.zeros((len(q), 3, _UNKNOWNS))
+            j_rot = np.zeros((len(q), 3, _UNKNOWNS))
+            j_pos[:, :, :3] = np.eye(3)
+            j_pos[:, :, 3] = cross(np.array([0.0, 0.0, 1.0]), position - base_position)
+            j_rot[:, 2, 3] = 1.0
+            for column, name_j in _SOLE_CHAIN[name]:
+                axis, origin = axis_of(name_j)
+                j_pos[:, :, 4 + column] += cross(axis, position - origin)
+                j_rot[:, :, 4 + column] += axis
+            jac[name], jac[f"{name}_R"] = j_pos, j_rot
+    points = {link: base_position + np.einsum("tij,tj->ti", rz, poses[link][1]
+                                              + poses[link][0] @ np.asarray(part.com))
+              for link, part in INERTIALS.items()}  # fmt: skip
+    com = sum(INERTIALS[link].mass * p for link, p in points.items()) / _MASS
+    out["com"] = com
+    if jacobian:
+        j_com = np.zeros((len(q), 3, _UNKNOWNS))
+        j_com[:, :, :3] = np.eye(3)
+        j_com[:, :, 3] = cross(np.array([0.0, 0.0, 1.0]), com - base_position)
+        for link, point in points.items():
+            share = INERTIALS[link].mass / _MASS
+            for column, name_j in _COM_CHAIN[link]:
+                axis, origin = axis_of(name_j)
+                j_com[:, :, 4 + column] += share * cross(axis, point - origin)
+        jac["com"] = j_com
+    return out, jac
+
+
+def _leg_guess(soles: dict, base: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Leg angles (T, 11) that put each ankle under its hip for the torso at ``base`` (T, 3),
+    ``yaw`` (T,): a planar two-link leg (the knee from the hip-ankle distance by the law of
+    cosines, the pitches from its direction) rolled into the hip-ankle plane, the foot kept
+    flat, hip yaw-pitch 0 - close enough for Newton to finish on the right branch."""
+    rz = yaw_matrices(yaw)
+    out = np.zeros((len(yaw), len(LEG_JOINTS)))
+    for side, first in (("L", 1), ("R", 6)):
+        hip = np.asarray(joint(f"{side}HipYawPitch").origin)
+        ankle = np.asarray(soles[f"{side}Sole"], dtype=float) + [0.0, 0.0, _FOOT_HEIGHT]
+        d = np.einsum("tji,tj->ti", rz, ankle - base) - hip  # torso frame
+        roll = np.arctan2(d[:, 1], -d[:, 2])
+        down = np.hypot(d[:, 1], d[:, 2])
+        reach = np.clip(np.hypot(d[:, 0], down), abs(_THIGH - _TIBIA) + 1e-6,
+                        _THIGH + _TIBIA - 1e-6)  # fmt: skip
+        knee = np.arccos(np.clip((reach**2 - _THIGH**2 - _TIBIA**2) / (2 * _THIGH * _TIBIA),
+                                 -1.0, 1.0))  # fmt: skip
+        thigh = np.arctan2(d[:, 0], down) + np.arctan2(_TIBIA * np.sin(knee),
+                                                       _THIGH + _TIBIA * np.cos(knee))
+        out[:, first: first + 5] = np.stack([roll, -thigh, knee, thigh - knee, -roll], axis=1)
+    return out
+
+
+def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarray,
+          start: WholeBody | None = None, iterations: int = ITERATIONS,
+          in_air: np.ndarray | None = None) -> WholeBody:  # fmt: skip
+    """The whole-body solve of the module docstring. A sole in the air (``in_air`` (T, 2),
+    left and right) has its orientation weighted :data:`SWING_ORIENTATION_WEIGHT`: where not
+    every target can be met (an ankle at its roll limit), the swing foot tilts a little
+    rather than the CoM or a sole's position giving way.
+
+    Args:
+        upper: Joint angles (T, 26) [rad]; the leg joints are replaced, the rest kept.
+        soles: ``{"LSole", "RSole": (T, 3) [m] sole-frame positions, "LSole_yaw",
+            "RSole_yaw": (T,) [rad]}`` in the world, flat on (or parallel to) the floor.
+        com_xy: (T, 2) [m] the CoM's horizontal position.
+        torso_z: (T,) [m] the torso origin's height.
+        start: A solution to start from (the previous round's); default the bent stance.
+        iterations: Newton steps (fixed).
+    """
+    n = len(upper)
+    q = np.array(upper, dtype=float)
+    if start is None:
+        base = np.zeros((n, 3))
+        base[:, :2], base[:, 2] = com_xy, torso_z
+        yaw = 0.5 * (soles["LSole_yaw"] + soles["RSole_yaw"])
+        q[:, _LEG_INDEX] = np.clip(_leg_guess(soles, base, yaw), _LOWER, _UPPER)
+    else:
+        q[:, _LEG_INDEX] = start.q[:, _LEG_INDEX]
+        base, yaw = start.base_position.copy(), start.base_yaw.copy()
+    q[:, _R_HYP] = q[:, JOINT_NAMES.index("LHipYawPitch")]
+    targets = {name: yaw_matrices(np.asarray(soles[f"{name}_yaw"], dtype=float))
+               for name in _SOLES}  # fmt: skip
+    air = np.zeros((n, 2), bool) if in_air is None else np.asarray(in_air, dtype=bool)
+    # row weights: 1 for everything but a swing sole's orientation
+    weight = np.ones((n, _ROWS))
+    for j, first in enumerate((3, 9)):
+        weight[air[:, j], first: first + 3] = SWING_ORIENTATION_WEIGHT
+    residual, tilt = np.zeros(n), np.zeros(n)
+    for _ in range(iterations + 1):
+        state, jac = _evaluate(q, base, yaw, jacobian=True)
+        rows, blocks = [], []
+        for name in _SOLES:
+            rows.append(state[name] - soles[name])
+            blocks.append(jac[name])
+            error = np.einsum("tij,tkj->tik", state[f"{name}_R"], targets[name])
+            rows.append(_vee_skew(error))
+            blocks.append(jac[f"{name}_R"])
+        rows.append(state["com"][:, :2] - com_xy)
+        blocks.append(jac["com"][:, :2])
+        rows.append((base[:, 2] - torso_z)[:, None])
+        z_row = np.zeros((n, 1, _UNKNOWNS))
+        z_row[:, 0, 2] = 1.0
+        blocks.append(z_row)
+        r = np.concatenate(rows, axis=1)
+        full = weight == 1.0
+        residual = np.where(full, np.abs(r), 0.0).max(axis=1)
+        tilt = np.where(full, 0.0, np.abs(r)).max(axis=1)
+        if _ == iterations:
+            break
+        r = r * weight
+        j = np.concatenate(blocks, axis=1) * weight[:, :, None]
+        jt = np.swapaxes(j, 1, 2)
+        step = np.linalg.solve(jt @ j + DAMPING * np.eye(_UNKNOWNS),
+                               -np.einsum("tij,tj->ti", jt, r)[..., None])[..., 0]
+        # a trust region: far from the solution (the first steps from the stance) a full
+        # Newton step can fold a knee backwards
+        step *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(step).max(axis=1), 1e-300))[:, None]
+        base = base + step[:, :3]
+        yaw = yaw + step[:, 3]
+        # within the joint limits (a projected Newton step): the knee's lower limit keeps the
+        # solve off the mirror branch with the knee bent backwards
+        q[:, _LEG_INDEX] = np.clip(q[:, _LEG_INDEX] + step[:, 4:], _LOWER, _UPPER)
+        q[:, _R_HYP] = q[:, JOINT_NAMES.index("LHipYawPitch")]
+    return WholeBody(q, base, yaw, residual, tilt)
+
+
+__all__ = ["ITERATIONS", "LEG_JOINTS", "SWING_ORIENTATION_WEIGHT", "WholeBody", "solve",
+           "world_state", "yaw_matrices"]
