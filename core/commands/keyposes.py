@@ -94,7 +94,15 @@ def format_refinement(rows: list[dict], record: dict | None) -> list[str]:
         if column in rows[0]:
             cells = "".join(f"{mean('danced', g) - mean(column, g):+8.0f}" for g in _GROUPS)
             lines.append(f"{column + ' [mm]':<20}{cells}")
-    if record is not None and record.get("method") == "refined":
+    if record is not None and record.get("method") == "stepping":
+        fallbacks = record.get("fallbacks") or []
+        lines.append(
+            f"refined with steps: ZMP margin {record['zmp_margin_min_mm']:.1f} mm, clearance "
+            f"{record['clearance_min_mm']:.1f} mm, single support "
+            f"{100 * record['single_support_fraction']:.0f} %"
+            + (f"; gave up: {', '.join(fallbacks)}" if fallbacks else "")
+        )
+    if record is not None and record.get("method") in ("refined", "standing"):
         left = record["collisions_left"]
         lines.append(
             f"refined: shrink {record['shrink']:g}, ZMP margin {record['zmp_margin_min_mm']:.1f}"

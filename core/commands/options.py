@@ -51,9 +51,10 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
     )  # fmt: skip
     parser.add_argument(
         "--dance", choices=DANCES, default=DANCES[0],
-        help="refined: the dance NAO really performs (closest to the human, standing, "
-        "collision-free, legs dancing); paper: the seed paper's retargeting as printed "
-        "(clamped, no refinement) (default refined)",
+        help="refined: the dance NAO really performs, with its feet (it shifts its weight "
+        "and steps at the beat like the dancer, balanced by the ZMP, collision-free); "
+        "standing: the refined dance with both feet planted; paper: the seed paper's "
+        "retargeting as printed (clamped, no refinement) (default refined)",
     )  # fmt: skip
     parser.add_argument(
         "--retarget", choices=RETARGET_METHODS, default="analytic",

@@ -117,6 +117,24 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_BACKEND_FAILED if failed else 0
 
 
+def dynamic_summary(block: dict) -> str:
+    """A dynamic run's CoP margin, foot slip, turn and touchdowns, for the summary line."""
+    balance, steps = block.get("balance") or {}, block.get("steps") or {}
+    parts = []
+    if balance.get("cop_margin_min_mm") is not None:
+        parts.append(f"CoP margin {balance['cop_margin_min_mm']:.1f} mm")
+    slip = [v for v in (balance.get("foot_slip_max_mm") or {}).values() if v is not None]
+    if slip:
+        parts.append(f"slip {max(slip):.1f} mm")
+    if isinstance(balance.get("yaw_drift_deg"), float):
+        parts.append(f"turned {balance['yaw_drift_deg']:+.1f} deg")
+    if steps.get("touchdowns"):
+        parts.append(f"{steps['touchdowns']} touchdowns (timing <= "
+                     f"{steps['timing_error_ms_max']:.0f} ms, placement <= "
+                     f"{steps['placement_error_mm_max']:.1f} mm)")  # fmt: skip
+    return (" (" + ", ".join(parts) + ")") if parts else ""
+
+
 #: a backend failed: its results so far and the other backends' are written (README: exit codes)
 EXIT_BACKEND_FAILED = 1
 
@@ -146,6 +164,7 @@ def summary(metrics: dict, out: Path) -> str:
                     text += ", fell while settling into the first pose"
                 else:
                     text += f", fell at {balance['fall_time_s']:.2f} s"
+                text += dynamic_summary(block)
             parts.append(text)
         lines.append(f"  {name:<9} ok: " + "; ".join(parts))
     if any(r.get("dynamic", {}).get("balance", {}).get("fell") for r in metrics["backends"].values()
@@ -153,10 +172,18 @@ def summary(metrics: dict, out: Path) -> str:
             and metrics["inputs"].get("dance") == "paper":  # fmt: skip
         lines.append("  (the paper leaves balance out of scope; the default --dance refined "
                      "makes the dance balance-safe)")  # fmt: skip
-    ratio = (metrics.get("trajectory") or {}).get("legs_motion_ratio")
-    if metrics["inputs"].get("dance") == "refined" and isinstance(ratio, float):
-        lines.append(f"  the refined dance's legs move {100 * ratio:.0f} % as much as the "
-                     "paper's (legs_motion_ratio)")  # fmt: skip
+    trajectory = metrics.get("trajectory") or {}
+    ratio = trajectory.get("legs_motion_ratio")
+    steps = trajectory.get("steps")
+    if isinstance(steps, dict):
+        kept = steps.get("kept_ratio")
+        lines.append(f"  steps: {len(steps.get('list') or [])} planned, "
+                     f"{steps['planned']} of the dancer's {steps['human']} support changes kept"
+                     + (f" ({100 * kept:.0f} %)" if isinstance(kept, float) else "")
+                     + f", {steps['merged']} merged, {steps.get('held', 0)} held")  # fmt: skip
+    if metrics["inputs"].get("dance") in ("refined", "standing") and isinstance(ratio, float):
+        lines.append(f"  the {metrics['inputs']['dance']} dance's legs move {100 * ratio:.0f} % "
+                     "as much as the paper's (legs_motion_ratio)")  # fmt: skip
     timings = metrics["timings"]
     if timings.get("wall_over_engine_step"):
         lines.append(f"  wall {timings['wall_s']:.1f} s = {timings['wall_over_engine_step']:.2f}"

@@ -16,7 +16,10 @@ Balance definitions (dynamic mode):
   (smoothed over ``COP_WINDOW_S``) to the polygon's edge: positive inside;
 - *fallen*: torso tilt beyond 50 deg or torso height below 60 % of its first value
   (:mod:`dancebench.common.balance`); margins and slip are taken over the frames before the fall;
-- *foot slip*: the largest horizontal travel of a sole centre during one contact phase.
+- *foot slip*: the largest horizontal travel of a sole centre during one contact phase (of a
+  stepping dance: while the plan has that foot in support);
+- *yaw drift*: the torso's turn the plan did not ask for (:mod:`dancebench.measures.steps`,
+  which also matches the planned touchdowns to the engine's contacts).
 
 Frames measured: in dynamic mode the pose, limit and collision measures are taken over the
 frames while upright (before the fall, ``frames_measured``); a robot down from the first frame
@@ -40,6 +43,7 @@ import numpy as np
 
 from dancebench.common import balance
 from dancebench.common.numbers import finite_min_mm, fraction, mm
+from dancebench.measures.steps import standing_schedule, step_measures, yaw_drift_deg
 from dancebench.retarget.limits import joint_limit_violations, velocity_violations
 from dancebench.retarget.similarity import normalised_similarity, similarity
 from dancebench.robots import nao
@@ -227,8 +231,10 @@ def feet_in_contact(foot_force: np.ndarray, corners: np.ndarray, window: int) ->
     return loaded | (corners[..., 2].min(axis=2) <= CONTACT_HEIGHT)
 
 
-def dynamic_balance(recording) -> dict:
-    """Balance measures of a dynamic-mode recording (see the module docstring)."""
+def dynamic_balance(recording, schedule=None) -> dict:
+    """Balance measures of a dynamic-mode recording (see the module docstring); with the
+    plan's ``schedule`` (:class:`dancebench.measures.steps.StepSchedule`) a foot's slip counts
+    only while it is in planned support, and the yaw drift is taken against the plan's turn."""
     times = recording.times
     if len(times) == 0:
         return {"frames": 0}
@@ -245,7 +251,11 @@ def dynamic_balance(recording) -> dict:
     cop = balance.smooth(recording.cop[upright], window)
     com_margin = balance.margins(recording.com[upright, :2], polygons)
     cop_margin = balance.margins(cop[:, :2], polygons)
-    slip = balance.foot_slip(centres[upright], in_contact[upright])
+    planted = in_contact[upright]
+    if schedule is not None:
+        planned = np.asarray(schedule.support)[upright]
+        planted = planted & np.stack([(planned & 1) > 0, (planned & 2) > 0], axis=1)
+    slip = balance.foot_slip(centres[upright], planted)
     total_force = recording.foot_force.sum(axis=1) + recording.other_force
     return {
         "fell": fall is not None,
@@ -262,6 +272,7 @@ def dynamic_balance(recording) -> dict:
         "floor_force_mean_N": round(float(total_force.mean()), 6),
         "weight_N": round(weight, 6),
         "torso_tilt_max_rad": round(float(balance.torso_tilt(recording.base_rotation).max()), 9),
+        "yaw_drift_deg": yaw_drift_deg(recording, schedule, upright.stop),
     }
 
 
@@ -293,8 +304,10 @@ def upright_frames(recording) -> int:
     return len(recording.times) if fall is None else fall
 
 
-def measures(recording) -> dict:
-    """Every measure of one recording, without the timings (see :func:`timing`).
+def measures(recording, schedule=None) -> dict:
+    """Every measure of one recording, without the timings (see :func:`timing`); ``schedule``:
+    the step plan the dance was made with (:class:`dancebench.measures.steps.StepSchedule`;
+    None: a dance that neither steps nor turns).
 
     Pose, limit and collision measures are over the upright frames (``frames_measured``);
     None when there is none (a robot down from the first frame).
@@ -316,5 +329,7 @@ def measures(recording) -> dict:
     }  # fmt: skip
     if dynamic:
         out["stopped_after_fall_s"] = recording.stopped_after_fall_s
-        out["balance"] = dynamic_balance(recording)
+        out["balance"] = dynamic_balance(recording, schedule)
+        out["steps"] = step_measures(recording, schedule or standing_schedule(
+            len(recording.times)), n)  # fmt: skip
     return out

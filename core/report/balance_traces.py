@@ -108,3 +108,26 @@ def commanded_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
         pressure_margin=balance.margins(zmp[keep], polygons),
         fall_time_s=None,
     )
+
+
+def stepping_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
+    """The commanded trajectory of a stepping dance: its CoM and whole-body ZMP on the floating
+    base the commanded angles make with the floor (:func:`dancebench.stepping.check.
+    commanded_motion`, world frame), against the soles on the floor."""
+    from dancebench.stepping.check import commanded_motion
+
+    times, q = np.asarray(times), np.asarray(q)
+    base, com, zmp = commanded_motion(times, q)
+    keep = slice(None, None, _stride(len(times)))
+    polygons = balance.support_polygons(base.corners[keep], base.on_floor[keep])
+    return BalanceTrace(
+        label="commanded",
+        times=times[keep],
+        com_xy=com[keep, :2],
+        pressure_xy=zmp[keep],
+        pressure_name="ZMP",
+        polygons=polygons,
+        com_margin=balance.margins(com[keep, :2], polygons),
+        pressure_margin=balance.margins(zmp[keep], polygons),
+        fall_time_s=None,
+    )

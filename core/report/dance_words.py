@@ -1,6 +1,7 @@
 """Which dance a run danced, in words, and what the refinement gave up or gained.
 
-From ``metrics.json``'s ``inputs`` (``dance`` "refined" | "paper" when the run records it;
+From ``metrics.json``'s ``inputs`` (``dance`` "refined" | "standing" | "paper" when the run
+records it;
 ``retarget``, ``balance``, ``repair_collisions``), Table 1 (``keyposes``; the ``danced``
 column when the run has it) and ``trajectory`` (``legs_motion_ratio``,
 ``single_support_kept`` when recorded). Runs without the newer fields read correctly: the
@@ -31,12 +32,20 @@ def _mean(rows: list[dict], column: str) -> dict | None:
     return {g: sum(r[column][g] for r in rows) / len(rows) for g in GROUPS}
 
 
-#: what ``--dance refined`` does to the paper's key-poses (dancebench.refine.dance), in words
-REFINED_DANCE = (
+#: what ``--dance standing`` does to the paper's key-poses (dancebench.refine.dance), in words
+STANDING_DANCE = (
     "joint angles optimised for similarity to the human within NAO's position and velocity "
     "limits and its arm motors' torque, both soles flat on the floor with the centre of mass "
     "and the whole-body ZMP inside the feet along the whole trajectory, at least 10 mm between "
     "the robot's own links"
+)
+#: what ``--dance refined`` does (dancebench.stepping), in words
+REFINED_DANCE = (
+    "NAO dances with its feet: it lifts and lands them where and when the dancer does on the "
+    "beat grid (within NAO's footstep range, each single support at least 0.25 s), its centre "
+    "of mass made by ZMP preview control so that the whole-body ZMP stays inside the feet on "
+    "the floor, the arms optimised for similarity within their position, velocity and torque "
+    "limits, the legs solved for the soles' paths, at least 5 mm between the robot's own links"
 )
 
 
@@ -44,6 +53,8 @@ def refinements(inputs: dict) -> list[str]:
     """The options that change the paper's dance, in words."""
     if inputs.get("dance") == "refined":
         return [REFINED_DANCE]  # it starts from the optimised angles whatever --retarget says
+    if inputs.get("dance") == "standing":
+        return [STANDING_DANCE]
     out = []
     if inputs.get("retarget") == "optimised":
         out.append("joint angles optimised for similarity within NAO's limits (instead of the "
@@ -57,11 +68,12 @@ def refinements(inputs: dict) -> list[str]:
 
 
 def dance_name(inputs: dict) -> str:
-    """A short name: "the paper's dance" or "the refined dance"."""
+    """A short name: "the paper's dance", "the refined dance" or "the standing dance"."""
     dance = inputs.get("dance")
     if dance is None:
         dance = "refined" if refinements(inputs) else "paper"
-    return "the paper's dance" if dance == "paper" else "the refined dance"
+    return {"paper": "the paper's dance", "standing": "the standing dance"}.get(
+        dance, "the refined dance")
 
 
 def dance_sentence(inputs: dict) -> str:

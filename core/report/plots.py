@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dancebench.report.balance_traces import commanded_trace, dynamic_trace
+from dancebench.report.balance_traces import commanded_trace, dynamic_trace, stepping_trace
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ def dynamic_backends(metrics: dict, series: dict) -> list[str]:
 
 def render_plots(metrics: dict, series: dict) -> Plots:
     """Draw every figure the run's data allows (matplotlib imported here, on first use)."""
-    from dancebench.report import balance_plot, bars, joints_plot, stick_figures
+    from dancebench.report import balance_plot, bars, joints_plot, steps_plot, stick_figures
     from dancebench.report.style import rc_context
 
     backends = list(metrics["backends"])
@@ -66,7 +66,9 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             bars.measures_png(metrics, measured, modes),
             "no backend produced measures",
         )
-        traces = [commanded_trace(series["times"], series["q_commanded"])]
+        stepping = isinstance((metrics.get("trajectory") or {}).get("steps"), dict)
+        traces = [(stepping_trace if stepping else commanded_trace)(series["times"],
+                                                                   series["q_commanded"])]
         for name in dynamic:
             balance = metrics["backends"][name]["dynamic"].get("balance") or {}
             traces.append(dynamic_trace(series, name, balance.get("fall_time_s")))
@@ -75,12 +77,24 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "CoM and CoP over the support polygon",
             "Top, the horizontal plane: grey outlines are the support polygon (the soles of "
             f"the feet in contact) every {balance_plot.POLYGON_EVERY_S:g} s; solid line the CoM "
-            "ground projection, dotted the CoP (for the commanded trajectory the whole-body ZMP, "
-            "torso held upright, in the torso frame; dynamic runs in the world frame); o the "
+            "ground projection, dotted the CoP (for the commanded trajectory the whole-body ZMP: "
+            "of a stepping dance on the floating base its angles make with the floor, in the "
+            "world frame; of a standing one with the torso held upright, in the torso frame; "
+            "dynamic runs in the world frame); o the "
             "start, x the fall, grey the CoM after it. Bottom: the signed margins to the "
             "polygon's edge while upright, positive inside.",
             balance_plot.balance_png([t for t in traces if t is not None], backends),
             "no trajectory",
+        )
+        add(
+            "steps",
+            "Steps: footprints and support over time",
+            "Top, the floor from above [mm]: grey, the plan's soles at the start and after "
+            "each step; +, where the dancer's landing asked for the foot before NAO's footstep "
+            "range clipped it; dashed, each engine's soles where they touched down. Bottom: "
+            "which feet are on the floor over time, the plan's and each engine's.",
+            steps_plot.steps_png(metrics, series, dynamic),
+            "the dance does not step",
         )
         reached = {n: (np.asarray(series[f"{n}.dynamic.times"]),
                        np.asarray(series[f"{n}.dynamic.q"])) for n in dynamic}  # fmt: skip

@@ -185,6 +185,40 @@ def balance_section(metrics: dict, plots: Plots) -> list:
     return blocks
 
 
+def steps_section(metrics: dict, plots: Plots) -> list:
+    """The stepping dance's plan and what each engine made of it (none for other dances)."""
+    steps = (metrics.get("trajectory") or {}).get("steps")
+    if not isinstance(steps, dict):
+        return []
+    kept = steps.get("kept_ratio")
+    blocks = [Heading(2, "Steps: the plan and each engine's touchdowns"), *_image(plots, "steps"),
+              Paragraph(
+                  f"The dancer's metrical representation makes {steps['human']} support "
+                  f"changes (a foot lifting or landing) over the dance; the plan keeps "
+                  f"{steps['planned']}" + (f" ({percent(kept)})" if kept is not None else "")
+                  + f" in {len(steps.get('list') or [])} steps, {steps['merged']} merged into a "
+                  f"longer flight, {steps.get('held', 0)} held on both feet (a single support "
+                  "shorter than 0.25 s, or a touchdown off the beat grid). Touchdowns are "
+                  "matched to each engine's sole contact; placement is where the foot landed "
+                  "relative to the other foot, against the plan.")]  # fmt: skip
+    rows = []
+    for name, result in metrics["backends"].items():
+        dynamic = result.get("dynamic")
+        if not isinstance(dynamic, dict):
+            continue
+        s, b = dynamic.get("steps") or {}, dynamic.get("balance") or {}
+        rows.append((name, f"{s.get('touchdowns', 0)} / {len(steps.get('list') or [])}",
+                     fmt(s.get("timing_error_ms_max")), fmt(s.get("placement_error_mm_max")),
+                     fmt(b.get("yaw_drift_deg")),
+                     fmt(max((v for v in (b.get("foot_slip_max_mm") or {}).values()
+                              if v is not None), default=None))))  # fmt: skip
+    if rows:
+        blocks.append(table(("backend", "touchdowns matched", "timing error max [ms]",
+                             "placement error max [mm]", "turn not asked for [deg]",
+                             "slip in support max [mm]"), rows))  # fmt: skip
+    return blocks
+
+
 def joints_section(metrics: dict, plots: Plots) -> list:
     blocks = [Heading(2, "Joint angles against their limits"), *_image(plots, "joints")]
     trajectory = metrics.get("trajectory") or {}
@@ -350,6 +384,7 @@ def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
         *watch_section(animation),
         *measures_section(metrics, plots),
         *balance_section(metrics, plots),
+        *steps_section(metrics, plots),
         *joints_section(metrics, plots),
         *keypose_section(metrics, plots),
         *agreement_section(metrics),

@@ -72,6 +72,7 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
 #: legs moving less than this fraction of the paper's dance (legs_motion_ratio) are "almost
 #: still": the dance is then danced with the arms
 LEGS_STILL = 0.5
+TURN_NOTED_DEG = 5.0  #: [deg] a turn the plan did not ask for that the verdict names
 
 
 def _frames(count: int, of: int) -> str:
@@ -92,12 +93,22 @@ def overall(metrics: dict) -> str:
     clean = [n for n in upright if not (dynamic[n].get("self_collisions") or {}).get("frames")]
     if clean:
         inputs = metrics.get("inputs") or {}
-        what = "the refined dance" if inputs.get("dance") == "refined" or inputs.get(
-            "balance") or inputs.get("retarget") == "optimised" or inputs.get(
-            "repair_collisions") else "it"  # fmt: skip
+        what = {"refined": "the refined dance", "standing": "the standing dance"}.get(
+            inputs.get("dance"), "the refined dance" if inputs.get("balance") or inputs.get(
+                "retarget") == "optimised" or inputs.get("repair_collisions") else "it")
         text = f"NAO dances {what} upright and without self-collision in {', '.join(clean)}."
+        turned = [f"{n} {abs(t):.0f} deg" for n, t in
+                  ((n, (dynamic[n].get("balance") or {}).get("yaw_drift_deg")) for n in clean)
+                  if isinstance(t, float) and abs(t) >= TURN_NOTED_DEG]  # fmt: skip
+        if turned:
+            text += (" It turns on the spot where the plan does not ask it to: "
+                     + ", ".join(turned) + ".")  # fmt: skip
+        steps = (metrics.get("trajectory") or {}).get("steps")
         ratio = (metrics.get("trajectory") or {}).get("legs_motion_ratio")
-        if isinstance(ratio, float) and ratio < LEGS_STILL:
+        if isinstance(steps, dict) and steps.get("planned"):
+            text += (f" It steps at the beat: {steps['planned']} of the dancer's "
+                     f"{steps['human']} support changes kept.")  # fmt: skip
+        elif isinstance(ratio, float) and ratio < LEGS_STILL:
             text += (f" But its legs move only {percent(ratio)} as much as in the paper's "
                      "dance: it stands on both feet and dances mostly with its arms.")
         elif inputs.get("balance"):

@@ -100,6 +100,41 @@ def keypose_series(dance) -> dict[str, np.ndarray]:
     return out
 
 
+def refinement_seconds(dance) -> float | None:
+    """Wall time [s] of the dance's refinement (stepping, standing or the paper's post-steps;
+    None for the paper's dance as printed)."""
+    stepping = getattr(dance, "stepping", None)
+    if stepping is not None:
+        return round(float(stepping.seconds), 6)
+    parts = [getattr(r, "seconds", None) for r in (dance.refinement, dance.balance,
+                                                  dance.collision_repair) if r is not None]
+    parts = [p for p in parts if p is not None]
+    return round(float(sum(parts)), 6) if parts else None
+
+
+def plan_series(dance) -> dict[str, np.ndarray]:
+    """A stepping dance's plan for the report's footprints and support timeline (empty for
+    any other): ``steps.foot`` (K,) 0 left / 1 right, ``steps.lift_s``, ``steps.land_s``
+    (K,) [s], ``steps.end`` and ``steps.wanted`` (K, 3) world (x, y, yaw) [m, m, rad] of the
+    landed foot and of where the human's landing asked for it, ``steps.start`` (2, 3) the
+    feet at the start, ``steps.support`` (T,) the planned support code per sample."""
+    stepping = getattr(dance, "stepping", None)
+    if stepping is None or stepping.dance is None:
+        return {}
+    made = stepping.dance
+    plan = made.plan
+    steps = plan.steps
+    return {
+        "steps.foot": np.array([0 if s.foot == "left" else 1 for s in steps], dtype=np.int64),
+        "steps.lift_s": np.array([s.lift_s for s in steps]),
+        "steps.land_s": np.array([s.land_s for s in steps]),
+        "steps.end": np.array([s.end for s in steps]).reshape(-1, 3),
+        "steps.wanted": np.array([s.wanted or s.end for s in steps]).reshape(-1, 3),
+        "steps.start": np.array([plan.start["left"], plan.start["right"]]),
+        "steps.support": plan.support_at(made.times).astype(np.int64),
+    }
+
+
 def _round(value, digits: int = 6):
     return None if value is None else round(float(value), digits)
 
@@ -114,6 +149,26 @@ def leg_record(dance) -> dict:
             "single_support_kept": _round(single_support_kept(played, paper))}  # fmt: skip
 
 
+def steps_record(dance) -> dict | None:
+    """metrics.json ``trajectory.steps`` (:meth:`dancebench.stepping.plan.StepPlan.record`) of a
+    stepping dance; None for a dance that does not step."""
+    stepping = getattr(dance, "stepping", None)
+    if stepping is None or stepping.dance is None:
+        return None
+    return stepping.dance.plan.record()
+
+
+def commanded_balance(dance, times, q) -> dict:
+    """metrics.json ``kinematic_balance``: of a stepping dance on its floating base
+    (:func:`dancebench.stepping.check.commanded_balance`), of any other with the torso upright
+    over the lowest sole (:func:`dancebench.retarget.kinematic_balance.kinematic_balance`)."""
+    if steps_record(dance) is not None:
+        from dancebench.stepping.check import commanded_balance as stepping_balance
+
+        return stepping_balance(times, q)
+    return kinematic_balance(times, q)
+
+
 def refinement_record(dance) -> dict | None:
     """What the refinement (``dance: refined``) or the expert post-steps (``paper`` with
     balance/repair) did and left: eq. 16 before/after (mean mm), the checked margins, and any
@@ -121,11 +176,32 @@ def refinement_record(dance) -> dict | None:
     def mean(scores):
         return {g: round(float(np.mean(v)), 3) for g, v in scores.items()}
 
+    stepping = getattr(dance, "stepping", None)
+    if stepping is not None and stepping.dance is not None:
+        c = stepping.check
+        return {
+            "method": "stepping",
+            "eq16_before_mm": mean(dance.retargeting.eq16_mm),
+            "eq16_after_mm": mean(dance.danced_mm),
+            "feasible": c.ok,
+            "fallbacks": list(stepping.fallbacks),
+            "first_check_failures": stepping.first_check.failures(),
+            "zmp_margin_min_mm": round(1e3 * c.zmp_margin_m, 3),
+            "reference_margin_min_mm": round(1e3 * c.reference_margin_m, 3),
+            "clearance_min_mm": round(1e3 * c.clearance_m, 3),
+            "single_support_fraction": round(c.single_support_fraction, 6),
+            "swing_tilt_max_rad": round(float(stepping.dance.swing_tilt.max()), 6),
+            "collisions_left": {"pairs": list(c.pairs_left), "keyposes": [],
+                                "depth_mm": round(1e3 * max(0.0, -c.clearance_m), 3)},
+        }  # fmt: skip
     r = dance.refinement
     if r is not None:
         c = r.check
         return {
-            "method": "refined",
+            "method": "refined" if stepping is None else "standing",
+            **({} if stepping is None else {"fallbacks": list(stepping.fallbacks),
+                                            "first_check_failures":
+                                                stepping.first_check.failures()}),
             "eq16_before_mm": mean(r.start_eq16_mm),
             "eq16_after_mm": mean(r.eq16_mm),
             "shrink": r.shrink,
@@ -169,7 +245,21 @@ def _violations(items) -> list[dict]:
     return out
 
 
-def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
+def step_schedule(dance):
+    """The step plan of a stepping dance as the measures take it
+    (:class:`dancebench.measures.steps.StepSchedule`); None for a dance without one."""
+    from dancebench.measures.steps import StepSchedule
+
+    stepping = getattr(dance, "stepping", None)
+    if stepping is None or stepping.dance is None:
+        return None
+    made = stepping.dance
+    return StepSchedule(made.plan.support_at(made.times),
+                        tuple((s.foot, s.land_s, (s.dx_m, s.dy_m, s.dtheta_rad))
+                              for s in made.plan.steps), made.base_yaw)  # fmt: skip
+
+
+def _play(name: str, modes: Sequence[str], times, q, progress: Progress, schedule=None):
     """Run one backend in each mode: (status, reason, {mode: measures}, {mode: timing},
     {mode: recording})."""
     from dancebench import backends
@@ -194,7 +284,7 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress):
             if recording.error is not None:
                 status, reason = "failed", f"{mode}: {recording.error}"
             try:
-                block, seconds = measures(recording), timing(recording)
+                block, seconds = measures(recording, schedule), timing(recording)
             except Exception as error:  # a mode that cannot be measured fails only itself
                 status, reason = "failed", f"{mode}: measures: {type(error).__name__}: {error}"
                 continue
@@ -207,10 +297,10 @@ _SERIES_FIELDS = ("times", "q", "com", "cop", "foot_force", "base_position", "ba
 _COST_ORDER = ("pybullet", "dart", "mujoco")
 
 
-def _engine_job(name: str, modes: Sequence[str], times, q, progress) -> tuple:
+def _engine_job(name: str, modes: Sequence[str], times, q, progress, schedule=None) -> tuple:
     """One backend in every mode, reduced to picklable results: (status, reason, measures,
     timings, {mode: (settings, series)})."""
-    status, reason, out, timings, recordings = _play(name, modes, times, q, progress)
+    status, reason, out, timings, recordings = _play(name, modes, times, q, progress, schedule)
     reduced = {
         mode: (rec.settings, {**{f: getattr(rec, f) for f in _SERIES_FIELDS},
                               **collision_series(rec.self_collisions)})
@@ -299,11 +389,12 @@ class _QueueProgress:
         _QUEUE.put((self.name, self.label, done, total))
 
 
-def _worker_job(name, modes, times, q):
-    return _engine_job(name, modes, times, q, _QueueProgress(name))
+def _worker_job(name, modes, times, q, schedule=None):
+    return _engine_job(name, modes, times, q, _QueueProgress(name), schedule)
 
 
-def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, origin: float):
+def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, origin: float,
+                       schedule=None):  # fmt: skip
     """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
     backend, so an engine that kills its process fails only itself. Returns the results and
     each backend's ``(start, end)`` [s after ``origin``, a perf_counter time]."""
@@ -327,7 +418,8 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
                 name = waiting.pop(0)
                 executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
                                                initargs=(queue, os.getpid()))  # fmt: skip
-                running[executor.submit(_worker_job, name, modes, times, q)] = (name, executor)
+                running[executor.submit(_worker_job, name, modes, times, q, schedule)] = (
+                    name, executor)  # fmt: skip
                 begun[name] = time.perf_counter() - origin
             done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
             try:
@@ -390,14 +482,17 @@ def run_benchmark(
     )
     per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
     series.update(keypose_series(dance))
+    series.update(plan_series(dance))
     settings = {}
+    schedule = step_schedule(dance)
     if jobs > 1 and len(backend_names) > 1:
-        played, spans = _play_in_processes(backend_names, modes, times, q, progress, jobs, start)
+        played, spans = _play_in_processes(backend_names, modes, times, q, progress, jobs, start,
+                                           schedule)  # fmt: skip
     else:
         played, spans = {}, {}
         for name in backend_names:
             begun = time.perf_counter() - start
-            played[name] = _engine_job(name, modes, times, q, progress)
+            played[name] = _engine_job(name, modes, times, q, progress, schedule)
             spans[name] = (begun, time.perf_counter() - start)
     for name in backend_names:
         status, reason, out, run_timings, recordings = played[name]
@@ -436,14 +531,16 @@ def run_benchmark(
             "limit_violations": _violations(trajectory.limit_violations),
             "velocity_violations": _violations(trajectory.velocity_violations),
             **leg_record(dance),
+            "steps": steps_record(dance),
         },
         "refinement": refinement_record(dance),
-        "kinematic_balance": kinematic_balance(times, q),
+        "kinematic_balance": commanded_balance(dance, times, q),
         "warnings": dance_warnings(dance),
         "backends": per_backend,
         "agreement": agreement,
         "timings": {
             "pipeline_s": round(pipeline_s, 6),
+            "refinement_s": refinement_seconds(dance),
             "wall_s": round(wall_s, 6),
             "engine_step_s": round(engine_step_s, 6),
             "failed_engine_s": round(failed_engine_s(spans, per_backend), 6),

@@ -65,10 +65,10 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
     dance = getattr(args, "dance", DANCES[0])
     if dance not in DANCES:
         raise DanceBenchError(f"--dance: expected one of {', '.join(DANCES)}, got {dance!r}")
-    if dance == "refined" and (getattr(args, "balance", False)
-                               or getattr(args, "repair_collisions", False)):  # fmt: skip
+    if dance != "paper" and (getattr(args, "balance", False)
+                             or getattr(args, "repair_collisions", False)):  # fmt: skip
         raise DanceBenchError("--balance and --repair-collisions are post-steps of --dance "
-                              "paper; the refined dance is balanced and collision-free")
+                              f"paper; the {dance} dance is balanced and collision-free")
     if args.beats is not None and not Path(args.beats).is_file():
         raise DanceBenchError(f"{args.beats}: no such beat file")
     audio, audio_offset = getattr(args, "audio", None), getattr(args, "audio_offset", None)

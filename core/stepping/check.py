@@ -107,6 +107,24 @@ def _yaw_only(r: np.ndarray) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def commanded_motion(times: np.ndarray, q: np.ndarray):
+    """The commanded motion on its floating base: ``(base, com (T, 3) [m], zmp (T, 2) [m])``,
+    the whole-body ZMP NaN where the floor would carry under 2 % of the weight."""
+    from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
+
+    times, q = np.asarray(times, dtype=float), np.asarray(q, dtype=float)
+    base = floating_base(q)
+    com, momentum = com_and_angular_momentum(times, dict(zip(JOINT_NAMES, q.T, strict=True)),
+                                             None, base=(base.rotation, base.position))
+    if len(times) > 2:
+        acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
+        rate = np.gradient(momentum, times, axis=0)
+    else:
+        acceleration = rate = np.zeros_like(com)
+    zmp = multibody_zmp(com, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION)
+    return base, com, zmp
+
+
 @dataclass(frozen=True)
 class SteppingCheck:
     """What the commanded stepping dance asks of NAO (module docstring).
@@ -175,20 +193,11 @@ def check_stepping(times: np.ndarray, q: np.ndarray, plan=None, tracks=None,
     from dancebench.refine.collision_repair import pair_distances
     from dancebench.refine.dance_check import arm_effort_excess
     from dancebench.robots.nao.collision_pairs import collision_pairs
-    from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
 
     times, q = np.asarray(times, dtype=float), np.asarray(q, dtype=float)
     angles = dict(zip(JOINT_NAMES, q.T, strict=True))
-    base = floating_base(q)
+    base, com, zmp = commanded_motion(times, q)
     polygons = balance.support_polygons(base.corners, base.on_floor)
-    com, momentum = com_and_angular_momentum(times, angles, None,
-                                             base=(base.rotation, base.position))  # fmt: skip
-    if len(times) > 2:
-        acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
-        rate = np.gradient(momentum, times, axis=0)
-    else:
-        acceleration = rate = np.zeros_like(com)
-    zmp = multibody_zmp(com, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION)
     margin = balance.margins(zmp, polygons)
     finite = np.isfinite(margin)
     # the soles on the floor: flat, and still within each contact
@@ -251,5 +260,28 @@ def check_stepping(times: np.ndarray, q: np.ndarray, plan=None, tracks=None,
     return replace(check, ok=not check.failures())
 
 
+
+
+def commanded_balance(times: np.ndarray, q: np.ndarray) -> dict:
+    """metrics.json ``kinematic_balance`` of a stepping dance: the whole-body ZMP and the CoM
+    of the commanded motion on its floating base (:func:`floating_base`) against the support
+    polygon of the soles on the floor (margins in mm; the same fields as
+    :func:`dancebench.retarget.kinematic_balance.kinematic_balance`)."""
+    from dancebench.common.numbers import finite_min_mm, fraction
+
+    base, com, zmp = commanded_motion(times, q)
+    polygons = balance.support_polygons(base.corners, base.on_floor)
+    zmp_margin = balance.margins(zmp, polygons)
+    com_margin = balance.margins(com[:, :2], polygons)
+    return {
+        "zmp_margin_min_mm": finite_min_mm(zmp_margin),
+        "zmp_outside_fraction": fraction(~(zmp_margin >= 0)),
+        "com_margin_min_mm": finite_min_mm(com_margin),
+        "com_outside_fraction": fraction(com_margin < 0),
+        "single_support_fraction": fraction(base.on_floor.sum(axis=1) == 1),
+    }
+
+
 __all__ = ["CLEARANCE", "MARGIN", "ON_FLOOR", "REFERENCE_MARGIN", "FloatingBase",
-           "SteppingCheck", "check_stepping", "floating_base"]  # fmt: skip
+           "SteppingCheck", "check_stepping", "commanded_balance", "commanded_motion",
+           "floating_base"]  # fmt: skip

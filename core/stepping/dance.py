@@ -178,11 +178,12 @@ def _shifted(plan: StepPlan, shift: np.ndarray) -> StepPlan:
     from dataclasses import replace
 
     def moved(pose):
-        return (pose[0] - shift[0], pose[1] - shift[1], pose[2])
+        return None if pose is None else (pose[0] - shift[0], pose[1] - shift[1], pose[2])
 
     return replace(plan, start={f: moved(p) for f, p in plan.start.items()},
                    steps=tuple(replace(s, start=moved(s.start), end=moved(s.end),
-                                       support=moved(s.support)) for s in plan.steps))  # fmt: skip
+                                       support=moved(s.support), wanted=moved(s.wanted))
+                               for s in plan.steps))  # fmt: skip
 
 
 __all__ = ["FILTER_ROUNDS", "TORSO_HEIGHT", "TORSO_RANGE", "SteppingDance", "stepping_dance",

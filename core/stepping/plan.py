@@ -83,6 +83,9 @@ class PlannedStep:
     support: tuple[float, float, float]
     #: the human lands this flight too (False: still up when the dance ends, NAO lands)
     human_lands: bool = True
+    #: where the human's landing asks NAO's foot to be (x, y, yaw) in the world, before the
+    #: footstep range clipped it
+    wanted: tuple[float, float, float] | None = None
 
     def record(self) -> dict:
         """As metrics.json's ``trajectory.steps.list`` has it."""
@@ -271,7 +274,7 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
             foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
             float(np.clip(height, *SWING_HEIGHT)), tuple(float(v) for v in begin),
             tuple(float(v) for v in feet[foot]), tuple(float(v) for v in feet[other]),
-            s["human_lands"],
+            s["human_lands"], tuple(float(v) for v in target),
         ))  # fmt: skip
     return StepPlan(tuple(planned), start, support_changes(support), merged, held,
                     times, support)  # fmt: skip

@@ -1,11 +1,13 @@
 """The plan in time: each sole's path, the support polygon, and the ZMP reference through the
 support feet.
 
-Swing (each step, ``s`` from 0 at the lift to 1 at the touchdown): the sole stays flat; it
-rises as ``height * 16 s^2 (1 - s)^2`` (its apex at mid-swing, at rest vertically at both
-ends, 41 % up by ``s`` = 0.2) and moves over the floor - position and yaw - along a
-minimum-jerk blend over ``s`` in [0.2, 0.8], so it leaves and meets the floor vertically,
-clear of it before it travels.
+Swing (each step): the sole stays flat; it rises over the first :data:`SWING_RAMP_S` (at most
+half the swing) as the first half of ``height * 16 s^2 (1 - s)^2`` (at rest vertically at
+the lift, 41 % up after 40 % of the ramp), stays at its height, and comes down the same way
+over the last ramp; it moves over the floor - position and yaw - along a minimum-jerk blend
+from 40 % into the first ramp to 40 % before the end of the last, so it leaves and meets the
+floor vertically, clear of it before it travels. A 0.25 s swing is one ``16 s^2 (1 - s)^2``
+bump; a long one (a foot held up for seconds) still touches down within a ramp's time.
 
 ZMP reference (Kajita's: through the support feet): during a single support, on the support
 foot's *ZMP point*, :data:`ZMP_FORWARD` ahead of its ankle and :data:`ZMP_INWARD` inboard of
@@ -28,9 +30,9 @@ import numpy as np
 from dancebench.stepping.footsteps import SOLE_OUTLINE, compose
 
 ZMP_FORWARD = 0.02  #: [m] the ZMP point of a support foot, ahead of its ankle
-ZMP_INWARD = 0.015  #: [m] ... and inboard of the ankle's line, toward the other foot
+ZMP_INWARD = 0.007  #: [m] ... and inboard of the ankle's line, toward the other foot
 SHIFT_S = 0.30  #: [s] a weight transfer's longest duration (shorter double supports: all)
-_LIFT_FRACTION = (0.2, 0.8)  # the part of the swing the foot travels in
+SWING_RAMP_S = 0.125  #: [s] a swing foot rises and comes down over this (at most half the swing)
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:
@@ -46,6 +48,19 @@ def lift_profile(s: np.ndarray) -> np.ndarray:
     return np.where(inside, 16.0 * s * s * (1.0 - s) ** 2, 0.0)
 
 
+def swing_profile(t: np.ndarray, lift_s: float, land_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The swing's height over its apex (0..1) and its travel (0..1) at times ``t`` [s]
+    (module docstring)."""
+    ramp = min(SWING_RAMP_S, 0.5 * (land_s - lift_s))
+    rise = np.clip((t - lift_s) / ramp, 0.0, 1.0)
+    fall = np.clip((land_s - t) / ramp, 0.0, 1.0)
+    height = np.minimum(lift_profile(0.5 * rise), lift_profile(0.5 * fall))
+    height = np.where((rise >= 1.0) & (fall >= 1.0), 1.0, height)
+    start, stop = lift_s + 0.4 * ramp, land_s - 0.4 * ramp
+    travel = minimum_jerk((t - start) / max(stop - start, 1e-9))
+    return height, travel
+
+
 def foot_tracks(plan, times: np.ndarray) -> dict[str, np.ndarray]:
     """Each sole's world pose over ``times`` (T,) [s]: ``{"left", "right": (T, 4)}`` as
     (x, y, z, yaw) [m, m, m, rad] of the sole frame (the ankle's projection on the sole)."""
@@ -57,10 +72,10 @@ def foot_tracks(plan, times: np.ndarray) -> dict[str, np.ndarray]:
         for step in (s for s in plan.steps if s.foot == foot):
             begin, end = np.asarray(step.start), np.asarray(step.end)
             during = (times > step.lift_s) & (times < step.land_s)
-            s = (times[during] - step.lift_s) / (step.land_s - step.lift_s)
-            blend = minimum_jerk((s - _LIFT_FRACTION[0]) / np.diff(_LIFT_FRACTION)[0])
+            t = times[during]
+            height, blend = swing_profile(t, step.lift_s, step.land_s)
             track[during, 0:2] = begin[:2] + (end[:2] - begin[:2]) * blend[:, None]
-            track[during, 2] = step.height_m * lift_profile(s)
+            track[during, 2] = step.height_m * height
             track[during, 3] = begin[2] + (end[2] - begin[2]) * blend
             after = times >= step.land_s
             track[after, 0:2], track[after, 2], track[after, 3] = end[:2], 0.0, end[2]
@@ -130,5 +145,6 @@ def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
     return hulls(corners, contact)
 
 
-__all__ = ["SHIFT_S", "ZMP_FORWARD", "foot_tracks", "lift_profile", "minimum_jerk",
-           "support_polygons", "zmp_point", "zmp_reference"]  # fmt: skip
+__all__ = ["SHIFT_S", "SWING_RAMP_S", "ZMP_FORWARD", "ZMP_INWARD", "foot_tracks",
+           "lift_profile", "minimum_jerk", "support_polygons", "swing_profile", "zmp_point",
+           "zmp_reference"]  # fmt: skip

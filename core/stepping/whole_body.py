@@ -53,8 +53,12 @@ _COLUMN["RHipYawPitch"] = _COLUMN["LHipYawPitch"]
 _LEG_INDEX = [JOINT_NAMES.index(n) for n in LEG_JOINTS]
 _R_HYP = JOINT_NAMES.index("RHipYawPitch")
 _UNKNOWNS = 4 + len(LEG_JOINTS)
-_LOWER = np.array([limits()[n][0] for n in LEG_JOINTS])
-_UPPER = np.array([limits()[n][1] for n in LEG_JOINTS])
+#: [rad] the solve keeps the legs this far inside their joint limits: a servo commanded onto a
+#: limit chatters against it (measured: a swing ankle at its roll limit set the stance foot
+#: rocking edge to edge in every engine)
+LIMIT_MARGIN = 0.05
+_LOWER = np.array([limits()[n][0] for n in LEG_JOINTS]) + LIMIT_MARGIN
+_UPPER = np.array([limits()[n][1] for n in LEG_JOINTS]) - LIMIT_MARGIN
 
 
 def _chain(link: str) -> list[tuple[int, str]]:
