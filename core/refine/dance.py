@@ -648,6 +648,6 @@ def refine_dance(
 
 __all__ = [
     "ARM_VARIABLES", "CLEARANCE", "MARGIN", "DanceCheck", "DanceRefinement", "check_dance",
-    "SOLE_LOAD", "arm_torque_terms", "pose_variables", "refine_dance", "safe_stance", "spacing_range",
-    "support_residuals", "zmp_margin",
+    "SOLE_LOAD", "arm_torque_terms", "pose_variables", "refine_dance", "safe_stance",
+    "spacing_range", "support_residuals", "zmp_margin",
 ]  # fmt: skip

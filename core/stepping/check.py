@@ -36,7 +36,7 @@ from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.kinematics import link_poses, sole_corners
 
 ON_FLOOR = 0.001  #: [m] a sole this close to the floor is on it
-MARGIN = 0.005  #: [m] the commanded whole-body ZMP this far inside the support polygon
+MARGIN = 0.015  #: [m] the commanded whole-body ZMP this far inside the support polygon
 REFERENCE_MARGIN = 0.015  #: [m] the ZMP reference this far inside the planned polygon
 FLAT = 1e-3  #: [rad] a sole on the floor is tilted less than this
 STILL = 1e-3  #: [m] a sole on the floor moves less than this within a contact

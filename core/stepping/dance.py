@@ -36,7 +36,7 @@ from dancebench.robots.nao import JOINT_NAMES, joint
 from dancebench.robots.nao.description import FIXED_FRAMES
 from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
 from dancebench.stepping import preview, swing, whole_body
-from dancebench.stepping.plan import NAO_LEG_M, StepPlan, plan_steps
+from dancebench.stepping.plan import StepPlan, plan_steps
 
 TORSO_HEIGHT = 0.305  #: [m] the torso origin's height over the floor in NAO's stance
 TORSO_RANGE = (0.28, 0.318)  #: [m] its height stays within (straight legs: 0.333 m)
@@ -45,6 +45,7 @@ _ANKLE_OVER_SOLE = -FIXED_FRAMES[0].origin[2]  # [m] 0.04511
 VERTICAL_ACCELERATION = 0.15 * GRAVITY  #: [m/s^2] largest vertical acceleration of the bounce
 FILTER_ROUNDS = 2  #: dynamics-filter corrections after the first solve
 UPDATE_ITERATIONS = 4  #: Newton steps of each re-solve (warm-started from the last one)
+SERVO_TAU_S = 0.005  #: [s] the engines' servo time constant (backends.fairness SERVO_TIME_CONSTANT)
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,33 @@ def whole_body_zmp(times, q, base_position, base_yaw):
     return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
 
 
+def servo_lag(times: np.ndarray, values: np.ndarray, tau: float = SERVO_TAU_S) -> np.ndarray:
+    """``values`` (T, ...) sampled at ``times`` as a first-order servo of time constant
+    ``tau`` [s] follows them (the fairness protocol's servo, tracking the samples linearly
+    interpolated: the exact response to a ramp between samples)."""
+    values = np.asarray(values, dtype=float)
+    out = np.empty_like(values)
+    out[0] = values[0]
+    for k in range(1, len(values)):
+        dt = times[k] - times[k - 1]
+        decay = np.exp(-dt / tau)
+        slope = (values[k] - values[k - 1]) / dt
+        # y' = (r - y) / tau with r ramping by slope from values[k-1]
+        error = out[k - 1] - values[k - 1]
+        out[k] = values[k] - slope * tau + (error + slope * tau) * decay
+    return out
+
+
+def executed_zmp(times, solution):
+    """The CoM and whole-body ZMP (world) of the motion the engines' servos make of a solved
+    motion: every joint, the torso's position and its yaw lagged by the protocol's first-order
+    servo (:func:`servo_lag`). The dynamics filter corrects the ZMP of that motion: the arms'
+    fast swings reach the engines 5 ms late, and their share of the ZMP with them."""
+    return whole_body_zmp(times, servo_lag(times, solution.q),
+                          servo_lag(times, solution.base_position),
+                          servo_lag(times, solution.base_yaw))  # fmt: skip
+
+
 def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
                    plan: StepPlan | None = None) -> SteppingDance:  # fmt: skip
     """The stepping dance (module docstring).
@@ -157,13 +185,13 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     support = plan.support_at(times)
     in_air = np.stack([(support & 1) == 0, (support & 2) == 0], axis=1)
     solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air)
-    com, zmp = whole_body_zmp(times, solution.q, solution.base_position, solution.base_yaw)
+    com, zmp = executed_zmp(times, solution)
     for _ in range(FILTER_ROUNDS):
         error = np.nan_to_num(zmp - reference)
         target = target - preview.track(error, dt, com_height, start=np.zeros(2)).position
         solution = whole_body.solve(upper, soles, target, torso_z, start=solution,
                                     iterations=UPDATE_ITERATIONS, in_air=in_air)  # fmt: skip
-        com, zmp = whole_body_zmp(times, solution.q, solution.base_position, solution.base_yaw)
+        com, zmp = executed_zmp(times, solution)
     # the engines' world: the torso starts at the origin
     shift = np.append(solution.base_position[0, :2], 0.0)
     tracks = {f: track - np.append(shift, 0.0) for f, track in tracks.items()}

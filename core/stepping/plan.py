@@ -30,7 +30,8 @@ its heading relative to the dancer's toe-out), scaled to NAO by leg length in NA
 frame, turned out as the dancer's feet are (:func:`nao_target`, :func:`toe_out`; the
 synthesised key-poses' own feet are random draws inside their spheres, a few centimetres
 across, and would make a random walk), as a step from the other foot clipped to NAO's
-footstep range (:func:`dancebench.stepping.footsteps.clip_step`).
+footstep range (:func:`dancebench.stepping.footsteps.clip_step`) and shortened where the
+swing could not travel it within :data:`SWING_SPEED` (:func:`reachable_step`).
 Swing height: the human's, scaled by leg length, within :data:`SWING_HEIGHT` (5-40 mm; the
 lower bound raised to 15 mm: a servo-tracked sole sags about a millimetre, and a swing foot
 that scuffs the floor twists the stance foot).
@@ -60,6 +61,10 @@ STANCE_WIDTH = 0.100  #: [m] NAO's feet at the start: side by side, ankles this 
 #: clipped): the turned-out heels come within millimetres of each other and three of the four
 #: bundled clips fell back to standing; eq. 16 gained 4 % on the one that stepped.
 TOE_OUT_MAX = 0.0
+#: [m/s] fastest a swing foot moves over the floor (NAO's legs at about half their joint
+#: speed: measured, a 0.12 m swing in 0.18 s drove an ankle 36 % over its velocity limit)
+SWING_SPEED = 0.6
+SWING_TURN_RATE = 3.0  #: [rad/s] fastest a swing foot turns
 NAO_LEG_M = -joint("LKneePitch").origin[2] - joint("LAnklePitch").origin[2]  #: [m] hip-ankle
 _BIT = {"left": LEFT, "right": RIGHT}
 
@@ -215,6 +220,36 @@ def stance(metrical) -> dict[str, np.ndarray]:
             for foot, side in (("left", 1.0), ("right", -1.0))}  # fmt: skip
 
 
+def travel_time(lift_s: float, land_s: float) -> float:
+    """[s] how long a swing foot travels over the floor (:func:`dancebench.stepping.swing.
+    swing_profile`: it rises and comes down over the ends)."""
+    from dancebench.stepping.swing import SWING_RAMP_S
+
+    return (land_s - lift_s) - 0.8 * min(SWING_RAMP_S, 0.5 * (land_s - lift_s))
+
+
+def reachable_step(wanted: np.ndarray, foot: str, begin: np.ndarray, other: np.ndarray,
+                   travel_s: float) -> np.ndarray:  # fmt: skip
+    """``wanted`` (dx, dy, dtheta) from the ``other`` foot's pose, clipped to NAO's footstep
+    range, and shortened toward the foot's pose ``begin`` so that its minimum-jerk swing
+    over ``travel_s`` [s] peaks (at 1.875 times the mean) at no more than
+    :data:`SWING_SPEED` and :data:`SWING_TURN_RATE` (the legs' joints then stay well within
+    their velocity limits)."""
+    step = clip_step(wanted, foot)
+    for _ in range(4):
+        end = compose(other, step)
+        distance = float(np.linalg.norm(end[:2] - begin[:2]))
+        turn = abs(float(np.angle(np.exp(1j * (end[2] - begin[2])))))
+        peak = 1.875 / max(travel_s, 1e-9)
+        shrink = min(1.0, SWING_SPEED / max(peak * distance, 1e-12),
+                     SWING_TURN_RATE / max(peak * turn, 1e-12))  # fmt: skip
+        if shrink >= 1.0 - 1e-9:
+            break
+        moved = begin + shrink * (end - begin)
+        step = clip_step(relative(moved, other), foot)
+    return step
+
+
 def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
     """The step plan of the module docstring.
 
@@ -267,8 +302,9 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
         foot, other = s["foot"], ("right" if s["foot"] == "left" else "left")
         at = classes[int(np.argmin(np.abs(times - s["land_s"])))]  # the touchdown's class
         target, height = nao_target(metrical, foot, int(at))
-        step = clip_step(relative(target, feet[other]), foot)
         begin = feet[foot].copy()
+        step = reachable_step(relative(target, feet[other]), foot, begin, feet[other],
+                              travel_time(s["lift_s"], s["land_s"]))  # fmt: skip
         feet[foot] = compose(feet[other], step)
         planned.append(PlannedStep(
             foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
@@ -282,4 +318,5 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
 
 __all__ = ["DOUBLE_SUPPORT_MIN_S", "FIRST_LIFT_S", "LAST_LAND_S", "NAMES",
            "SINGLE_SUPPORT_MIN_S", "STANCE_WIDTH", "SWING_HEIGHT", "PlannedStep", "StepPlan",
-           "human_flights", "nao_target", "plan_steps", "support_changes"]  # fmt: skip
+           "human_flights", "nao_target", "plan_steps", "reachable_step", "support_changes",
+           "travel_time"]  # fmt: skip

@@ -95,7 +95,8 @@ class CoMTrajectory:
 
 
 def track(reference: np.ndarray, dt: float, com_height: float,
-          start: np.ndarray | None = None, preview_s: float = PREVIEW_S) -> CoMTrajectory:  # fmt: skip
+          start: np.ndarray | None = None,
+          preview_s: float = PREVIEW_S) -> CoMTrajectory:  # fmt: skip
     """The CoM (T, 2) whose cart-table ZMP follows ``reference`` (T, 2) [m], sampled every
     ``dt`` [s], for a CoM ``com_height`` [m] over the floor, starting at rest at ``start``
     (2,) [m] (default: the reference's first point).

@@ -7,7 +7,9 @@ the lift, 41 % up after 40 % of the ramp), stays at its height, and comes down t
 over the last ramp; it moves over the floor - position and yaw - along a minimum-jerk blend
 from 40 % into the first ramp to 40 % before the end of the last, so it leaves and meets the
 floor vertically, clear of it before it travels. A 0.25 s swing is one ``16 s^2 (1 - s)^2``
-bump; a long one (a foot held up for seconds) still touches down within a ramp's time.
+bump; a long one (a foot held up for seconds) still touches down within a ramp's time. (A
+minimum-jerk rise, not accelerating at the lift, was tried: it clears the floor later, and
+the checks fell back on two of four clips.)
 
 ZMP reference (Kajita's: through the support feet): during a single support, on the support
 foot's *ZMP point*, :data:`ZMP_FORWARD` ahead of its ankle and :data:`ZMP_INWARD` inboard of
@@ -16,7 +18,8 @@ its line (inside the sole by 23 mm or more everywhere: the sole runs 47 mm back,
 contact lets it pivot, and the torso sways no further than it must, so the swing leg keeps
 its ankle's roll range); during a double
 support it moves between the two feet's points by a minimum-jerk blend - straight to the next
-support foot when the double support is shorter than two :data:`SHIFT_S`, else to the
+support foot when the double support is shorter than two :data:`SHIFT_S` (after
+:data:`HOLD_S` on the foot that landed, arriving :data:`HOLD_S` before the lift), else to the
 midpoint and, :data:`SHIFT_S` before the next lift, on to the next support foot - so it stays
 inside the hull of both soles, transfers included. It starts and ends at the midpoint.
 
@@ -33,6 +36,11 @@ ZMP_FORWARD = 0.02  #: [m] the ZMP point of a support foot, ahead of its ankle
 ZMP_INWARD = 0.007  #: [m] ... and inboard of the ankle's line, toward the other foot
 SHIFT_S = 0.30  #: [s] a weight transfer's longest duration (shorter double supports: all)
 SWING_RAMP_S = 0.125  #: [s] a swing foot rises and comes down over this (at most half the swing)
+#: [s] the reference reaches the support foot this long before a lift, and leaves the foot
+#: landed no sooner than this after (at most a quarter of the double support): the weight is
+#: all on the support foot when the other lifts (measured: a foot lifted still carrying
+#: 3-7 N set NAO ringing laterally at 12 Hz on its stance foot, the CoP 30 mm either side)
+HOLD_S = 0.0
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:
@@ -109,10 +117,13 @@ def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
         support = "right" if step.foot == "left" else "left"
         target = point(support, step.lift_s)
         gap = step.lift_s - previous_land
+        hold = min(HOLD_S, 0.25 * gap)  # on the support foot a little before the lift
         if gap >= 2 * SHIFT_S:
             knots.append((previous_land + SHIFT_S, middle(previous_land + SHIFT_S)))
             knots.append((step.lift_s - SHIFT_S, middle(step.lift_s - SHIFT_S)))
-        knots.append((step.lift_s, target))
+        elif previous_land > times[0]:
+            knots.append((previous_land + hold, knots[-1][1]))  # ... and after the touchdown
+        knots.append((step.lift_s - hold, target))
         knots.append((step.land_s, target))
         previous_land = step.land_s
     end = float(times[-1])
@@ -145,6 +156,6 @@ def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
     return hulls(corners, contact)
 
 
-__all__ = ["SHIFT_S", "SWING_RAMP_S", "ZMP_FORWARD", "ZMP_INWARD", "foot_tracks",
+__all__ = ["HOLD_S", "SHIFT_S", "SWING_RAMP_S", "ZMP_FORWARD", "ZMP_INWARD", "foot_tracks",
            "lift_profile", "minimum_jerk", "support_polygons", "swing_profile", "zmp_point",
            "zmp_reference"]  # fmt: skip

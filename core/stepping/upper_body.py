@@ -12,6 +12,7 @@ continued over :data:`WEIGHTS`) on
   acceleration peaks (``M(q) q'' - G(q)``, :func:`dancebench.refine.dance.arm_torque_terms`),
   within :data:`EFFORT_SHARE` of the planned budget
   (:func:`dancebench.robots.nao.arm_effort.effort_budget`);
+- the joint limits, :data:`LIMIT_MARGIN` inside them (the solver's bounds);
 - self-collision: the pairs with an arm link closer than :data:`WATCH` kept
   :data:`CLEARANCE` apart at the key-poses and along each transition's segment
   (:func:`dancebench.refine.collision_repair.pair_distances_and_jacobian`).
@@ -33,11 +34,18 @@ from scipy.optimize import least_squares
 from dancebench.refine.collision_repair import pair_distances_and_jacobian, path_clearance
 from dancebench.refine.dance import ARM_VARIABLES, arm_torque_terms
 from dancebench.refine.optimise import F_SCALE, _rounded, distance_residuals
-from dancebench.refine.variables import LOWER, UPPER, VARIABLES, angles_of, step_limits, \
-    variables_of  # fmt: skip
+from dancebench.refine.variables import (
+    LOWER,
+    UPPER,
+    VARIABLES,
+    angles_of,
+    step_limits,
+    variables_of,  # fmt: skip
+)
 from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances
 from dancebench.robots.nao.arm_effort import ARM_JOINTS, effort_budget
 from dancebench.robots.nao.collision_pairs import collision_pairs
+from dancebench.stepping.whole_body import LIMIT_MARGIN
 
 WEIGHTS = (30.0, 1000.0)  #: constraint weights of the continuation
 MAX_NFEV = 15  #: residual evaluations per stage
@@ -45,6 +53,10 @@ EFFORT_SHARE = 0.9  #: of the planned torque budget the solve aims within
 CLEARANCE = 0.012  #: [m] arm clearance the solve aims for (the check asks for 5 mm)
 WATCH = 0.040  #: [m] pairs closer than this are watched
 PATH_SAMPLES = 9  #: points inside each transition watched for clearance
+#: [rad] the arms stay this far inside their joint limits (the legs too,
+#: :data:`dancebench.stepping.whole_body.LIMIT_MARGIN`): an arm played onto its limit knocks
+#: on it in the engines, and the knock shows in the centre of pressure (measured: an elbow at
+#: its yaw limit put the CoP on a single sole's edge for 20 ms in every engine)
 _ARM = np.array([VARIABLES.index(v) for v in ARM_VARIABLES])
 _TORQUE = np.array([ARM_JOINTS.index(v) for v in ARM_VARIABLES])
 _ARM_LINKS = {"LBicep", "LForeArm", "l_wrist", "RBicep", "RForeArm", "r_wrist"}
@@ -147,8 +159,9 @@ def dance_arms(keypose_angles: Mapping[str, np.ndarray], target: Mapping[str, np
     at, along = path_clearance(base, PATH_SAMPLES, arm_pairs)
     nearest = np.minimum(at.min(axis=0), along.min(axis=(0, 1)))
     pairs = [p for p, d in zip(arm_pairs, nearest, strict=True) if d < WATCH]
-    lower, upper = np.tile(LOWER[_ARM], n), np.tile(UPPER[_ARM], n)
-    z = base[:, _ARM].ravel()
+    lower = np.tile(LOWER[_ARM] + LIMIT_MARGIN, n)
+    upper = np.tile(UPPER[_ARM] - LIMIT_MARGIN, n)
+    z = np.clip(base[:, _ARM].ravel(), lower, upper)
     for weight in WEIGHTS:
         problem = _Problem(base, distances, spacing_s, pairs, weight)
         z = least_squares(problem.fun, z, jac=problem.jac, bounds=(lower, upper), method="trf",

@@ -1,0 +1,145 @@
+"""The stepping dance (the default refined dance), read back from its commanded joint angles
+alone: the floating base the angles make with the floor puts each foot where the plan says,
+lifted by the plan's height, on its own side, the soles never overlapping, and the whole-body
+ZMP inside the feet on the floor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dancebench.data import clips
+from dancebench.mocap.support import BOTH
+from dancebench.run.pipeline import DanceInputs, prepare_dance
+from dancebench.stepping import check as stepping_check
+from dancebench.stepping.check import check_stepping, floating_base
+from dancebench.stepping.footsteps import outline, polygon_gap, relative
+from dancebench.stepping.swing import foot_tracks
+
+SALSA = next(c for c in clips() if "salsa_lead" in c.name)
+FOLLOW = next(c for c in clips() if "salsa_follow" in c.name)
+
+
+@pytest.fixture(scope="module")
+def salsa():
+    return prepare_dance(DanceInputs(mocap=SALSA), with_table=False)
+
+
+def test_the_default_dance_steps_and_passes_its_own_check(salsa):
+    stepping = salsa.stepping
+    assert stepping is not None and stepping.dance is not None and stepping.check.ok
+    plan = stepping.dance.plan
+    assert len(plan.steps) >= 10
+    assert stepping.check.single_support_fraction >= 0.15
+    assert stepping.check.zmp_margin_m >= stepping_check.MARGIN
+    assert stepping.check.reference_margin_m >= stepping_check.REFERENCE_MARGIN
+
+
+def test_each_foot_lands_where_the_plan_puts_it_from_the_other_foot(salsa):
+    """Read from the commanded angles alone: the landed foot relative to the support foot is
+    the plan's step (a swing with the sign of dy flipped, or landing anywhere else, fails)."""
+    from dancebench.robots.nao import JOINT_NAMES
+    from dancebench.robots.nao.kinematics import link_poses
+
+    made = salsa.stepping.dance
+    base = floating_base(made.q)
+    ankle = {}
+    poses = link_poses(dict(zip(JOINT_NAMES, made.q.T, strict=True)))
+    for j, link in enumerate(("l_ankle", "r_ankle")):
+        p = base.position + np.einsum("tij,tj->ti", base.rotation, poses[link][1])
+        r = base.rotation @ poses[link][0]
+        ankle[j] = np.column_stack([p[:, :2], np.arctan2(r[:, 1, 0], r[:, 0, 0])])
+    for step in made.plan.steps:
+        k = int(np.searchsorted(made.times, step.land_s + 0.02))
+        j = 0 if step.foot == "left" else 1
+        landed = relative(ankle[j][k], ankle[1 - j][k])
+        assert landed[:2] == pytest.approx([step.dx_m, step.dy_m], abs=1e-3)
+        assert landed[2] == pytest.approx(step.dtheta_rad, abs=1e-3)
+        assert np.sign(landed[1]) == (1 if step.foot == "left" else -1)
+
+
+def test_each_swing_lifts_the_foot_by_the_plans_height_and_no_more(salsa):
+    """The swing sole's highest point over the floor during its step, from the commanded
+    angles, is the plan's swing height (half the lift, or none, fails)."""
+    made = salsa.stepping.dance
+    base = floating_base(made.q)
+    for step in made.plan.steps:
+        j = 0 if step.foot == "left" else 1
+        during = (made.times > step.lift_s) & (made.times < step.land_s)
+        apex = base.corners[during, j, :, 2].min(axis=1).max()
+        assert apex == pytest.approx(step.height_m, abs=1e-3)
+        # on the floor before the lift and after the touchdown
+        before = int(np.searchsorted(made.times, step.lift_s)) - 1
+        after = int(np.searchsorted(made.times, step.land_s)) + 1
+        assert base.on_floor[before, j] and base.on_floor[after, j]
+
+
+def test_the_soles_never_overlap_and_the_swing_stays_on_its_side(salsa):
+    made = salsa.stepping.dance
+    tracks = foot_tracks(made.plan, made.times)
+    gaps = [polygon_gap(outline(tracks["left"][k, [0, 1, 3]], "left"),
+                        outline(tracks["right"][k, [0, 1, 3]], "right"))
+            for k in range(0, len(made.times), 3)]  # fmt: skip
+    assert min(gaps) > 0.0
+    for step in made.plan.steps:
+        j = 0 if step.foot == "left" else 1
+        during = (made.times > step.lift_s) & (made.times < step.land_s)
+        side = np.array([relative(tracks[("left", "right")[j]][k, [0, 1, 3]],
+                                  tracks[("left", "right")[1 - j]][k, [0, 1, 3]])[1]
+                         for k in np.flatnonzero(during)])  # fmt: skip
+        assert (np.sign(side) == (1 if j == 0 else -1)).all()
+
+
+def test_the_check_finds_the_floating_base_the_plan_planned(salsa):
+    made = salsa.stepping.dance
+    base = floating_base(made.q)
+    assert np.abs(base.position - made.base_position).max() < 2e-3
+    found = base.on_floor[:, 0] * 1 + base.on_floor[:, 1] * 2
+    planned = made.plan.support_at(made.times)
+    up = np.stack([made.tracks[f][:, 2] > 2 * stepping_check.ON_FLOOR
+                   for f in ("left", "right")], axis=1)  # a swing sole clear of the floor
+    clear = up.any(axis=1) | (planned == BOTH)
+    assert (found[clear] == planned[clear]).all()
+    assert salsa.stepping.check.contact_mismatch == 0
+
+
+def test_the_check_fails_a_dance_that_drops_the_balance(salsa):
+    """The same steps with the CoM left where it stands (no weight shift): the whole-body ZMP
+    leaves the single support's sole and the check says so."""
+    from dancebench.stepping.dance import _soles
+    from dancebench.stepping.whole_body import solve
+
+    made = salsa.stepping.dance
+    still = np.tile(made.com[:1, :2], (len(made.times), 1))
+    support = made.plan.support_at(made.times)
+    in_air = np.stack([(support & 1) == 0, (support & 2) == 0], axis=1)
+    unbalanced = solve(made.q, _soles(made.tracks), still, made.base_position[:, 2],
+                       in_air=in_air)  # fmt: skip
+    check = check_stepping(made.times, unbalanced.q, made.plan, made.tracks,
+                           made.zmp_reference)  # fmt: skip
+    assert not check.ok and check.zmp_outside > 0
+    assert any("ZMP" in f for f in check.failures())
+
+
+@pytest.mark.parametrize("variant", ["mirrored", "warp0.8", "warp1.25", "seed3"])
+def test_variants_of_a_clip_dance_with_steps(variant, tmp_path):
+    from dancebench.mocap.variants import mirrored, time_warped
+
+    text = FOLLOW.read_text()
+    seed = 0
+    if variant == "mirrored":
+        text = mirrored(text)
+    elif variant.startswith("warp"):
+        text = time_warped(text, float(variant[4:]))
+    else:
+        seed = 3
+    path = tmp_path / f"{variant}.bvh"
+    path.write_text(text)
+    dance = prepare_dance(DanceInputs(mocap=path, seed=seed), with_table=False)
+    stepping = dance.stepping
+    assert stepping.dance is not None, stepping.fallbacks
+    assert stepping.check.ok
+    assert len(stepping.dance.plan.steps) >= 10
+    assert stepping.dance.plan.kept_ratio > 0.4
+    support = stepping.dance.plan.support_at(stepping.dance.times)
+    assert np.mean(support != BOTH) >= 0.15

@@ -1,0 +1,53 @@
+"""The stepping dance played in PyBullet, MuJoCo and DART: each engine's NAO steps where and when
+the plan says, on feet that hold, without falling, colliding with itself or turning away."""
+
+from __future__ import annotations
+
+import pytest
+
+from dancebench.data import clips
+from dancebench.run.benchmark import run_benchmark
+from dancebench.run.pipeline import DanceInputs
+from engines import require
+
+ENGINES = ("pybullet", "mujoco", "dart")
+SHORT = next(c for c in clips() if "05_03" in c.name)
+SALSA = next(c for c in clips() if "salsa_lead" in c.name)
+
+
+def played(clip):
+    for name in ENGINES:
+        require(name)
+    return run_benchmark(DanceInputs(mocap=clip), list(ENGINES), ["dynamic"], jobs=2).metrics
+
+
+def assert_danced_as_planned(metrics: dict) -> None:
+    steps = metrics["trajectory"]["steps"]
+    assert steps is not None and steps["list"], metrics["refinement"]
+    for name in ENGINES:
+        result = metrics["backends"][name]
+        assert result["status"] == "ok", result.get("reason")
+        dynamic = result["dynamic"]
+        balance, touched = dynamic["balance"], dynamic["steps"]
+        where = f"{name}: {balance} {touched}"
+        assert not balance["fell"], where
+        assert touched["touchdowns"] == len(steps["list"]), where
+        assert touched["timing_error_ms_max"] <= 30.0, where
+        assert touched["placement_error_mm_max"] <= 10.0, where
+        assert max(balance["foot_slip_max_mm"].values()) <= 10.0, where
+        assert abs(balance["yaw_drift_deg"]) <= 5.0, where
+        assert balance["cop_margin_min_mm"] >= 5.0, where
+        assert dynamic["self_collisions"]["frames"] == 0, where
+        commanded = dynamic["limits_commanded"]
+        assert commanded["position_frames"] == commanded["velocity_frames"] == 0, where
+
+
+def test_a_short_stepping_dance_in_every_engine():
+    assert_danced_as_planned(played(SHORT))
+
+
+@pytest.mark.slow
+def test_the_default_salsa_steps_in_every_engine():
+    metrics = played(SALSA)
+    assert_danced_as_planned(metrics)
+    assert metrics["kinematic_balance"]["single_support_fraction"] >= 0.15
