@@ -15,7 +15,7 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
   bounded by the joint's effort limit from robots/nao. PyBullet (POSITION_CONTROL with
   positionGain = dt / tau, velocityGain = 1) and DART (SERVO actuators commanded with that
   velocity every step) realise exactly this as velocity constraints; MuJoCo's position
-  actuator is a PD law, given kp = kv / tau and kv = ``MUJOCO_SERVO_DAMPING`` (legs 5, upper body
+  actuator is a PD law, given kp = kv / tau and kv = ``MUJOCO_SERVO_DAMPING`` (legs 3, upper body
   1: :func:`mujoco_servo_damping`): the same
   first-order law (tau = kv / kp) with the same torque bound, but with a finite damping gain
   where the constraint servos have an unbounded one. MuJoCo runs its ``discrete`` integrator,
@@ -56,11 +56,14 @@ FRICTION = 1.0  # Coulomb coefficient, feet and floor
 SERVO_TIME_CONSTANT = 0.005  # [s] tau of the velocity servo every joint tracks its target with
 #: [N m s/rad] kv of MuJoCo's position actuators (kp = kv / tau), by what the joint moves: the
 #: legs carry the body (about the ankle ~0.3 kg m^2: at kv = 1 a stance leg sags, the torso
-#: rolls 1 deg in single support and a stepping NAO fell by its fifth step; at kv = 5, 0.3 deg,
-#: feet still); the arms, head and hands move ~1e-3 kg m^2 or less (at kv = 5 their servos
-#: ring against the 1 ms step and the vibration turned a standing NAO 17 deg on the spot over
-#: the salsa; at kv = 1, 0.05 deg). kv = 10 is unstable at 1 ms.
-MUJOCO_SERVO_DAMPING = {"legs": 5.0, "upper body": 1.0}
+#: rolls 1 deg in single support and a stepping NAO fell by its fifth step; at kv = 5 the feet
+#: (the light ankle links) vibrate: the standing dance of 05_02 turned 10.6 deg and slipped
+#: 89 mm, the stepping salsa turned 5-7 deg; kv = 3: 0.3 and 2.4 deg, slip under 1 mm, the
+#: CoP >= 8 mm inside on the four clips, where kv = 2 let it reach the edge); the arms, head
+#: and hands move ~1e-3 kg m^2 or less (at kv = 5 their servos ring against the 1 ms step and
+#: the vibration turned a standing NAO 17 deg on the spot over the salsa; at kv = 1, 0.05
+#: deg). kv = 10 is unstable at 1 ms.
+MUJOCO_SERVO_DAMPING = {"legs": 3.0, "upper body": 1.0}
 _LEG_PARTS = ("Hip", "Knee", "Ankle")
 
 

@@ -1,4 +1,5 @@
-"""The refined dance: its speed against the chain it replaces, and what it gives, on variants.
+"""The standing dance (``--dance standing``): its speed against the chain it replaces, and what
+it gives, on variants. (The stepping dance, the default refined dance: bench_stepping.py.)
 
 Run: ``python -m pytest bench/bench_refine.py -o python_files='bench_*.py' -s``
 
@@ -107,7 +108,8 @@ def test_refined_figures(benchmark, variant, tmp_path):
             cases.append((_cut(clip, tmp_path, 3.0), 0))
 
     def run_all():
-        return [(c.name, s, _figures(prepare_dance(DanceInputs(c, seed=s)))) for c, s in cases]
+        return [(c.name, s, _figures(prepare_dance(DanceInputs(c, seed=s, dance="standing"))))
+                for c, s in cases]  # fmt: skip
 
     rows = benchmark.pedantic(run_all, rounds=1, iterations=1)
     benchmark.extra_info["cases"] = [{"clip": n, "seed": s, **f} for n, s, f in rows]

@@ -29,7 +29,7 @@ def _q(angles) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def salsa():
-    return prepare_dance(DanceInputs(SALSA), with_table=False)
+    return prepare_dance(DanceInputs(SALSA, dance="standing"), with_table=False)
 
 
 def test_com_jacobian_matches_finite_differences():
@@ -190,7 +190,7 @@ def test_a_pair_left_short_is_cleared_by_the_local_polish(monkeypatch):
         return real(fun, x0, **kwargs)
 
     monkeypatch.setattr(refine, "least_squares", counted)
-    dance = prepare_dance(DanceInputs(SALSA, seed=1), with_table=False)
+    dance = prepare_dance(DanceInputs(SALSA, seed=1, dance="standing"), with_table=False)
     r = dance.refinement
     assert r.solved_check.ok and r.shrink == 1.0, r.solved_check
     assert r.check.ok and np.mean(r.eq16_mm["total"]) < 3400.0
@@ -308,7 +308,7 @@ def test_the_refined_dance_stands_in_every_engine(clip):
 
     names = [n for n in backends.NAMES if n not in backends.unavailable]
     assert names, "no engine installed"
-    result = run_benchmark(DanceInputs(clip), names, jobs=2)
+    result = run_benchmark(DanceInputs(clip, dance="standing"), names, jobs=2)
     for name in names:
         block = result.metrics["backends"][name]
         assert block["status"] == "ok", (name, block["reason"])

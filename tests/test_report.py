@@ -29,6 +29,12 @@ from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
 PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")
+
+
+def expected_plots(metrics: dict) -> tuple[str, ...]:
+    """The figures a run's report draws: the steps figure only where the dance steps."""
+    steps = metrics["trajectory"].get("steps")
+    return (*PLOTS[:2], "steps", *PLOTS[2:]) if steps and steps["list"] else PLOTS
 ENGINES = ["mujoco", "pybullet"]
 
 
@@ -63,8 +69,8 @@ def _images(html: str) -> list[bytes]:
 
 
 def test_report_files_and_plots_are_written(full):
-    _, out, markdown, _ = full
-    for name in PLOTS:
+    result, out, markdown, _ = full
+    for name in expected_plots(result.metrics):
         data = (out / "plots" / f"{name}.png").read_bytes()
         assert data.startswith(b"\x89PNG\r\n\x1a\n"), name
         assert f"](plots/{name}.png)" in markdown
@@ -72,7 +78,8 @@ def test_report_files_and_plots_are_written(full):
 
 
 def test_html_is_self_contained_and_embeds_every_plot(full):
-    _, out, _, html = full
+    result, out, _, html = full
+    drawn = expected_plots(result.metrics)
     lowered = html.lower()
     for external in ("http://", "https://", "<link", "@import", "url(", "//cdn", "fetch(",
                      "xmlhttprequest", "import("):
@@ -81,9 +88,9 @@ def test_html_is_self_contained_and_embeds_every_plot(full):
     scripts = re.findall(r"<script[^>]*>", lowered)
     assert scripts and not any("src=" in tag for tag in scripts)
     sources = re.findall(r'src="([^"]*)"', html)
-    assert len(sources) == len(PLOTS) and all(s.startswith("data:image/png;base64,")
+    assert len(sources) == len(drawn) and all(s.startswith("data:image/png;base64,")
                                               for s in sources)  # fmt: skip
-    assert _images(html) == [(out / "plots" / f"{n}.png").read_bytes() for n in PLOTS]
+    assert _images(html) == [(out / "plots" / f"{n}.png").read_bytes() for n in drawn]
     hrefs = re.findall(r'href="([^"]*)"', html)
     assert hrefs and all(h.startswith("#") for h in hrefs)  # in-page navigation only
     anchors = set(re.findall(r'id="([^"]+)"', html))
@@ -173,8 +180,10 @@ def test_one_backend_in_one_mode_says_what_is_missing(single):
     assert "No backend ran in dynamic mode" in markdown
     assert "### Dynamic mode" not in markdown.split("## Cross-engine agreement")[1]
     drawn = sorted(p.stem for p in (out / "plots").glob("*.png"))
-    assert drawn == sorted(PLOTS)  # the commanded trajectory still has balance and joints
-    assert len(_images(html)) == len(PLOTS)
+    metrics = json.loads((out / "metrics.json").read_text())
+    # the commanded trajectory still has balance, joints and (a stepping dance) its steps
+    assert drawn == sorted(expected_plots(metrics))
+    assert len(_images(html)) == len(expected_plots(metrics))
 
 
 def test_missing_key_poses_remove_a_former_figure(single, tmp_path):
@@ -188,7 +197,7 @@ def test_missing_key_poses_remove_a_former_figure(single, tmp_path):
     assert not (tmp_path / "plots" / "keyposes.png").exists()
     markdown = (tmp_path / "report.md").read_text()
     assert "*No figure: the series have no key-poses" in markdown
-    assert len(_images((tmp_path / "report.html").read_text())) == len(PLOTS) - 1
+    assert len(_images((tmp_path / "report.html").read_text())) == len(expected_plots(metrics)) - 1
 
 
 def test_stick_figure_key_poses_reproduce_table_1(full):
@@ -219,14 +228,10 @@ def test_vectorised_margins_match_core_balance(full):
     assert np.all(margins(np.zeros((3, 2)), hulls) == -np.inf)
 
 
-def test_rendering_stays_cheap(full):
-    # The report is part of the run whose wall time issue 6 bounds at 1.5x the engines' step
-    # time; about 1 s on the default run. 5 s catches a figure that got expensive (26 axes
-    # instead of 2 is 1.5 s on its own) without failing on a busy machine.
+def test_every_figure_is_drawn_or_says_why_not(full):
+    # (what drawing costs is measured by bench/bench_run.py, not by a timed assertion here)
     result, _, _, _ = full
-    import time
-
-    start = time.perf_counter()
     plots = render_plots(result.metrics, result.series)
-    assert time.perf_counter() - start < 5.0
-    assert list(plots.plots) == list(PLOTS) and not plots.missing
+    drawn = expected_plots(result.metrics)
+    assert list(plots.plots) == list(drawn)
+    assert plots.missing == ({} if "steps" in drawn else {"steps": "the dance does not step"})

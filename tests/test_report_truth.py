@@ -51,8 +51,14 @@ def test_the_dance_is_named_from_the_options_with_or_without_inputs_dance():
     assert "the paper's dance" in dance_sentence({**refined, "dance": "paper"})
     assert "the refined dance" in dance_sentence({**paper, "dance": "refined"})
     # the refined dance records retarget "analytic" but is never the unrefined paper method
-    default = dance_sentence({**paper, "dance": "refined"})
-    assert "no refinement" not in default and "soles flat" in default and "10 mm" in default
+    default = dance_sentence({**paper, "dance": "refined"}, "stepping")
+    assert "no refinement" not in default and "lifts and lands" in default and "5 mm" in default
+    # ... and where it fell back to standing, the report says so, not that it stepped
+    fallen = dance_sentence({**paper, "dance": "refined"}, "standing")
+    assert "fallen back to standing" in fallen and "soles flat" in fallen
+    assert "lifts and lands" not in fallen
+    standing = dance_sentence({**paper, "dance": "standing"}, "refined")
+    assert "the standing dance" in standing and "soles flat" in standing and "10 mm" in standing
 
 
 def test_the_similarity_given_up_is_worked_out_from_table_1():
@@ -148,7 +154,10 @@ def test_warnings_and_the_dance_are_at_the_top_of_the_report(run):
     top = markdown.split("## Can NAO dance it?")[0]
     assert "**Warning**:" in top and "--beats" in top and "longer clip" in top
     assert metrics["inputs"]["dance"] == "refined"  # the default
-    assert "**Danced: the refined dance**" in top and "soles flat" in top
+    assert "**Danced: the refined dance" in top
+    stepped = metrics["refinement"]["method"] == "stepping"
+    assert stepped == bool(metrics["trajectory"]["steps"])
+    assert ("lifts and lands" in top) == stepped and ("fallen back" in top) == (not stepped)
     # eq. 16 explained once, in plain words, before any table uses it
     first = markdown.index("eq. 16")
     assert "**Pose error** (eq. 16 of the paper)" in markdown[first - 20 : first + 30]
@@ -164,10 +173,13 @@ def test_a_refined_run_with_a_danced_column_says_what_it_cost(run, tmp_path):
         row["danced"] = {g: 2 * row["adapted"][g] for g in ("arms", "legs", "total")}
     refined["trajectory"]["legs_motion_ratio"] = 0.25
     refined["trajectory"]["single_support_kept"] = False
+    refined["refinement"]["method"] = "standing"  # the stepping dance fell back
+    refined["trajectory"]["steps"] = None
     write_report(refined, series, tmp_path)
     markdown = (tmp_path / "report.md").read_text()
     top = markdown.split("## Watch NAO dance")[0]
-    assert "**Danced: the refined dance**" in top and "soles flat" in top
+    assert "**Danced: the refined dance, fallen back to standing**" in top
+    assert "soles flat" in top
     assert "(+100 %)" in top and "gives up" in top  # twice the paper's error in each group
     assert "The legs move 25 % as much" in top and "not kept" in top
     assert "| pose |" in markdown and "danced total |" in markdown  # Table 1's danced column
@@ -225,7 +237,8 @@ def test_a_dance_that_stands_with_still_legs_says_so(run):
         if isinstance(result.get("dynamic"), dict):
             result["dynamic"]["balance"]["fell"] = False
             result["dynamic"]["self_collisions"]["frames"] = 0
-    standing["inputs"]["dance"] = "refined"
+    standing["inputs"]["dance"] = "standing"
+    standing["trajectory"]["steps"] = None  # the standing dance plans none
     standing["trajectory"]["legs_motion_ratio"] = 0.02
     assert "legs move only 2 % as much" in overall(standing)
     standing["trajectory"]["legs_motion_ratio"] = 0.8

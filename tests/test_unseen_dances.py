@@ -86,10 +86,10 @@ def test_a_robot_that_falls_at_once_keeps_both_modes(monkeypatch, jobs):
 def test_a_failure_in_one_mode_keeps_the_other_modes_results(monkeypatch, jobs):
     real = benchmark.measures
 
-    def failing_dynamic(recording):
+    def failing_dynamic(recording, *schedule):
         if recording.mode == "dynamic":
             raise ValueError("injected measures failure")
-        return real(recording)
+        return real(recording, *schedule)
 
     monkeypatch.setattr(benchmark, "measures", failing_dynamic)
     result = run_benchmark(DanceInputs(SHORT), ["mujoco", "pybullet"], jobs=jobs)

@@ -76,8 +76,13 @@ def dance_name(inputs: dict) -> str:
         dance, "the refined dance")
 
 
-def dance_sentence(inputs: dict) -> str:
-    """Which dance NAO danced, in words a reader knows."""
+def dance_sentence(inputs: dict, method: str | None = None) -> str:
+    """Which dance NAO danced, in words a reader knows; ``method``: metrics.json's
+    ``refinement.method`` ("standing" where the stepping dance fell back to standing)."""
+    if inputs.get("dance") == "refined" and method == "standing":
+        return ("**Danced: the refined dance, fallen back to standing**: no step plan passed "
+                "the stepping dance's check, even with the fallbacks `refinement.fallbacks` "
+                f"lists, so NAO danced without lifting a foot: {STANDING_DANCE}.")  # fmt: skip
     changes = refinements(inputs)
     name = dance_name(inputs)
     if not changes:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from dancebench.report import agreement_words, dance_words, verdict
+from dancebench.report import agreement_words, dance_words, step_targets, verdict
 from dancebench.report.document import Animation, Bullets, Heading, Image, Paragraph, table
 from dancebench.report.headline import HEADLINE, fmt, percent, value
 from dancebench.report.plots import Plots, measured_backends
@@ -62,7 +62,8 @@ def overview(metrics: dict) -> list:
     if len(backends) == 1:
         intro += " Only one backend was run: the cross-engine comparison needs two."
     blocks = [Heading(1, f"dancebench report: {mocap}"), *warning_blocks(metrics),
-              Paragraph(dance_words.dance_sentence(inputs)), Paragraph(intro),
+              Paragraph(dance_words.dance_sentence(
+                  inputs, (metrics.get("refinement") or {}).get("method"))), Paragraph(intro),
               Heading(2, "Can NAO dance it?"), Paragraph(verdict.overall(metrics))]  # fmt: skip
     blocks.append(Bullets(tuple(verdict.backend_sentence(n, r, duration)
                                 for n, r in metrics["backends"].items())))  # fmt: skip
@@ -385,6 +386,7 @@ def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
         *measures_section(metrics, plots),
         *balance_section(metrics, plots),
         *steps_section(metrics, plots),
+        *step_targets.targets_section(metrics),
         *joints_section(metrics, plots),
         *keypose_section(metrics, plots),
         *agreement_section(metrics),

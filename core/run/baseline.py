@@ -42,6 +42,7 @@ _BACKEND_MEASURES = {
     "balance.fell": "false",
     "balance.com_outside_fraction": "lower",
     "balance.cop_outside_fraction": "lower",
+    "steps.touchdowns": "higher",
 }
 
 
@@ -112,6 +113,9 @@ def extract(metrics: dict) -> dict[str, dict]:
     out["trajectory.limit_violations"] = {
         "value": len(metrics["trajectory"]["limit_violations"]), "better": "lower"
     }
+    steps = metrics["trajectory"].get("steps")
+    if isinstance(steps, dict) and isinstance(steps.get("planned"), int):
+        out["trajectory.steps.planned"] = {"value": steps["planned"], "better": "higher"}
     for name, result in metrics["backends"].items():
         for mode in ("kinematic", "dynamic"):
             flat = flatten(result.get(mode) or {})

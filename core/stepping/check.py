@@ -18,7 +18,9 @@ On that motion (:func:`check_stepping`):
 - which soles are on the floor, sample by sample, is the plan's (``contact_mismatch``);
 - the ZMP reference at least :data:`REFERENCE_MARGIN` inside the planned support polygon;
 - every joint within its position and velocity limits, every arm motor within its planned
-  torque (:func:`dancebench.refine.dance_check.arm_effort_excess`), self-collision clearance
+  torque (:func:`dancebench.refine.dance_check.arm_effort_excess`), every stance leg's motor
+  within 80 % of its effort limit in single support
+  (:func:`dancebench.stepping.leg_effort.stance_effort_excess`), self-collision clearance
   :data:`CLEARANCE` on the shared pair list at every sample
   (:func:`dancebench.refine.collision_repair.pair_distances`).
 
@@ -141,9 +143,11 @@ class SteppingCheck:
             :data:`CLEARANCE` anywhere ("a|b").
         limit_excess_rad, speed_excess, effort_excess: Largest position excess [rad],
             velocity over its limit minus 1, arm torque over its budget minus 1.
+        leg_effort_excess, leg_effort_joint: Largest stance-leg torque over its budget minus
+            1, and the joint.
         single_support_fraction: Share of the samples on one sole.
         first_failure_s: Time [s] of the first sample where the ZMP, the contacts, the
-            clearance or a velocity fails (None if none does).
+            clearance, a velocity or a stance leg's torque fails (None if none does).
     """
 
     ok: bool
@@ -160,6 +164,8 @@ class SteppingCheck:
     effort_excess: float
     single_support_fraction: float
     first_failure_s: float | None = None
+    leg_effort_excess: float = -1.0
+    leg_effort_joint: str | None = None
 
     def failures(self) -> list[str]:
         """What failed, as short phrases (empty when ``ok``)."""
@@ -182,6 +188,9 @@ class SteppingCheck:
             out.append(f"a joint {100 * self.speed_excess:.1f} % over its velocity limit")
         if self.effort_excess > 0:
             out.append(f"an arm motor {100 * self.effort_excess:.1f} % over its torque")
+        if self.leg_effort_excess > 0:
+            out.append(f"{self.leg_effort_joint} {100 * self.leg_effort_excess:.1f} % over its "
+                       "torque budget in single support")  # fmt: skip
         return out
 
 
@@ -235,7 +244,11 @@ def check_stepping(times: np.ndarray, q: np.ndarray, plan=None, tracks=None,
     speed = np.array([lim[n][2] for n in JOINT_NAMES])
     excess = float(np.max(np.maximum(lo - q, 0.0) + np.maximum(q - hi, 0.0)))
     velocity = np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None] if len(q) > 1 else 0 * q
-    failing = ~(margin >= MARGIN) | differs | (distances.min(axis=1) < CLEARANCE)
+    from dancebench.stepping.leg_effort import stance_effort_excess
+
+    leg_excess, leg_joint, leg_over = stance_effort_excess(
+        times, q, base.rotation, base.position, base.on_floor)
+    failing = ~(margin >= MARGIN) | differs | (distances.min(axis=1) < CLEARANCE) | leg_over
     if len(q) > 1:
         failing[1:] |= (velocity > speed).any(axis=1)
     check = SteppingCheck(
@@ -254,6 +267,8 @@ def check_stepping(times: np.ndarray, q: np.ndarray, plan=None, tracks=None,
         effort_excess=arm_effort_excess(times, angles),
         single_support_fraction=float(np.mean(base.on_floor.sum(axis=1) == 1)),
         first_failure_s=float(times[np.argmax(failing)]) if failing.any() else None,
+        leg_effort_excess=leg_excess,
+        leg_effort_joint=leg_joint,
     )
     from dataclasses import replace
 

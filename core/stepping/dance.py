@@ -11,7 +11,12 @@ like the dancer, balanced by the ZMP.
    falling at a fraction of g unloads the soles by that fraction).
 4. The CoM from the ZMP reference by preview control (:mod:`.preview`, Kajita 2003) for the
    CoM's mean height, then the whole-body solve (:mod:`.whole_body`) per sample: the soles
-   exactly on their paths, the CoM on its path, the torso upright at its height.
+   exactly on their paths, the CoM on its path, the torso at its height, pitched 0 and rolled
+   :data:`TORSO_LEAN` toward a lone support foot (:func:`torso_lean`). Upright, NAO's stance
+   hip roll motor (3.35 N m) must hold the upper body hanging beside it and was measured at
+   75-124 % of its limit in single support on the bundled clips, its saturation rolling the
+   sole onto its edge in the engines; leaning 0.2 rad puts the upper body over the stance hip
+   (:mod:`.leg_effort`, which the check applies).
 5. The dynamics filter (Kajita et al. 2003, sec. 4; :data:`FILTER_ROUNDS` rounds): the whole
    body's ZMP (multibody, :func:`dancebench.robots.nao.momentum.multibody_zmp`: the arms'
    and legs' angular momentum and the vertical motion included) of the solved motion is
@@ -41,10 +46,14 @@ from dancebench.stepping.plan import StepPlan, plan_steps
 TORSO_HEIGHT = 0.305  #: [m] the torso origin's height over the floor in NAO's stance
 TORSO_RANGE = (0.28, 0.318)  #: [m] its height stays within (straight legs: 0.333 m)
 _HIP_BELOW_TORSO = -joint("LHipYawPitch").origin[2]  # [m] 0.085
+_HIP_HALF_SPACING = float(joint("LHipYawPitch").origin[1])  # [m] 0.05
 _ANKLE_OVER_SOLE = -FIXED_FRAMES[0].origin[2]  # [m] 0.04511
 VERTICAL_ACCELERATION = 0.15 * GRAVITY  #: [m/s^2] largest vertical acceleration of the bounce
 FILTER_ROUNDS = 2  #: dynamics-filter corrections after the first solve
 UPDATE_ITERATIONS = 4  #: Newton steps of each re-solve (warm-started from the last one)
+TORSO_LEAN = 0.2  #: [rad] the torso's roll toward a lone support foot (:func:`torso_lean`)
+LEAN_SMOOTH_S = 0.3  #: [s] the lean's smoothing window (:func:`torso_lean`)
+ERROR_SMOOTH_S = 0.05  #: [s] the dynamics filter's ZMP error smoothed over this first
 SERVO_TAU_S = 0.005  #: [s] the engines' servo time constant (backends.fairness SERVO_TIME_CONSTANT)
 
 
@@ -113,18 +122,57 @@ def _soles(tracks: dict) -> dict:
             "LSole_yaw": tracks["left"][:, 3], "RSole_yaw": tracks["right"][:, 3]}  # fmt: skip
 
 
-def whole_body_zmp(times, q, base_position, base_yaw):
+def whole_body_zmp(times, q, base_position, base_yaw, base_roll=None):
     """CoM (T, 3) [m] and whole-body ZMP (T, 2) [m] in the world of a floating-base motion
-    (joint angles (T, 26), torso position (T, 3), yaw (T,)); NaN where the floor would carry
-    under 2 % of the weight."""
+    (joint angles (T, 26), torso position (T, 3), yaw (T,), roll (T,) or None for upright);
+    NaN where the floor would carry under 2 % of the weight."""
     from dancebench.common.balance import CONTACT_FRACTION
 
     angles = dict(zip(JOINT_NAMES, q.T, strict=True))
     com, momentum = com_and_angular_momentum(
-        times, angles, None, base=(whole_body.yaw_matrices(base_yaw), base_position))
+        times, angles, None, base=(whole_body.base_rotations(base_yaw, base_roll), base_position))
     acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
     rate = np.gradient(momentum, times, axis=0)
     return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
+
+
+def torso_lean(reference: np.ndarray, tracks: dict, lean: float | None = None) -> np.ndarray:
+    """The torso's roll (T,) [rad]: ``lean`` toward the foot the ZMP reference is on, in
+    proportion to how far across it is - the reference's offset from the two ZMP points'
+    midpoint along the line between them, over half their distance, clipped to [-1, 1] -
+    so it follows the weight transfers' minimum-jerk blends. Positive roll tips the torso's
+    top toward its right (-y)."""
+    lean = TORSO_LEAN if lean is None else lean
+    left = swing.zmp_point(tracks["left"][:, [0, 1, 3]].T, "left").T
+    right = swing.zmp_point(tracks["right"][:, [0, 1, 3]].T, "right").T
+    across = left - right
+    half = np.maximum(0.5 * np.linalg.norm(across, axis=1), 1e-6)
+    # (reference - midpoint) . (across / |across|) / half, |across| = 2 half
+    offset = np.einsum("ti,ti->t", reference - 0.5 * (left + right), across)
+    side = np.clip(offset / (2.0 * half * half), -1.0, 1.0)
+    # two passes of a moving average over LEAN_SMOOTH_S: the lean's rate stays bounded
+    # where a short double support moves the reference across in 0.1 s
+    width = max(1, int(round(LEAN_SMOOTH_S * DEFAULT_RATE_HZ)))
+    for _ in range(2):
+        padded = np.concatenate([np.full(width, side[0]), side, np.full(width, side[-1])])
+        side = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    return -lean * side
+
+
+def _smoothed(values: np.ndarray, window_s: float) -> np.ndarray:
+    """``values`` (T, ...) at :data:`DEFAULT_RATE_HZ` through two passes of a centred moving
+    average ``window_s`` [s] wide, the ends held."""
+    width = int(round(window_s * DEFAULT_RATE_HZ))
+    if width < 2:
+        return values
+    out = np.asarray(values, dtype=float)
+    kernel = np.ones(width) / width
+    for _ in range(2):
+        padded = np.concatenate([np.repeat(out[:1], width, axis=0), out,
+                                 np.repeat(out[-1:], width, axis=0)])  # fmt: skip
+        out = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0,
+                                  padded)[width:-width]  # fmt: skip
+    return out
 
 
 def servo_lag(times: np.ndarray, values: np.ndarray, tau: float = SERVO_TAU_S) -> np.ndarray:
@@ -149,9 +197,10 @@ def executed_zmp(times, solution):
     motion: every joint, the torso's position and its yaw lagged by the protocol's first-order
     servo (:func:`servo_lag`). The dynamics filter corrects the ZMP of that motion: the arms'
     fast swings reach the engines 5 ms late, and their share of the ZMP with them."""
+    roll = None if solution.base_roll is None else servo_lag(times, solution.base_roll)
     return whole_body_zmp(times, servo_lag(times, solution.q),
                           servo_lag(times, solution.base_position),
-                          servo_lag(times, solution.base_yaw))  # fmt: skip
+                          servo_lag(times, solution.base_yaw), roll)  # fmt: skip
 
 
 def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
@@ -184,13 +233,21 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     target = preview.track(reference, dt, com_height).position
     support = plan.support_at(times)
     in_air = np.stack([(support & 1) == 0, (support & 2) == 0], axis=1)
-    solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air)
+    roll = torso_lean(reference, tracks)
+    # rolled by phi about its origin, the torso lifts one hip by its half spacing x sin(phi):
+    # lowered by as much in a double support, that hip stays where upright it would be (a
+    # leg near straight can still reach the floor); not in a single support, where that leg
+    # swings and a lower torso would bend the stance knee further under the body's weight
+    both = _smoothed((support == 3).astype(float), LEAN_SMOOTH_S)
+    torso_z = torso_z - _HIP_HALF_SPACING * np.abs(np.sin(roll)) * both
+    solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air, torso_roll=roll)
     com, zmp = executed_zmp(times, solution)
     for _ in range(FILTER_ROUNDS):
-        error = np.nan_to_num(zmp - reference)
+        error = _smoothed(np.nan_to_num(zmp - reference), ERROR_SMOOTH_S)
         target = target - preview.track(error, dt, com_height, start=np.zeros(2)).position
         solution = whole_body.solve(upper, soles, target, torso_z, start=solution,
-                                    iterations=UPDATE_ITERATIONS, in_air=in_air)  # fmt: skip
+                                    iterations=UPDATE_ITERATIONS, in_air=in_air,
+                                    torso_roll=roll)  # fmt: skip
         com, zmp = executed_zmp(times, solution)
     # the engines' world: the torso starts at the origin
     shift = np.append(solution.base_position[0, :2], 0.0)
@@ -214,5 +271,6 @@ def _shifted(plan: StepPlan, shift: np.ndarray) -> StepPlan:
                                for s in plan.steps))  # fmt: skip
 
 
-__all__ = ["FILTER_ROUNDS", "TORSO_HEIGHT", "TORSO_RANGE", "SteppingDance", "stepping_dance",
+__all__ = ["FILTER_ROUNDS", "LEAN_SMOOTH_S", "TORSO_HEIGHT", "TORSO_LEAN", "TORSO_RANGE",
+           "SteppingDance", "stepping_dance", "torso_lean",
            "torso_heights", "whole_body_zmp"]  # fmt: skip

@@ -34,7 +34,8 @@ footstep range (:func:`dancebench.stepping.footsteps.clip_step`) and shortened w
 swing could not travel it within :data:`SWING_SPEED` (:func:`reachable_step`).
 Swing height: the human's, scaled by leg length, within :data:`SWING_HEIGHT` (5-40 mm; the
 lower bound raised to 15 mm: a servo-tracked sole sags about a millimetre, and a swing foot
-that scuffs the floor twists the stance foot).
+that scuffs the floor twists the stance foot), and no higher than the swing's rise can reach
+within :data:`SWING_LIFT_SPEED` (:func:`swing_height`).
 
 Times in seconds, positions in metres (the floor plane of the world, z-up), angles in radians.
 """
@@ -65,6 +66,9 @@ TOE_OUT_MAX = 0.0
 #: speed: measured, a 0.12 m swing in 0.18 s drove an ankle 36 % over its velocity limit)
 SWING_SPEED = 0.6
 SWING_TURN_RATE = 3.0  #: [rad/s] fastest a swing foot turns
+#: [m/s] fastest a swing foot rises or comes down (measured: a 23 mm lift in 0.125 s drove a
+#: bent knee 6 % over its velocity limit)
+SWING_LIFT_SPEED = 0.2
 NAO_LEG_M = -joint("LKneePitch").origin[2] - joint("LAnklePitch").origin[2]  #: [m] hip-ankle
 _BIT = {"left": LEFT, "right": RIGHT}
 
@@ -220,6 +224,17 @@ def stance(metrical) -> dict[str, np.ndarray]:
             for foot, side in (("left", 1.0), ("right", -1.0))}  # fmt: skip
 
 
+def swing_height(wanted: float, lift_s: float, land_s: float) -> float:
+    """[m] ``wanted`` within :data:`SWING_HEIGHT`, and low enough for the swing's rise and
+    fall (:func:`dancebench.stepping.swing.swing_profile`: its speed peaks at 1.54 height /
+    ramp) to stay within :data:`SWING_LIFT_SPEED`; never under the range's floor."""
+    from dancebench.stepping.swing import SWING_RAMP_S
+
+    ramp = min(SWING_RAMP_S, 0.5 * (land_s - lift_s))
+    fastest = SWING_LIFT_SPEED * ramp / 1.54
+    return float(max(SWING_HEIGHT[0], min(np.clip(wanted, *SWING_HEIGHT), fastest)))
+
+
 def travel_time(lift_s: float, land_s: float) -> float:
     """[s] how long a swing foot travels over the floor (:func:`dancebench.stepping.swing.
     swing_profile`: it rises and comes down over the ends)."""
@@ -308,7 +323,7 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
         feet[foot] = compose(feet[other], step)
         planned.append(PlannedStep(
             foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
-            float(np.clip(height, *SWING_HEIGHT)), tuple(float(v) for v in begin),
+            swing_height(height, s["lift_s"], s["land_s"]), tuple(float(v) for v in begin),
             tuple(float(v) for v in feet[foot]), tuple(float(v) for v in feet[other]),
             s["human_lands"], tuple(float(v) for v in target),
         ))  # fmt: skip
@@ -319,4 +334,4 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
 __all__ = ["DOUBLE_SUPPORT_MIN_S", "FIRST_LIFT_S", "LAST_LAND_S", "NAMES",
            "SINGLE_SUPPORT_MIN_S", "STANCE_WIDTH", "SWING_HEIGHT", "PlannedStep", "StepPlan",
            "human_flights", "nao_target", "plan_steps", "reachable_step", "support_changes",
-           "travel_time"]  # fmt: skip
+           "swing_height", "travel_time"]  # fmt: skip

@@ -7,10 +7,13 @@ this order, until one passes:
 
 1. *narrower steps*: every step's turn halved and its sideways distance kept at least
    :data:`SAFE_WIDTH` (a swing foot turned in near the other reaches an ankle's roll limit);
-2. *calmer arms*: the arms moved toward NAO's rest arms by the factors of :data:`CALMER`
-   (less momentum for one sole to carry, more room to the body);
-3. *fewer steps*: the plan's steps dropped one by one where the check finds the trouble
-   (their single supports become double supports, counted as held);
+2. *fewer steps*: up to :data:`FIRST_DROPS` of the plan's steps dropped one by one where the
+   check finds the trouble (their single supports become double supports, counted as held):
+   a trouble local to a step (a stance knee over its torque there) costs that step, not the
+   arms of the whole dance;
+3. *calmer arms*: the arms moved toward NAO's rest arms by the factors of :data:`CALMER`
+   (less momentum for one sole to carry, more room to the body), then more steps dropped,
+   :data:`MAX_DROPS` in all;
 4. *standing*: the both-feet-planted refined dance (:func:`dancebench.refine.dance.refine_dance`),
    feasible by construction.
 
@@ -33,7 +36,8 @@ from dancebench.stepping.upper_body import dance_arms
 
 SAFE_WIDTH = 0.10  #: [m] the narrowest foot-to-foot step of the narrower plan
 CALMER = (0.7, 0.4)  #: factors the arms keep of their motion from the rest arms
-MAX_DROPS = 6  #: steps dropped one by one before the dance stands
+FIRST_DROPS = 3  #: steps dropped one by one before the arms are calmed
+MAX_DROPS = 6  #: steps dropped in all before the dance stands
 REACH = 1e-3  #: [m or rad] a whole-body residual beyond this is a target not reached
 _REST_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
               "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
@@ -142,32 +146,41 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     """
     begin = time.perf_counter()
     arms = dance_arms(retargeted, keyposes.points, keypose_spacing(meter, duration_s))
-    plan = plan_steps(meter, duration_s, tga.support)
-    attempts = [("", lambda: (plan, arms)),
-                ("narrower steps", lambda: (narrower(plan), arms))]
-    attempts += [(f"calmer arms {f:g}", lambda f=f: (narrower(plan), calmer(arms, f)))
-                 for f in CALMER]  # fmt: skip
     fallbacks: list[str] = []
-    first = None
-    for name, make in attempts:
-        trial_plan, trial_arms = make()
-        dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
-                               plan=trial_plan)
-        check = _check(dance)
-        first = first or check
-        if name:
-            fallbacks.append(name)
-        if passes(dance, check):
-            break
+    plan = plan_steps(meter, duration_s, tga.support)
+    trial_arms = arms
+    dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
+    check = first = _check(dance)
     drops = 0
-    while not passes(dance, check) and drops < MAX_DROPS:
-        index = _trouble_step(dance.plan, dance, check)
-        if index is None:
-            break
-        dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
-                               plan=without_step(dance.plan, index))  # fmt: skip
+
+    def drop_steps(limit: int):
+        nonlocal dance, check, drops
+        while not passes(dance, check) and drops < limit:
+            index = _trouble_step(dance.plan, dance, check)
+            if index is None:
+                return
+            dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
+                                   plan=without_step(dance.plan, index))  # fmt: skip
+            check = _check(dance)
+            drops += 1
+
+    if not passes(dance, check):
+        fallbacks.append("narrower steps")
+        plan = narrower(plan)
+        dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
         check = _check(dance)
-        drops += 1
+        # a trouble local to a few steps (a stance knee or hip over its torque at one step)
+        # costs those steps, not every key-pose's arms
+        drop_steps(FIRST_DROPS)
+        for factor in CALMER:
+            if passes(dance, check):
+                break
+            fallbacks.append(f"calmer arms {factor:g}")
+            trial_arms = calmer(arms, factor)
+            dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
+                                   plan=dance.plan)  # fmt: skip
+            check = _check(dance)
+        drop_steps(MAX_DROPS)
     if drops:
         fallbacks.append(f"{drops} steps held")
     if not passes(dance, check):

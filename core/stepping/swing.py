@@ -18,10 +18,11 @@ its line (inside the sole by 23 mm or more everywhere: the sole runs 47 mm back,
 contact lets it pivot, and the torso sways no further than it must, so the swing leg keeps
 its ankle's roll range); during a double
 support it moves between the two feet's points by a minimum-jerk blend - straight to the next
-support foot when the double support is shorter than two :data:`SHIFT_S` (after
-:data:`HOLD_S` on the foot that landed, arriving :data:`HOLD_S` before the lift), else to the
+support foot when the double support is shorter than two :data:`SHIFT_S`, else to the
 midpoint and, :data:`SHIFT_S` before the next lift, on to the next support foot - so it stays
-inside the hull of both soles, transfers included. It starts and ends at the midpoint.
+inside the hull of both soles, transfers included. It starts and ends at the midpoint. (Held
+on the support foot 30 ms before each lift and after each touchdown instead, the transfer
+squeezed into the rest of a 0.1 s double support set NAO ringing at 12 Hz in PyBullet.)
 
 Times in seconds; world frame z-up, the floor z = 0; poses (x, y, yaw) [m, m, rad].
 """
@@ -35,12 +36,7 @@ from dancebench.stepping.footsteps import SOLE_OUTLINE, compose
 ZMP_FORWARD = 0.02  #: [m] the ZMP point of a support foot, ahead of its ankle
 ZMP_INWARD = 0.007  #: [m] ... and inboard of the ankle's line, toward the other foot
 SHIFT_S = 0.30  #: [s] a weight transfer's longest duration (shorter double supports: all)
-SWING_RAMP_S = 0.125  #: [s] a swing foot rises and comes down over this (at most half the swing)
-#: [s] the reference reaches the support foot this long before a lift, and leaves the foot
-#: landed no sooner than this after (at most a quarter of the double support): the weight is
-#: all on the support foot when the other lifts (measured: a foot lifted still carrying
-#: 3-7 N set NAO ringing laterally at 12 Hz on its stance foot, the CoP 30 mm either side)
-HOLD_S = 0.0
+SWING_RAMP_S = 0.15  #: [s] a swing foot rises and comes down over this (at most half the swing)
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:
@@ -117,13 +113,10 @@ def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
         support = "right" if step.foot == "left" else "left"
         target = point(support, step.lift_s)
         gap = step.lift_s - previous_land
-        hold = min(HOLD_S, 0.25 * gap)  # on the support foot a little before the lift
         if gap >= 2 * SHIFT_S:
             knots.append((previous_land + SHIFT_S, middle(previous_land + SHIFT_S)))
             knots.append((step.lift_s - SHIFT_S, middle(step.lift_s - SHIFT_S)))
-        elif previous_land > times[0]:
-            knots.append((previous_land + hold, knots[-1][1]))  # ... and after the touchdown
-        knots.append((step.lift_s - hold, target))
+        knots.append((step.lift_s, target))
         knots.append((step.land_s, target))
         previous_land = step.land_s
     end = float(times[-1])
@@ -156,6 +149,6 @@ def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
     return hulls(corners, contact)
 
 
-__all__ = ["HOLD_S", "SHIFT_S", "SWING_RAMP_S", "ZMP_FORWARD", "ZMP_INWARD", "foot_tracks",
+__all__ = ["SHIFT_S", "SWING_RAMP_S", "ZMP_FORWARD", "ZMP_INWARD", "foot_tracks",
            "lift_profile", "minimum_jerk", "support_polygons", "swing_profile", "zmp_point",
            "zmp_reference"]  # fmt: skip

@@ -2,8 +2,9 @@
 both soles exactly where the plan wants them, the CoM where balance wants it, the torso at its
 height, for given upper-body angles.
 
-Per 100 Hz sample, 15 unknowns: the torso's world position (3) and yaw (1) - it stays upright,
-roll and pitch 0 - and NAO's 11 leg joints (LHipYawPitch once: the one motor that drives both
+Per 100 Hz sample, 15 unknowns: the torso's world position (3) and yaw (1) - its pitch 0, its
+roll as given (upright, or leaning over a stance foot: :mod:`dancebench.stepping.dance`) - and
+NAO's 11 leg joints (LHipYawPitch once: the one motor that drives both
 hip yaw-pitch joints, so the coupling holds by construction; HipRoll, HipPitch, KneePitch,
 AnklePitch, AnkleRoll of each leg). 15 residuals: each sole's position (3) and orientation (3,
 flat on the floor with the plan's yaw), the CoM's horizontal position (2) and the torso's
@@ -78,6 +79,18 @@ def yaw_matrices(yaw: np.ndarray) -> np.ndarray:
     return out
 
 
+def base_rotations(yaw: np.ndarray, roll: np.ndarray | None = None) -> np.ndarray:
+    """The torso's world rotations (T, 3, 3): ``roll`` (T,) [rad] about its x axis (0: upright),
+    then ``yaw`` (T,) [rad] about the vertical."""
+    rz = yaw_matrices(np.asarray(yaw, dtype=float))
+    if roll is None:
+        return rz
+    c, s = np.cos(roll), np.sin(roll)
+    rx = np.zeros((len(c), 3, 3))
+    rx[:, 0, 0], rx[:, 1, 1], rx[:, 1, 2], rx[:, 2, 1], rx[:, 2, 2] = 1.0, c, -s, s, c
+    return rz @ rx
+
+
 def _vee_skew(m: np.ndarray) -> np.ndarray:
     """``vee((M - M^T) / 2)`` (T, 3): the rotation vector of a rotation near identity."""
     return 0.5 * np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
@@ -96,19 +109,22 @@ class WholeBody:
     base_yaw: np.ndarray
     residual: np.ndarray
     swing_tilt: np.ndarray | None = None
+    base_roll: np.ndarray | None = None  #: (T,) [rad] the torso's roll it was solved for
 
 
-def world_state(q: np.ndarray, base_position: np.ndarray, base_yaw: np.ndarray) -> dict:
+def world_state(q: np.ndarray, base_position: np.ndarray, base_yaw: np.ndarray,
+                base_roll: np.ndarray | None = None) -> dict:  # fmt: skip
     """Sole positions and rotations, CoM, in the world, of joint angles (T, 26) with the torso
-    at ``base_position`` (T, 3), upright with ``base_yaw`` (T,): ``{"LSole", "RSole": (T, 3),
-    "LSole_R", "RSole_R": (T, 3, 3), "com": (T, 3)}``."""
-    return _evaluate(q, base_position, base_yaw, jacobian=False)[0]
+    at ``base_position`` (T, 3), turned by ``base_yaw`` (T,), rolled by ``base_roll`` (T,)
+    (:func:`base_rotations`): ``{"LSole", "RSole": (T, 3), "LSole_R", "RSole_R": (T, 3, 3),
+    "com": (T, 3)}``."""
+    return _evaluate(q, base_position, base_yaw, base_roll, jacobian=False)[0]
 
 
-def _evaluate(q, base_position, base_yaw, *, jacobian: bool):
+def _evaluate(q, base_position, base_yaw, base_roll=None, *, jacobian: bool):
     angles = dict(zip(JOINT_NAMES, q.T, strict=True))
     poses = link_poses(angles)
-    rz = yaw_matrices(base_yaw)
+    rz = base_rotations(base_yaw, base_roll)
     out, jac = {}, {}
     axes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -154,12 +170,13 @@ def _evaluate(q, base_position, base_yaw, *, jacobian: bool):
     return out, jac
 
 
-def _leg_guess(soles: dict, base: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+def _leg_guess(soles: dict, base: np.ndarray, yaw: np.ndarray,
+               roll: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """Leg angles (T, 11) that put each ankle under its hip for the torso at ``base`` (T, 3),
     ``yaw`` (T,): a planar two-link leg (the knee from the hip-ankle distance by the law of
     cosines, the pitches from its direction) rolled into the hip-ankle plane, the foot kept
     flat, hip yaw-pitch 0 - close enough for Newton to finish on the right branch."""
-    rz = yaw_matrices(yaw)
+    rz = base_rotations(yaw, roll)
     out = np.zeros((len(yaw), len(LEG_JOINTS)))
     for side, first in (("L", 1), ("R", 6)):
         hip = np.asarray(joint(f"{side}HipYawPitch").origin)
@@ -179,11 +196,13 @@ def _leg_guess(soles: dict, base: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarray,
           start: WholeBody | None = None, iterations: int = ITERATIONS,
-          in_air: np.ndarray | None = None) -> WholeBody:  # fmt: skip
+          in_air: np.ndarray | None = None,
+          torso_roll: np.ndarray | None = None) -> WholeBody:  # fmt: skip
     """The whole-body solve of the module docstring. A sole in the air (``in_air`` (T, 2),
     left and right) has its orientation weighted :data:`SWING_ORIENTATION_WEIGHT`: where not
     every target can be met (an ankle at its roll limit), the swing foot tilts a little
-    rather than the CoM or a sole's position giving way.
+    rather than the CoM or a sole's position giving way. ``torso_roll`` (T,) [rad]: the torso
+    rolled by that much about its own x axis (default upright).
 
     Args:
         upper: Joint angles (T, 26) [rad]; the leg joints are replaced, the rest kept.
@@ -200,7 +219,7 @@ def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarra
         base = np.zeros((n, 3))
         base[:, :2], base[:, 2] = com_xy, torso_z
         yaw = 0.5 * (soles["LSole_yaw"] + soles["RSole_yaw"])
-        q[:, _LEG_INDEX] = np.clip(_leg_guess(soles, base, yaw), _LOWER, _UPPER)
+        q[:, _LEG_INDEX] = np.clip(_leg_guess(soles, base, yaw, torso_roll), _LOWER, _UPPER)
     else:
         q[:, _LEG_INDEX] = start.q[:, _LEG_INDEX]
         base, yaw = start.base_position.copy(), start.base_yaw.copy()
@@ -214,7 +233,7 @@ def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarra
         weight[air[:, j], first: first + 3] = SWING_ORIENTATION_WEIGHT
     residual, tilt = np.zeros(n), np.zeros(n)
     for _ in range(iterations + 1):
-        state, jac = _evaluate(q, base, yaw, jacobian=True)
+        state, jac = _evaluate(q, base, yaw, torso_roll, jacobian=True)
         rows, blocks = [], []
         for name in _SOLES:
             rows.append(state[name] - soles[name])
@@ -248,8 +267,8 @@ def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarra
         # solve off the mirror branch with the knee bent backwards
         q[:, _LEG_INDEX] = np.clip(q[:, _LEG_INDEX] + step[:, 4:], _LOWER, _UPPER)
         q[:, _R_HYP] = q[:, JOINT_NAMES.index("LHipYawPitch")]
-    return WholeBody(q, base, yaw, residual, tilt)
+    return WholeBody(q, base, yaw, residual, tilt, torso_roll)
 
 
-__all__ = ["ITERATIONS", "LEG_JOINTS", "SWING_ORIENTATION_WEIGHT", "WholeBody", "solve",
-           "world_state", "yaw_matrices"]
+__all__ = ["ITERATIONS", "LEG_JOINTS", "SWING_ORIENTATION_WEIGHT", "WholeBody",
+           "base_rotations", "solve", "world_state", "yaw_matrices"]

@@ -27,6 +27,7 @@ from dancebench.sweep.case import ERROR_FILE, METRICS_FILE, backend_failures, ca
 from dancebench.sweep.definition import Case, number_text
 
 COMMANDED = "commanded"  # the "backend" of the engine-free kinematic balance
+PLAN = "plan"  # the "mode" of the stepping dance's plan rows of summary.csv
 KEYPOSES = "keyposes"  # the "mode" of the per-case key-pose similarity rows of summary.csv
 #: Table 1 columns whose mean over the key-poses a case reports: the paper's analytic angles,
 #: the similarity-optimised ones, and the key-poses the trajectory danced (when recorded)
@@ -58,6 +59,11 @@ HEADLINES = (
     Headline("balance.com_margin_min_mm", "CoM margin to the support, min", "mm", "low"),
     Headline("balance.cop_outside_fraction", "CoP outside the support", "%", "high", 100.0),
     Headline("balance.torso_tilt_max_rad", "torso tilt, max", "rad", "high"),
+    Headline("balance.cop_margin_min_mm", "CoP margin to the support, min", "mm", "low"),
+    Headline("balance.yaw_drift_deg", "turn the plan did not ask for", "deg", "high"),
+    Headline("steps.touchdowns", "touchdowns matched", "steps", "low"),
+    Headline("steps.timing_error_ms_max", "touchdown timing error, max", "ms", "high"),
+    Headline("steps.placement_error_mm_max", "touchdown placement error, max", "mm", "high"),
 )
 COMMANDED_HEADLINES = (
     Headline("zmp_margin_min_mm", "ZMP margin to the support, min", "mm", "low"),
@@ -137,12 +143,24 @@ def summary_rows(results: list[CaseResult]) -> list[list]:
                     rows.append([*head, name, mode, key, _cell(value)])
         for key, value in flatten(metrics["kinematic_balance"]).items():
             rows.append([*head, "", COMMANDED, key, _cell(value)])
+        for key, value in step_counts(metrics).items():
+            rows.append([*head, "", PLAN, f"steps.{key}", _cell(value)])
         for column, means in keypose_means(metrics).items():
             for group, value in means.items():
                 rows.append([*head, "", KEYPOSES, f"{column}.{group}_mean_mm", value])
         for mode, block in metrics["agreement"].items():
             rows.append([*head, "", mode, "agreement.agree", _cell(block.get("agree"))])
     return rows
+
+
+def step_counts(metrics: dict | None) -> dict:
+    """A stepping dance's plan counts (``trajectory.steps`` without its list); {} for a dance
+    without steps."""
+    steps = ((metrics or {}).get("trajectory") or {}).get("steps")
+    if not isinstance(steps, dict):
+        return {}
+    return {k: v for k, v in steps.items() if k != "list"} | {"steps": len(steps.get("list")
+                                                                          or [])}
 
 
 def values(results: list[CaseResult], mode: str, backend: str, path: str) -> list[tuple]:
@@ -239,13 +257,19 @@ def tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]
                                                         if c in m]) for g in GROUPS)]
                      for c in columns]))  # fmt: skip
     case_rows = []
+    stepping = any(step_counts(r.metrics) for r in results)
     for r, m in zip(results, means, strict=True):
         agree = [_agree_text(r, mode) for mode in modes]
         wall = r.metrics["timings"].get("wall_s") if r.metrics else None
         similarity = [show(m[c]["total"]) if c in m else "-" for c in columns]
-        case_rows.append([Link(r.case.folder, r.link), r.state, *similarity, *agree,
+        counts = step_counts(r.metrics)
+        steps = ([f"{counts['steps']} ({counts['planned']} of {counts['human']} changes, "
+                  f"{counts['merged']} merged, {counts.get('held', 0)} held)" if counts
+                  else "-"] if stepping else [])  # fmt: skip
+        case_rows.append([Link(r.case.folder, r.link), r.state, *similarity, *steps, *agree,
                           "-" if wall is None else f"{wall:.1f}"])  # fmt: skip
     out.append(("cases", ["case", "status", *(f"key-poses {c} total [mm]" for c in columns),
+                          *(["steps planned"] if stepping else []),
                           *(f"{m}: engines agree" for m in modes), "wall [s]"],
                 case_rows))  # fmt: skip
     failed = [[r.case.folder, r.error or ""] for r in results if r.state == "failed"]
