@@ -24,6 +24,8 @@ from dancebench.report.headline import fmt
 from dancebench.report.plots import render_plots
 from dancebench.report.results_folder import write_results
 from dancebench.retarget.similarity import similarity
+from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.labels import robot_points
 from dancebench.run.benchmark import run_benchmark
 from dancebench.run.pipeline import DanceInputs, MeterOptions
 
@@ -206,11 +208,28 @@ def test_stick_figure_key_poses_reproduce_table_1(full):
     human = {k.split(".")[-1]: series[k] for k in series.files if k.startswith("keyposes.human.")}
     robot = {k.split(".")[-1]: series[k] for k in series.files if k.startswith("keyposes.nao.")}
     assert human["LHND"].shape == robot["LHND"].shape == (8, 3)
-    # The pair the figure draws is Table 1's "danced" pair (the key-poses the trajectory plays).
     scores = similarity(human, robot)
-    for group in ("arms", "legs", "total"):
-        expected = [row["danced"][group] for row in result.metrics["keyposes"]]
-        np.testing.assert_allclose(scores[group], expected, rtol=1e-9, atol=1e-9)
+    rows = result.metrics["keyposes"]
+    if not result.metrics["trajectory"].get("steps"):
+        # The pair the figure draws is Table 1's "danced" pair (the key-poses played).
+        for group in ("arms", "legs", "total"):
+            expected = [row["danced"][group] for row in rows]
+            np.testing.assert_allclose(scores[group], expected, rtol=1e-9, atol=1e-9)
+        return
+    # A stepping dance plays each class many times, each a little different: Table 1's
+    # danced column is the mean over every played instant of the class, the figure the
+    # instant closest to that mean - both recomputed here from the commanded trajectory
+    times, q = series["times"], series["q_commanded"]
+    at = np.abs(times[None, :] - series["keyposes.times"][:, None]).argmin(axis=1)
+    classes = series["keyposes.classes"]
+    played = robot_points(dict(zip(JOINT_NAMES, q[at].T, strict=True)))
+    reference = {label: points[classes] for label, points in human.items()}
+    instants = similarity(reference, played)
+    for c in range(len(rows)):
+        mine = instants["total"][classes == c]
+        assert rows[c]["danced"]["total"] == pytest.approx(mine.mean(), rel=1e-9)
+        assert scores["total"][c] == pytest.approx(
+            mine[np.argmin(np.abs(mine - mine.mean()))], rel=1e-9)
 
 
 def test_vectorised_margins_match_core_balance(full):

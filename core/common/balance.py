@@ -104,8 +104,9 @@ def support_polygons(sole_corners: np.ndarray, in_contact: np.ndarray) -> list[n
     previous = None
     for corners, contact in zip(sole_corners, in_contact, strict=True):
         pts = corners[contact].reshape(-1, 3)[:, :2]
-        if previous is not None and pts.shape == previous.shape and np.allclose(
-                pts, previous, rtol=0.0, atol=1e-9):  # fmt: skip
+        # (np.allclose(rtol=0, atol=1e-9) without its per-call overhead, ~10x: NaN not close)
+        if previous is not None and pts.shape == previous.shape and bool(
+                (np.abs(pts - previous) <= 1e-9).all()):  # fmt: skip
             hulls.append(hulls[-1])
             continue
         hulls.append(convex_hull(pts) if len(pts) else np.empty((0, 2)))

@@ -123,7 +123,10 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "keyposes",
             "Key-poses: adapted human pose beside NAO's",
             "Each pair: the adapted human key-pose (blue) and NAO in the clamped angles it "
-            "dances (orange), hips centre at the origin; darker lines are the left side.",
+            "dances (orange), hips centre at the origin; darker lines are the left side."
+            + (" The stepping dance plays each key-pose many times, each a little different: "
+               "NAO is drawn at the played instant closest to Table 1's danced mean."
+               if isinstance((metrics.get("trajectory") or {}).get("steps"), dict) else ""),
             None
             if human is None or robot is None
             else stick_figures.stick_figures_png(human, robot),
