@@ -21,7 +21,8 @@ like the dancer, balanced by the ZMP.
    body's ZMP (multibody, :func:`dancebench.robots.nao.momentum.multibody_zmp`: the arms'
    and legs' angular momentum and the vertical motion included) of the solved motion is
    compared with the reference, preview control turns the error into a CoM correction, and
-   the body is solved again. The cart-table model's error is what is corrected, not ignored.
+   the body is solved again. The cart-table model's error is what is corrected, not ignored;
+   it is smoothed over :data:`ERROR_SMOOTH_S` first (the CoM cannot usefully follow faster).
 
 The world frame is the engines': the torso starts at the origin, yaw 0 (``Backend.reset``
 stands the robot there), the floor is z = 0. Angles in radians, positions in metres, times in
