@@ -157,9 +157,6 @@ def test_a_corrupt_or_foreign_run_is_one_line_and_exit_2(golden, tmp_path, capsy
         capsys.readouterr()
         status = main([*command, "--run", str(run)])
         err = capsys.readouterr().err
-        if command[0] == "check" and b'"inputs": {"seed": 0}' in document:
-            assert status in (0, 1)  # check reads no inputs; only baseline needs them
-            continue
         assert status == 2, (command, err)
         assert err.startswith("dancebench: error: ") and err.count("\n") == 1, err
         assert "metrics" in err

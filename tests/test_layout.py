@@ -23,6 +23,7 @@ STAGES = (
     ("stepping",),
     ("measures",),
     ("run",),
+    ("golden",),
     ("report",),
     ("sweep",),
     ("commands", "cli", "__main__"),

@@ -79,3 +79,32 @@ def test_the_command_and_python_m_run_from_the_installed_wheel(installed):
     listing = _run(installed, str(installed / "bin" / "python"), "-m", "dancebench", "backends")
     assert listing.returncode == 0, listing.stderr
     assert "mujoco" in listing.stdout
+
+
+def _readme_block_after(heading: str) -> str:
+    text = (ROOT / "README.md").read_text()
+    after = text.split(heading, 1)[1]
+    return after.split("```bash\n", 1)[1].split("\n```", 1)[0].strip()
+
+
+def test_ci_installs_the_pinned_versions_and_runs_readmes_test_command():
+    """Reproducible CI (issue 26): .ci/run installs with constraints.txt and runs exactly
+    README's test command; constraints.txt pins the engines and the numeric packages; the
+    user's install (the Quick start) stays unpinned."""
+    test_command = _readme_block_after("Run the tests:")
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert test_command in ci.splitlines()
+    assert "-c constraints.txt" in test_command
+    assert "-c constraints" not in _readme_block_after("## Quick start")
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, version = line.partition("==")
+            assert version, f"constraints.txt: {line!r} is not an exact pin"
+            pins[name.lower().replace("_", "-")] = version
+    for name in ("pybullet", "mujoco", "dartpy", "numpy", "scipy", "mink", "librosa",
+                 "pytest", "pytest-benchmark"):
+        assert name in pins, f"constraints.txt does not pin {name}"
+    # the golden checks with one and two threads; the OpenBLAS kernel left to the machine
+    assert "for threads in 1 2" in ci and "OPENBLAS_NUM_THREADS=$threads" in ci
+    assert "OPENBLAS_CORETYPE=" not in ci and "OPENBLAS_L2_SIZE=" not in ci

@@ -1,11 +1,14 @@
 """CI similarity regression: a baseline of similarity and violation measures, and the check.
 
-A baseline is a JSON file ``{"schema", "made_from", "measures": {name: {"value", "better"}}}``
-where ``better`` is "lower", "higher" or "false" (a flag that should stay false, e.g. a
-fall). :func:`check` compares a run's metrics.json with it: a measure *regresses* when it
-is worse than the baseline by more than the tolerance, ``max(relative * |baseline|,
-absolute)``, with the absolute floor chosen by the measure's unit (:data:`ABSOLUTE`), and
-*improves* when it is better by more than that. The baseline is golden: ``dancebench check``
+A baseline is a JSON file ``{"schema", "made_from", "measures": {name: {"value", "better"
+[, "spread"]}}}`` where ``better`` is "lower", "higher" or "false" (a flag that should stay
+false, e.g. a fall) and ``spread`` is the range the measure was seen to take over repeats
+perturbed at the scale of round-off (``dancebench baseline --spread N``,
+:mod:`dancebench.golden.spread`; 1 for a flag that flipped). :func:`check` compares a run's
+metrics.json with it: a measure *regresses* when it is worse than the baseline by more than
+the tolerance, ``max(relative * |baseline|, absolute, spread)``, with the absolute floor
+chosen by the measure's unit (:data:`ABSOLUTE`), and *improves* when it is better by more
+than that. The baseline is golden: ``dancebench check``
 fails on either (an unexplained improvement is a finding too, e.g. a time step left at an
 engine's default), unless ``--allow-better``. A non-finite current value always regresses.
 """
@@ -125,8 +128,10 @@ def extract(metrics: dict) -> dict[str, dict]:
     return out
 
 
-def make_baseline(metrics: dict) -> dict:
-    """A baseline document from a run's metrics.json document."""
+def made_from(metrics: dict) -> dict:
+    """What a run's numbers were made from (a baseline's ``made_from``): its clip, seed,
+    variability, dance, robot, every other option (``inputs``), the meter it danced to, its
+    backends and modes, and the versions of everything involved."""
     inputs = metrics["inputs"]
     missing = [k for k in ("mocap", "seed", "variability", "backends", "modes") if k not in inputs]
     if missing or "meter" not in metrics or "versions" not in metrics:
@@ -134,19 +139,22 @@ def make_baseline(metrics: dict) -> dict:
             [f"inputs.{k}" for k in missing] + [k for k in ("meter", "versions")
                                                 if k not in metrics]))  # fmt: skip
     return {
-        "schema": SCHEMA,
-        "made_from": {
-            "mocap": inputs["mocap"],
-            "seed": inputs["seed"],
-            "variability": inputs["variability"],
-            "dance": inputs.get("dance", "paper"),
-            "meter": metrics["meter"],
-            "backends": inputs["backends"],
-            "modes": inputs["modes"],
-            "versions": metrics["versions"],
-        },
-        "measures": extract(metrics),
+        "mocap": inputs["mocap"],
+        "seed": inputs["seed"],
+        "variability": inputs["variability"],
+        "dance": inputs.get("dance", "paper"),
+        "robot": inputs.get("robot", "nao"),
+        "inputs": inputs,
+        "meter": metrics["meter"],
+        "backends": inputs["backends"],
+        "modes": inputs["modes"],
+        "versions": metrics["versions"],
     }
+
+
+def make_baseline(metrics: dict) -> dict:
+    """A baseline document from a run's metrics.json document."""
+    return {"schema": SCHEMA, "made_from": made_from(metrics), "measures": extract(metrics)}
 
 
 def load_baseline(document: dict, path: str) -> dict[str, dict]:
@@ -169,6 +177,11 @@ def load_baseline(document: dict, path: str) -> dict[str, dict]:
         if entry["better"] != "false" and not (numeric and math.isfinite(value)):
             raise BaselineError(f"{path}: measure {name!r}: value must be a finite number, "
                                 f"got {value!r}")  # fmt: skip
+        spread = entry.get("spread", 0.0)
+        if isinstance(spread, bool) or not isinstance(spread, int | float) or not (
+                math.isfinite(spread) and spread >= 0):  # fmt: skip
+            raise BaselineError(f"{path}: measure {name!r}: spread must be a finite number "
+                                f">= 0, got {spread!r}")  # fmt: skip
     return measures
 
 
@@ -206,7 +219,8 @@ def check(
 ) -> list[Comparison]:
     """Every baseline measure against the current run's: verdict "regressed" (worse beyond
     the tolerance, or not a finite number), "improved" (better beyond it), "ok" or
-    "missing"."""
+    "missing". The tolerance is ``max(relative * |baseline|, the unit's absolute floor, the
+    measure's stored spread)``."""
     out = []
     for name, entry in sorted(baseline.items()):
         value, better = entry["value"], entry["better"]
@@ -214,12 +228,14 @@ def check(
             out.append(Comparison(name, value, None, better, 0.0, "missing"))
             continue
         now = current[name]["value"]
+        spread = float(entry.get("spread", 0.0))
         if better == "false":
-            verdict = "regressed" if (now and not value) else (
+            # a flag seen to flip under round-off (spread 1) is either way on another machine
+            verdict = "ok" if spread >= 1 else "regressed" if (now and not value) else (
                 "improved" if (value and not now) else "ok")
-            out.append(Comparison(name, value, now, better, 0.0, verdict))
+            out.append(Comparison(name, value, now, better, spread, verdict))
             continue
-        tolerance = max(relative * abs(value), _absolute(name))
+        tolerance = max(relative * abs(value), _absolute(name), spread)
         if isinstance(now, bool) or not isinstance(now, int | float) or not math.isfinite(now):
             out.append(Comparison(name, value, now, better, tolerance, "regressed"))
             continue

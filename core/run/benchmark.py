@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.common.progress import Progress
+from dancebench.common.roundoff import RoundOff
 from dancebench.measures.agreement import compare
 from dancebench.measures.recording import measures, timing
 from dancebench.retarget.kinematic_balance import kinematic_balance
@@ -463,17 +464,19 @@ def run_benchmark(
     *,
     progress: Progress | None = None,
     jobs: int = 1,
+    roundoff: RoundOff | None = None,
 ) -> RunResult:
     """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured.
 
     ``jobs`` > 1 plays the backends in that many worker processes at once (one engine
     instance per process). The numbers do not depend on it; an engine that crashes its
-    process is then recorded as failed instead of ending the run.
+    process is then recorded as failed instead of ending the run. ``roundoff`` perturbs the
+    dance's inputs at the scale of round-off (:func:`prepare_dance`; ``baseline --spread``).
     """
     progress = progress or Progress(quiet=True)
     start = time.perf_counter()
     progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")
-    dance = prepare_dance(inputs)
+    dance = prepare_dance(inputs, roundoff=roundoff)
     pipeline_s = time.perf_counter() - start
     times, q = trajectory_array(dance)
     progress.note(

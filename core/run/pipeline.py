@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dancebench.common.errors import MeterError, RetargetError
+from dancebench.common.roundoff import RoundOff
 from dancebench.keyposes.adapt import adapt_to_nao
 from dancebench.keyposes.support import metrical_support
 from dancebench.keyposes.synthesis import segment_lengths
@@ -182,10 +183,13 @@ def check_bounds_motion(inputs: DanceInputs, motion) -> None:
         )
 
 
-def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
+def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
+                  roundoff: RoundOff | None = None) -> Dance:
     """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input).
 
     The optimised retargeting is computed when the trajectory or the table needs it.
+    ``roundoff`` perturbs the motion, the meter and the key-pose targets at the scale of
+    another CPU's round-off (:mod:`dancebench.common.roundoff`; ``baseline --spread``).
     """
     if inputs.retarget not in RETARGET_METHODS:
         raise RetargetError(
@@ -200,9 +204,13 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
         )
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto", rig=inputs.rig)
     check_bounds_motion(inputs, motion)
+    if roundoff is not None:
+        motion = roundoff.motion(motion)
     world = body_points(motion)
     body = to_body_frame(world)
     meter = meter_for(inputs.meter, motion)
+    if roundoff is not None:
+        meter = roundoff.meter(meter)
     if len(meter.beat_times) > MAX_BEATS:
         raise MeterError(f"{_meter_source(inputs.meter)}: {len(meter.beat_times)} beats; a "
                          f"dance has at most {MAX_BEATS} (MAX_BEATS): give a slower --bpm or "
@@ -216,6 +224,8 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True) -> Dance:
     tga = replace(tga, support=metrical_support(human, world, meter, classes, n_classes))
     lengths = segment_lengths(body)
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)
+    if roundoff is not None:
+        keyposes = roundoff.keyposes(keyposes)
     duration = float(motion.times[-1])
     retargeting = None
     if with_table or inputs.retarget == "optimised" or inputs.dance != "paper":

@@ -40,5 +40,6 @@ def package_version(name: str) -> str | None:
 
 def versions() -> dict:
     """Versions of Python, dancebench and the numeric packages and engines installed."""
-    packages = ("dancebench", "numpy", "scipy", "matplotlib", "pybullet", "mujoco", "dartpy")
+    packages = ("dancebench", "numpy", "scipy", "matplotlib", "pybullet", "mujoco", "dartpy",
+                "mink", "librosa")
     return {"python": platform.python_version(), **{p: package_version(p) for p in packages}}
