@@ -67,6 +67,7 @@ def test_rig_errors_are_one_line_exit_2(tmp_path, capsys, monkeypatch, argv, wor
     assert not (tmp_path / "never").exists()
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_keyposes_with_rig_reads_a_mixamo_file_as_mixamo(tmp_path, capsys):
     clip = bv.rename(bv.end_site_to_joint(bv.read(CGSPEED), "Head", "HeadTop_End"),
                      {"LowerBack": "Spine", "Spine": "Spine1", "Spine1": "Spine2"},

@@ -178,10 +178,13 @@ def test_only_the_arm_in_a_short_pair_retreats():
 
 @pytest.mark.slow
 def test_a_pair_left_short_is_cleared_by_the_local_polish(monkeypatch):
-    """Salsa lead seed 1: the whole-problem stages leave RThigh|r_wrist 1.8 mm short of its
-    clearance at two key-poses; the polish of those key-poses' arms alone clears it, so
-    nothing is shrunk (the fallback moved the whole dance 70 % toward the stance: eq. 16
-    3567 mm against 3148)."""
+    """A pair left short of its clearance at a few key-poses by the whole-problem stages is
+    cleared by the polish of those key-poses' arms alone, so nothing is shrunk. Made so on
+    purpose, not by the last bits of one clip: the check asks 2 mm more than the whole
+    problem aims for (so every pair that binds there ends 2 mm short) and the stiffer whole
+    stages are off; the polish aims further."""
+    from dancebench.refine import dance_check
+
     sizes = []
     real = refine.least_squares
 
@@ -190,10 +193,12 @@ def test_a_pair_left_short_is_cleared_by_the_local_polish(monkeypatch):
         return real(fun, x0, **kwargs)
 
     monkeypatch.setattr(refine, "least_squares", counted)
-    dance = prepare_dance(DanceInputs(SALSA, seed=1, dance="standing"), with_table=False)
+    monkeypatch.setattr(refine, "POLISH", 0)
+    monkeypatch.setattr(dance_check, "CLEARANCE", refine.SOLVE_CLEARANCE + 0.002)
+    dance = prepare_dance(DanceInputs(SALSA, dance="standing"), with_table=False)
     r = dance.refinement
     assert r.solved_check.ok and r.shrink == 1.0, r.solved_check
-    assert r.check.ok and np.mean(r.eq16_mm["total"]) < 3400.0
+    assert r.check.ok and r.check.clearance_m >= dance_check.CLEARANCE
     # the polish ran: one solve over the arms of a few key-poses, not the whole dance
     whole = max(sizes)
     assert min(sizes) <= whole // 2 and min(sizes) % 8 == 0, sizes  # 3 of 8 poses, 8 arm joints

@@ -158,6 +158,7 @@ def test_an_unwritable_out_is_refused_before_any_work(capsys, monkeypatch):
     assert "cannot write under /proc" in one_line_error(capsys)
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_sweep_refuses_a_folder_of_another_sweep(tmp_path, capsys):
     out = tmp_path / "sweep"
     base = ["sweep", "--clips", SHORT.stem, "--mode", "kinematic", "--backends", "mujoco",

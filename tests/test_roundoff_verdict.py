@@ -92,6 +92,7 @@ print(json.dumps(extract(result.metrics)))
 """
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_one_and_two_threads_give_the_same_dance(tmp_path):
     runs = {}
     for threads in ("1", "2"):

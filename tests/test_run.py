@@ -128,6 +128,7 @@ class _KilledMuJoCo(MuJoCoBackend):
         super()._step(n)
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_engines_in_processes_give_the_same_numbers_and_survive_a_crash(monkeypatch):
     monkeypatch.setitem(backends._classes, "killed", _KilledMuJoCo)
     names = [*AVAILABLE, "killed"]
@@ -189,6 +190,7 @@ def test_malformed_bvh_and_beat_file(tmp_path):
         assert not out.exists()
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_a_killed_run_leaves_no_complete_looking_folder(tmp_path):
     out = tmp_path / "killed"
     process = subprocess.Popen([sys.executable, "-m", "dancebench", "run", "--out", str(out)],

@@ -119,12 +119,14 @@ def test_a_changed_input_is_not_mistaken_for_finished(local_sweep, tmp_path):
     assert case_state(local_sweep, other) == "incomplete"
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_a_case_playing_its_engines_in_processes_of_their_own_is_the_same(local_sweep, tmp_path):
     options = ["--clips", SHORT, "--seeds", "0", *SMALL_SWEEP[4:]]
     assert sweep(tmp_path / "jobs", *options, "--jobs", "3") == 0
     assert case_metrics(tmp_path / "jobs", FOLDERS[:1]) == case_metrics(local_sweep, FOLDERS[:1])
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
     ray = pytest.importorskip("ray")
     out = tmp_path / "ray"
@@ -153,6 +155,7 @@ def test_ray_and_the_local_pool_give_identical_metrics(local_sweep, tmp_path):
     assert (out / "summary.csv").read_bytes() == (local_sweep / "summary.csv").read_bytes()
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_a_killed_sweep_run_again_finishes_only_the_missing_cases(tmp_path, capsys):
     out = tmp_path / "killed"
     options = ["--clips", SHORT, "--seeds", "0-2", "--mode", "kinematic", "--backends", "mujoco"]

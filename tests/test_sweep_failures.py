@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
 from engine_faults import CrashingMuJoCo, InlinePool
 
 from dancebench import backends
@@ -14,6 +15,7 @@ from dancebench.sweep import run as sweep_run
 SHORT = "cmu_05_03_modern_dance_cc"
 
 
+@pytest.mark.slow  # a long run (see README: the slow set)
 def test_a_case_whose_backend_failed_is_a_failed_case(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(backends._classes, "mujoco", CrashingMuJoCo)
     monkeypatch.setattr(sweep_run, "make_pool", lambda *a, **k: InlinePool())

@@ -358,15 +358,27 @@ def pair_distances(
     """Signed distance (n, pairs) [m] between the primitives of each pair (module docstring);
     ``pairs`` default :func:`dancebench.robots.nao.collision_pairs`. Negative = overlapping.
 
-    ``exact_below``: a pair whose bounding spheres stay farther apart than this in every pose
-    gets that lower bound (the gap between the spheres) instead of the exact distance.
+    ``exact_below``: in a pose where a pair's bounding spheres are farther apart than this,
+    the pair gets that lower bound (the gap between the spheres) instead of the exact
+    distance (a distance above ``exact_below`` is then only known to be above it; the exact
+    kernels run on the other poses alone).
     """
     pairs = collision_pairs() if pairs is None else pairs
     boxes = link_boxes(angles)
     out = []
     for a, b in pairs:
         gap = _norm(boxes[a][1] - boxes[b][1]) - _bound(boxes[a]) - _bound(boxes[b])
-        out.append(gap if gap.min() > exact_below else _pair(boxes, a, b)[0])
+        near = gap <= exact_below
+        if near.all():
+            out.append(_pair(boxes, a, b)[0])
+        elif not near.any():
+            out.append(gap)
+        else:
+            some = {k: (boxes[k][0], boxes[k][1][near], boxes[k][2][near], boxes[k][3])
+                    for k in (a, b)}  # fmt: skip
+            distance = gap.copy()
+            distance[near] = _pair(some, a, b)[0]
+            out.append(distance)
     return np.stack(out, axis=1)
 
 

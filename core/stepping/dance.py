@@ -181,16 +181,24 @@ def servo_lag(times: np.ndarray, values: np.ndarray, tau: float = SERVO_TAU_S) -
     ``tau`` [s] follows them (the fairness protocol's servo, tracking the samples linearly
     interpolated: the exact response to a ramp between samples)."""
     values = np.asarray(values, dtype=float)
-    out = np.empty_like(values)
-    out[0] = values[0]
-    for k in range(1, len(values)):
-        dt = times[k] - times[k - 1]
+    times = np.asarray(times, dtype=float)
+    if len(values) < 2:
+        return values.copy()
+    dt = np.diff(times)
+    slope = np.diff(values, axis=0) / dt.reshape(-1, *([1] * (values.ndim - 1)))
+    # y' = (r - y) / tau with r ramping by slope from values[k-1]: the lag e = y - r obeys
+    # e[k] = d e[k-1] - (1 - d) tau slope[k], d = exp(-dt / tau), e[0] = 0
+    error = np.zeros_like(values)
+    if np.ptp(dt) <= 1e-12 * dt[0]:  # a regular grid: one linear filter over all samples
+        from scipy.signal import lfilter
+
+        decay = float(np.exp(-dt[0] / tau))
+        error[1:] = lfilter([1.0], [1.0, -decay], -(1.0 - decay) * tau * slope, axis=0)
+    else:
         decay = np.exp(-dt / tau)
-        slope = (values[k] - values[k - 1]) / dt
-        # y' = (r - y) / tau with r ramping by slope from values[k-1]
-        error = out[k - 1] - values[k - 1]
-        out[k] = values[k] - slope * tau + (error + slope * tau) * decay
-    return out
+        for k in range(1, len(values)):
+            error[k] = decay[k - 1] * error[k - 1] - (1.0 - decay[k - 1]) * tau * slope[k - 1]
+    return values + error
 
 
 def executed_zmp(times, solution):

@@ -69,6 +69,12 @@ def _chain(link: str) -> list[tuple[int, str]]:
 
 _SOLE_CHAIN = {name: _chain(frame.parent) for name, frame in _SOLES.items()}
 _COM_CHAIN = {link: _chain(link) for link in INERTIALS}
+#: (column, joint) -> the links its motion carries: the CoM's derivative by a joint is
+#: axis x (sum of their mass-weighted CoMs - their mass share x the joint's origin)
+_CARRIED: dict[tuple[int, str], list[str]] = {}
+for _link, _chain_of in _COM_CHAIN.items():
+    for _key in _chain_of:
+        _CARRIED.setdefault(_key, []).append(_link)
 
 
 def yaw_matrices(yaw: np.ndarray) -> np.ndarray:
@@ -121,9 +127,14 @@ def world_state(q: np.ndarray, base_position: np.ndarray, base_yaw: np.ndarray,
     return _evaluate(q, base_position, base_yaw, base_roll, jacobian=False)[0]
 
 
-def _evaluate(q, base_position, base_yaw, base_roll=None, *, jacobian: bool):
+_LEGS = frozenset(LEG_JOINTS) | {"RHipYawPitch"}
+
+
+def _evaluate(q, base_position, base_yaw, base_roll=None, *, jacobian: bool, reuse=None):
+    """``(state, jacobian, link poses)`` of ``q``; ``reuse``: the link poses of an earlier
+    ``q`` with the same upper body (only the legs are recomputed)."""
     angles = dict(zip(JOINT_NAMES, q.T, strict=True))
-    poses = link_poses(angles)
+    poses = link_poses(angles, reuse=reuse, changed=_LEGS if reuse is not None else frozenset())
     rz = base_rotations(base_yaw, base_roll)
     out, jac = {}, {}
     axes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -133,7 +144,7 @@ def _evaluate(q, base_position, base_yaw, base_roll=None, *, jacobian: bool):
             j = joint(name)
             r, origin = poses[j.child]
             local = np.asarray(j.axis) / np.linalg.norm(j.axis)
-            axes[name] = (np.einsum("tij,tjk,k->ti", rz, r, local),
+            axes[name] = (np.einsum("tij,tj->ti", rz, r @ local),
                           base_position + np.einsum("tij,tj->ti", rz, origin))  # fmt: skip
         return axes[name]
 
@@ -161,13 +172,13 @@ def _evaluate(q, base_position, base_yaw, base_roll=None, *, jacobian: bool):
         j_com = np.zeros((len(q), 3, _UNKNOWNS))
         j_com[:, :, :3] = np.eye(3)
         j_com[:, :, 3] = cross(np.array([0.0, 0.0, 1.0]), com - base_position)
-        for link, point in points.items():
-            share = INERTIALS[link].mass / _MASS
-            for column, name_j in _COM_CHAIN[link]:
-                axis, origin = axis_of(name_j)
-                j_com[:, :, 4 + column] += share * cross(axis, point - origin)
+        for (column, name_j), links in _CARRIED.items():
+            axis, origin = axis_of(name_j)
+            share = sum(INERTIALS[link].mass for link in links) / _MASS
+            moment = sum(INERTIALS[link].mass * points[link] for link in links) / _MASS
+            j_com[:, :, 4 + column] += cross(axis, moment - share * origin)
         jac["com"] = j_com
-    return out, jac
+    return out, jac, poses
 
 
 def _leg_guess(soles: dict, base: np.ndarray, yaw: np.ndarray,
@@ -232,8 +243,9 @@ def solve(upper: np.ndarray, soles: dict, com_xy: np.ndarray, torso_z: np.ndarra
     for j, first in enumerate((3, 9)):
         weight[air[:, j], first: first + 3] = SWING_ORIENTATION_WEIGHT
     residual, tilt = np.zeros(n), np.zeros(n)
+    poses = None  # the upper body's link poses, computed once: only the legs move here
     for _ in range(iterations + 1):
-        state, jac = _evaluate(q, base, yaw, torso_roll, jacobian=True)
+        state, jac, poses = _evaluate(q, base, yaw, torso_roll, jacobian=True, reuse=poses)
         rows, blocks = [], []
         for name in _SOLES:
             rows.append(state[name] - soles[name])

@@ -56,12 +56,14 @@ def arm_torque_model(angles: dict) -> tuple[np.ndarray, np.ndarray]:
             continue
         r, p = poses[link]
         com = p + r @ np.asarray(part.com)
-        world = np.einsum("nij,jk,nlk->nil", r, inertia_matrix(part.inertia), r)
-        linear = {k: cross(axes[k], com - origins[k]) for k in moved}
+        axis = np.stack([axes[k] for k in moved], axis=1)  # (n, moved, 3), torso frame
+        linear = cross(axis, com[:, None, :] - np.stack([origins[k] for k in moved], axis=1))
+        # m (a x r).(b x r) + a^T R I R^T b: the axes taken into the link's frame once
+        in_link = np.einsum("nki,nij->nkj", axis, r)
+        block = part.mass * np.einsum("nai,nbi->nab", linear, linear) + np.einsum(
+            "nai,nbi->nab", in_link @ inertia_matrix(part.inertia), in_link)
+        mass_matrix[:, np.array(moved)[:, None], np.array(moved)[None, :]] += block
         for a in moved:
-            for b in moved:
-                mass_matrix[:, a, b] += part.mass * np.einsum("ni,ni->n", linear[a], linear[b])
-                mass_matrix[:, a, b] += np.einsum("ni,nij,nj->n", axes[a], world, axes[b])
             # (r x m g) . axis with g = (0, 0, g_z): m g_z (axis_x r_y - axis_y r_x)
             lever = com - origins[a]
             gravity[:, a] += part.mass * GRAVITY_Z * (lever[:, 1] * axes[a][:, 0]

@@ -49,19 +49,56 @@ def axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
-def link_poses(q: Mapping[str, object]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _principal(axis) -> tuple[int, float] | None:
+    """``(index, sign)`` of an axis along x, y or z (unit or not); None for another axis."""
+    axis = np.asarray(axis, dtype=float)
+    index = int(np.argmax(np.abs(axis)))
+    others = np.delete(axis, index)
+    return (index, float(np.sign(axis[index]))) if not others.any() else None
+
+
+_PRINCIPAL = {j.name: _principal(j.axis) for j in JOINTS}
+_FEW = 32  #: below this many frames the 3x3 product is the quicker (less numpy overhead)
+
+
+def _rotated(r_parent: np.ndarray, axis, angle: np.ndarray, principal) -> np.ndarray:
+    """``r_parent @ R(axis, angle)``, (frames, 3, 3). About x, y or z (``principal``: every
+    NAO joint but the hip yaw-pitch) the product is two columns mixed by cos and sin, with no
+    3x3 product: the same matrix to the last bits, in less time."""
+    if principal is None or len(angle) < _FEW:
+        return r_parent @ axis_angle_matrices(np.asarray(axis), angle)
+    index, sign = principal
+    c, s = np.cos(angle)[:, None], sign * np.sin(angle)[:, None]
+    a, b = (index + 1) % 3, (index + 2) % 3  # R's columns a, b turn in the a-b plane
+    out = np.empty(np.broadcast_shapes(r_parent.shape, (len(angle), 3, 3)))
+    out[:, :, index] = r_parent[:, :, index]
+    out[:, :, a] = c * r_parent[:, :, a] + s * r_parent[:, :, b]
+    out[:, :, b] = c * r_parent[:, :, b] - s * r_parent[:, :, a]
+    return out
+
+
+def link_poses(q: Mapping[str, object], *, reuse: Mapping | None = None,
+               changed: frozenset[str] = frozenset()) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{link: (R (frames,3,3), p (frames,3) [m])}`` of every link, in the torso frame.
 
     Joints missing from ``q`` are at 0 rad; a lone LHipYawPitch or RHipYawPitch drives both.
+    ``reuse``: the poses of an earlier call whose angles differ from ``q`` only in the joints
+    ``changed``: every link not below one of them is taken from it (an iterative solve over
+    the legs need not recompute the arms).
     """
     q = resolve_mimic(q, strict=False)
     n = max((np.atleast_1d(v).shape[0] for v in q.values()), default=1)
     poses = {ROOT_LINK: (np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))}
+    moved = {ROOT_LINK: False}
     for j in JOINTS:
+        moved[j.child] = moved[j.parent] or j.name in changed
+        if reuse is not None and not moved[j.child]:
+            poses[j.child] = reuse[j.child]
+            continue
         r_parent, p_parent = poses[j.parent]
-        angle = np.broadcast_to(np.atleast_1d(q.get(j.name, 0.0)), (n,))
+        angle = np.broadcast_to(np.atleast_1d(q.get(j.name, 0.0)), (n,)).astype(float)
         p = p_parent + r_parent @ np.asarray(j.origin)
-        poses[j.child] = (r_parent @ axis_angle_matrices(np.asarray(j.axis), angle), p)
+        poses[j.child] = (_rotated(r_parent, j.axis, angle, _PRINCIPAL[j.name]), p)
     for f in FIXED_FRAMES:
         r_parent, p_parent = poses[f.parent]
         poses[f.name] = (r_parent, p_parent + r_parent @ np.asarray(f.origin))

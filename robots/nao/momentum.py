@@ -53,9 +53,10 @@ def com_and_angular_momentum(parameter: np.ndarray, angles: dict,
         spin = np.gradient(rotation, parameter, axis=0) @ np.transpose(rotation, (0, 2, 1))
         omega = 0.5 * np.stack([spin[:, 2, 1] - spin[:, 1, 2], spin[:, 0, 2] - spin[:, 2, 0],
                                 spin[:, 1, 0] - spin[:, 0, 1]], axis=1)  # fmt: skip
-        world = np.einsum("tij,jk,tlk->til", rotation, inertia_matrix(part.inertia), rotation)
         momentum += part.mass * cross(points[link] - com, velocity)
-        momentum += np.einsum("tij,tj->ti", world, omega)
+        # R I R^T w, as three matrix-vector products (the 3 x 3 x 3 product costs more)
+        local = np.einsum("tji,tj->ti", rotation, omega) @ inertia_matrix(part.inertia)
+        momentum += np.einsum("tij,tj->ti", rotation, local)
     return com, momentum
 
 
