@@ -62,6 +62,21 @@ def test_distances_are_mujocos_exact_ones_when_apart_and_negative_exactly_when_o
     np.testing.assert_array_equal(ours < 0, reference < 0)
 
 
+def test_the_broad_phase_is_exact_where_it_matters_and_a_lower_bound_elsewhere():
+    """``exact_below`` per pose: every pose whose bounding spheres come within it gets the
+    exact distance (the same number as without a broad phase), the others the gap between
+    the spheres, never more than the exact distance and above the threshold."""
+    q = sample_configurations(400, seed=3)
+    exact = pair_distances(q)
+    quick = pair_distances(q, exact_below=0.04)
+    assert quick.shape == exact.shape
+    assert np.all(quick <= exact + 1e-12)
+    same = quick == exact
+    assert np.all(same | (quick > 0.04))  # a lower bound only where the spheres are apart
+    assert np.all(same[exact <= 0.04])  # every distance under the threshold is exact
+    assert 0.05 < same.mean() < 0.95  # both kinds occur in this sample
+
+
 def test_the_hand_inside_the_torso_case_of_the_engine_notes():
     """Left arm down, elbow fully bent: every engine reports hand-torso at 54.9 mm."""
     from dancebench import backends

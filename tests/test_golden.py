@@ -220,3 +220,28 @@ def test_the_round_off_probe_is_that_small_seeded_and_keeps_the_beats_in_order()
     assert not np.array_equal(one.points["A"], other.points["A"])
     assert 0 < np.abs(one.points["B"]).max() < 10 * SIZE
     assert not np.array_equal(one.points["A"] - 1, one.points["B"])  # each label its own draw
+
+
+@pytest.mark.slow  # three short runs in MuJoCo
+def test_baseline_spread_end_to_end_on_a_real_clip(tmp_path, capsys):
+    """``baseline --spread 2`` on a real clip and engine: the repeats ran (the progress says
+    so), every measure has a spread, the file records the probe, and ``check`` of the same
+    options passes against it while another dance is refused."""
+    from dancebench.data import clips
+
+    short = str(next(c for c in clips() if "05_03" in c.name))
+    options = ["--mocap", short, "--backends", "mujoco", "--mode", "dynamic", "--jobs", "1"]
+    out = tmp_path / "baseline.json"
+    assert main(["baseline", "--out", str(out), "--spread", "2", *options]) == 0
+    printed = capsys.readouterr()
+    assert "spread: repeat 2 of 2" in printed.err and "2 perturbed repeats" in printed.out
+    document = json.loads(out.read_text())
+    assert document["made_from"]["spread"] == {"repeats": 2, "size": SIZE}
+    assert document["made_from"]["inputs"]["mocap"]["name"] == "cmu_05_03_modern_dance_cc.bvh"
+    measures = document["measures"]
+    assert all("spread" in m and m["spread"] >= 0 for m in measures.values())
+    assert "mujoco.dynamic.pose.eq16_mean_mm.total" in measures
+    assert main(["check", "--baseline", str(out), "--quiet", *options]) == 0
+    assert "passed:" in capsys.readouterr().out
+    assert main(["check", "--baseline", str(out), "--quiet", "--dance", "paper", *options]) == 2
+    assert "dance (baseline refined, run paper)" in capsys.readouterr().err
