@@ -15,6 +15,10 @@ from dancebench.meter.audio import meter_from_audio
 from dancebench.meter.beats import beat_f_measure
 from dancebench.mocap.load import load_motion
 
+# the slow set: librosa's first beat tracking compiles for ~35 s (numba), and nearly every
+# test here tracks beats
+pytestmark = pytest.mark.slow
+
 RATE = 22050
 
 

@@ -25,6 +25,8 @@ from dancebench.sweep.config import sweep_definition
 from dancebench.sweep.local import LocalPool
 from dancebench.sweep.run import time_left
 
+pytestmark = pytest.mark.slow  # the slow set: sweeps are many runs end to end
+
 SHORT = "cmu_05_03_modern_dance_cc"  # 216 frames: the quickest case
 PIROUETTE = "cmu_05_02_modern_dance_pirouette_cc"
 # the paper's dance: its cases differ in what they violate, so the rankings have something to rank
