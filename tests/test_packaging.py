@@ -93,7 +93,11 @@ def test_ci_installs_the_pinned_versions_and_runs_readmes_test_command():
     user's install (the Quick start) stays unpinned."""
     test_command = _readme_block_after("Run the tests:")
     ci = (ROOT / ".ci" / "run").read_text()
-    assert test_command in ci.splitlines()
+    lines = ci.splitlines()
+    assert test_command in lines
+    # in a subshell: under set -e a failing first pytest of the && list would be passed over
+    at = lines.index(test_command)
+    assert lines[at - 1].strip() == "(" and lines[at + 1].strip() == ")"
     assert "-c constraints.txt" in test_command
     assert "-c constraints" not in _readme_block_after("## Quick start")
     pins = {}

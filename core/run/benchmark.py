@@ -429,7 +429,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
             except Empty:
                 pass
             for future in done:
-                name, executor = running.pop(future)
+                name, executor = running[future]
                 spans[name] = (begun[name], time.perf_counter() - origin)
                 try:
                     results[name] = future.result()
@@ -438,6 +438,7 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
                 except Exception as error:
                     results[name] = ("failed", f"{type(error).__name__}: {error}", {}, {}, {})
                 executor.shutdown(wait=True)
+                del running[future]  # only now: an interrupt in shutdown still stops it below
                 progress.task(name, "done", 1, 1)
     finally:
         for _, executor in running.values():  # only on an error or an interrupt
@@ -447,14 +448,22 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
 
 def _stop_at_once(executor) -> None:
     """End a worker mid-engine-run: ``shutdown`` alone would wait for the running job, and
-    the interpreter's exit joins the workers too."""
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
+    the interpreter's exit joins the workers too. The executor's manager thread is joined
+    last: left running, it closes its wake-up pipe while the interpreter's exit hook writes
+    to it (Python 3.11's concurrent.futures has no lock there), and a Ctrl-C then ended
+    with an ``OSError: Bad file descriptor`` traceback, now and then."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    for process in processes:
         process.terminate()
     executor.shutdown(wait=False, cancel_futures=True)
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
+    for process in processes:
         process.join(5.0)
         if process.is_alive():
             process.kill()
+            process.join(5.0)
+    manager = getattr(executor, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(5.0)
 
 
 def run_benchmark(
