@@ -13,9 +13,11 @@ from dancebench.cli import main
 from dancebench.data import clips
 
 CHROMIUM = find_chromium()
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="no Chromium installed (apt-get install -y chromium; CI does)"
-)
+pytestmark = [
+    pytest.mark.skipif(CHROMIUM is None,
+                       reason="no Chromium installed (apt-get install -y chromium; CI does)"),
+    pytest.mark.slow,  # the slow set: a run, a sweep and a browser, end to end
+]  # fmt: skip
 SHORT = next(c for c in clips() if "05_03" in c.name)
 WIDTHS = (1280, 390)
 
