@@ -8,6 +8,7 @@ import copy
 import json
 
 import pytest
+from golden_files import baseline_of, run_folder
 
 from dancebench.cli import main
 from dancebench.run.baseline import check, extract
@@ -31,19 +32,9 @@ METRICS = {
 }
 
 
-def run_folder(tmp_path, name, document):
-    folder = tmp_path / name
-    folder.mkdir()
-    (folder / "metrics.json").write_text(json.dumps(document))
-    return folder
-
-
 @pytest.fixture
 def golden(tmp_path):
-    out = tmp_path / "baseline.json"
-    assert main(["baseline", "--run", str(run_folder(tmp_path, "golden", METRICS)),
-                 "--out", str(out)]) == 0  # fmt: skip
-    return out
+    return baseline_of(tmp_path, METRICS)
 
 
 def changed(path: str, factor: float) -> dict:

@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 import pytest
+from golden_files import baseline_of, run_folder
 
 from dancebench.cli import main
 from dancebench.common.roundoff import SIZE, RoundOff
@@ -36,13 +37,6 @@ METRICS = {
 }  # fmt: skip
 
 
-def run_folder(tmp_path, name, document):
-    folder = tmp_path / name
-    folder.mkdir()
-    (folder / "metrics.json").write_text(json.dumps(document))
-    return folder
-
-
 def variant(**inputs) -> dict:
     document = copy.deepcopy(METRICS)
     document["inputs"].update(inputs)
@@ -57,10 +51,7 @@ def velocity_frames(document: dict, value) -> dict:
 
 @pytest.fixture
 def golden(tmp_path):
-    out = tmp_path / "baseline.json"
-    assert main(["baseline", "--run", str(run_folder(tmp_path, "golden", METRICS)),
-                 "--out", str(out)]) == 0  # fmt: skip
-    return out
+    return baseline_of(tmp_path, METRICS)
 
 
 @pytest.mark.parametrize(("change", "field"), [
