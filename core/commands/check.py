@@ -98,14 +98,11 @@ def _play(planned, args: argparse.Namespace, roundoff=None, label: str = "") -> 
 
 def _planned_made_from(planned) -> dict:
     """The part of ``made_from`` a run has before it is made: its inputs."""
+    from dancebench.run.baseline import inputs_made_from
     from dancebench.run.benchmark import inputs_record
 
     inputs, names, modes = planned
-    record = inputs_record(inputs, names, modes)
-    return {"mocap": record["mocap"], "seed": record["seed"], "variability":
-            record["variability"], "dance": record.get("dance", "paper"),
-            "robot": record.get("robot", "nao"), "inputs": record, "backends": names,
-            "modes": list(modes)}  # fmt: skip
+    return inputs_made_from(inputs_record(inputs, names, modes))
 
 
 def _golden(path: Path) -> tuple[dict, dict]:

@@ -128,16 +128,10 @@ def extract(metrics: dict) -> dict[str, dict]:
     return out
 
 
-def made_from(metrics: dict) -> dict:
-    """What a run's numbers were made from (a baseline's ``made_from``): its clip, seed,
-    variability, dance, robot, every other option (``inputs``), the meter it danced to, its
-    backends and modes, and the versions of everything involved."""
-    inputs = metrics["inputs"]
-    missing = [k for k in ("mocap", "seed", "variability", "backends", "modes") if k not in inputs]
-    if missing or "meter" not in metrics or "versions" not in metrics:
-        raise BaselineError("the run's metrics lack " + ", ".join(
-            [f"inputs.{k}" for k in missing] + [k for k in ("meter", "versions")
-                                                if k not in metrics]))  # fmt: skip
+def inputs_made_from(inputs: dict) -> dict:
+    """The part of a ``made_from`` that a run's ``inputs`` record decides (known before the
+    run is made): its clip, seed, variability, dance, robot, every option, backends and
+    modes."""
     return {
         "mocap": inputs["mocap"],
         "seed": inputs["seed"],
@@ -145,11 +139,22 @@ def made_from(metrics: dict) -> dict:
         "dance": inputs.get("dance", "paper"),
         "robot": inputs.get("robot", "nao"),
         "inputs": inputs,
-        "meter": metrics["meter"],
         "backends": inputs["backends"],
         "modes": inputs["modes"],
-        "versions": metrics["versions"],
     }
+
+
+def made_from(metrics: dict) -> dict:
+    """What a run's numbers were made from (a baseline's ``made_from``): its inputs
+    (:func:`inputs_made_from`), the meter it danced to and the versions of everything
+    involved."""
+    inputs = metrics["inputs"]
+    missing = [k for k in ("mocap", "seed", "variability", "backends", "modes") if k not in inputs]
+    if missing or "meter" not in metrics or "versions" not in metrics:
+        raise BaselineError("the run's metrics lack " + ", ".join(
+            [f"inputs.{k}" for k in missing] + [k for k in ("meter", "versions")
+                                                if k not in metrics]))  # fmt: skip
+    return inputs_made_from(inputs) | {"meter": metrics["meter"], "versions": metrics["versions"]}
 
 
 def make_baseline(metrics: dict) -> dict:
