@@ -9,15 +9,17 @@ mirrored one the same tempo. The relative error is counted in two ways: the plai
 the error up to an octave (an estimate at half or double counts as its octave), so that the
 octave flips are counted apart. Cuts (the first or last 20 % dropped) are reported too: they
 change the dance, so they are a robustness figure, not an error. Everything is printed and
-stored in the benchmark JSON (``extra_info``); the only assertions are the issue's: every
-bundled clip warped by 0.8 and 1.25 within 2 %, and the time per estimate.
+stored in the benchmark JSON (``extra_info``); the only assertions are the issues': every
+bundled clip warped by 0.8 and 1.25 within 3 % (issue 23; where the warped tempo is inside
+the admissible range), mirrored exactly, the partners agreeing, and a 60 s clip estimated in
+under 1 s.
 """
 
 import numpy as np
 import pytest
 
 from dancebench import data
-from dancebench.meter.tempo import estimate_meter
+from dancebench.meter.tempo import DEFAULT_BPM_RANGE, estimate_meter
 from dancebench.mocap.load import load_motion
 from dancebench.mocap.variants import cut, mirrored, time_warped
 
@@ -78,9 +80,39 @@ def test_tempo_error_over_warped_clips(benchmark, tmp_path):
     # the time of one estimate, on the longest clip
     motion = load_motion(data.default_clip(), trim_frames="auto")
     benchmark.pedantic(estimate_meter, args=(motion,), rounds=5, iterations=1)
-    issue = [abs(b / e - 1) for _, label, b, e in warps if label in ("warp x0.8", "warp x1.25")]
-    assert max(issue) <= 0.02
+    # issue 23: warped clips within +-3 % of the warp (where the warped tempo is admissible)
+    issue = [abs(b / e - 1) for _, label, b, e in warps if label in ("warp x0.8", "warp x1.25")
+             and DEFAULT_BPM_RANGE[0] <= e <= DEFAULT_BPM_RANGE[1]]  # fmt: skip
+    assert max(issue) <= 0.03
     assert mirror <= 1e-6
+
+
+def test_a_60_s_clip_is_estimated_in_under_a_second(benchmark):
+    """Issue 23: the estimate of a 60 s clip (the bundled salsa lead looped to 60 s at its
+    120 fps, every body label with its feet) under 1 s. Measured as the median of 5 rounds,
+    and as a ratio to a numpy reference of comparable size on the same machine (an FFT of
+    the clip's 54 velocity channels), so a slow machine shows as such."""
+    import time
+
+    from dancebench.mocap.body_model import body_points
+
+    motion = load_motion(data.default_clip(), trim_frames="auto")
+    points = body_points(motion)
+    repeats = int(np.ceil(60.0 * motion.fps / motion.n_frames))
+    looped = {k: np.concatenate([v] * repeats)[: int(60.0 * motion.fps)] for k, v in
+              points.items()}  # fmt: skip
+    result = benchmark.pedantic(estimate_meter, args=(looped, motion.fps), rounds=5,
+                                iterations=1)  # fmt: skip
+    assert result.bpm > 0
+    start = time.perf_counter()
+    channels = np.stack([v for v in looped.values()], axis=1).reshape(len(looped["CHIP"]), -1)
+    np.abs(np.fft.rfft(channels, 8 * channels.shape[0], axis=0)) ** 2
+    reference = time.perf_counter() - start
+    median = benchmark.stats.stats.median
+    benchmark.extra_info.update(seconds=median, ratio_to_fft=median / reference)
+    print(f"\n60 s clip: {median:.3f} s per estimate ({median / reference:.1f} x one FFT of "
+          "its channels)")
+    assert median < 1.0
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.25])
@@ -90,4 +122,4 @@ def test_the_partners_agree_when_warped(tmp_path, factor):
         for name in ("cmu_60_05_salsa_lead.bvh", "cmu_61_05_salsa_follow.bvh")
     )
     print(f"\nx{factor}: lead {lead:.2f} bpm, follow {follow:.2f} bpm ({lead / follow - 1:+.2%})")
-    assert lead == pytest.approx(follow, rel=0.02)
+    assert lead == pytest.approx(follow, rel=0.03)

@@ -63,7 +63,12 @@ def test_json_has_exactly_the_documented_fields(tables):
     assert set(document["trajectory"]) == {"legs_motion_ratio", "single_support_kept"}
     assert document["refinement"]["feasible"] is True
     assert set(document["meter"]) == {"source", "bpm", "offset_s", "beats_per_bar", "confidence",
-                                      "strength", "runner_up", "beat_times"}  # fmt: skip
+                                      "strength", "runner_up", "candidates", "from_clip",
+                                      "beat_times", "bar_positions"}  # fmt: skip
+    candidates = document["meter"]["candidates"]
+    assert candidates and candidates[0]["bpm"] == document["meter"]["bpm"]
+    assert all(set(c) == {"bpm", "probability", "score", "relation", "made_from", "evidence"}
+               for c in candidates)  # fmt: skip
     assert document["meter"]["source"] == "estimated"
     assert set(document["meter"]["runner_up"]) == {"bpm", "strength"}
     assert document["meter"]["beats_per_bar"] == 2
@@ -85,9 +90,11 @@ def test_same_seed_same_table_to_the_last_digit(tmp_path, capsys):
 def test_meter_from_bpm_and_from_a_beat_file(tmp_path, capsys):
     by_bpm = json.loads(table(tmp_path, "--bpm", "100", "--offset", "0.25"))
     beat_times = by_bpm["meter"].pop("beat_times")
+    positions = by_bpm["meter"].pop("bar_positions")
     assert by_bpm["meter"] == {"source": "bpm", "bpm": 100.0, "offset_s": 0.25,
                                "beats_per_bar": 2, "confidence": 1.0, "strength": None,
-                               "runner_up": None}  # fmt: skip
+                               "runner_up": None, "candidates": [], "from_clip": None}  # fmt: skip
+    assert positions[: 4] in ([0, 1, 0, 1], [1, 0, 1, 0]) and len(positions) == len(beat_times)
     np.testing.assert_allclose(np.diff(beat_times), 0.6)
     assert (beat_times[0] - 0.25) % 0.6 == pytest.approx(0.0, abs=1e-9)
     beats = tmp_path / "clip.beats"

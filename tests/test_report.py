@@ -30,7 +30,7 @@ from dancebench.run.benchmark import run_benchmark
 from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 SHORT = next(c for c in clips() if "05_03" in c.name)  # 3.6 s of modern dance
-PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes")
+PLOTS = ("measures", "balance", "joints", "keypose_similarity", "keyposes", "meter")
 
 
 def expected_plots(metrics: dict) -> tuple[str, ...]:

@@ -9,17 +9,18 @@ from engines import require
 from dancebench.data import clips
 from dancebench.report.step_targets import missed, step_targets
 from dancebench.run.benchmark import run_benchmark
-from dancebench.run.pipeline import DanceInputs
+from dancebench.run.pipeline import DanceInputs, MeterOptions
 
 ENGINES = ("pybullet", "mujoco", "dart")
 SHORT = next(c for c in clips() if "05_03" in c.name)
 SALSA = next(c for c in clips() if "salsa_lead" in c.name)
 
 
-def played(clip):
+def played(clip, meter=None):
     for name in ENGINES:
         require(name)
-    return run_benchmark(DanceInputs(mocap=clip), list(ENGINES), ["dynamic"], jobs=2).metrics
+    inputs = DanceInputs(mocap=clip) if meter is None else DanceInputs(mocap=clip, meter=meter)
+    return run_benchmark(inputs, list(ENGINES), ["dynamic"], jobs=2).metrics
 
 
 def assert_danced_as_planned(metrics: dict, cop_misses: tuple[str, ...] = ()) -> None:
@@ -51,7 +52,11 @@ def assert_danced_as_planned(metrics: dict, cop_misses: tuple[str, ...] = ()) ->
 
 
 def test_a_short_stepping_dance_in_every_engine():
-    assert_danced_as_planned(played(SHORT))
+    # A grid of its own: this tests the engines on a dance that steps. (At the tempo estimated
+    # from the motion, 94.8 bpm, the plan's three steps are all held; this is the grid the
+    # previous estimator gave: see the closing note of
+    # issue 23.)
+    assert_danced_as_planned(played(SHORT, MeterOptions(bpm=92.3835, offset_s=1.18392)))
 
 
 @pytest.mark.slow

@@ -25,6 +25,16 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
     source.add_argument("--bpm", type=float, help="tempo [beats/min] of a regular beat grid")
     source.add_argument("--audio", metavar="FILE", help="the music (WAV, FLAC, OGG, MP3): beats "
                         "tracked with librosa, bars placed by the motion's accents")  # fmt: skip
+    source.add_argument(
+        "--meter-from", metavar="CLIP", dest="meter_from",
+        help="estimate the meter from the motion of another clip of the same recording (a "
+        "partner's, captured together: same time origin) and dance this clip to it",
+    )  # fmt: skip
+    meter.add_argument(
+        "--bpm-range", metavar="LO-HI", dest="bpm_range",
+        help="admissible tempi [beats/min] of the meter estimated from the motion, for a "
+        "style you know, e.g. 150-220 for salsa (default 40-240)",
+    )  # fmt: skip
     meter.add_argument(
         "--offset", type=float, metavar="S", help="time of a downbeat [s], with --bpm (default 0)"
     )

@@ -1,11 +1,14 @@
 """Musical meter: a beat grid, its bars, and the metrical classes of motion frames.
 
-A :class:`Meter` comes from one of three sources:
+A :class:`Meter` comes from one of these sources:
 
 - ``"file"``: a beat annotation file (:func:`meter_from_beat_file`);
 - ``"bpm"``: a tempo and the time of a downbeat (:func:`meter_from_bpm`);
 - ``"estimated"``: the motion itself (:func:`dancebench.meter.tempo.estimate_meter`), when nothing
-  else is known.
+  else is known;
+- ``"clip"``: the motion of another clip of the same recording (a partner's;
+  :func:`dancebench.meter.tempo.meter_from_clip`);
+- ``"audio"``: the music (:func:`dancebench.meter.audio.meter_from_audio`).
 
 Metrical classes (:func:`metrical_classes`) subdivide each bar at a resolution: ``bar`` (one
 class), ``beat``, ``half`` (half-beats) or ``quarter`` (quarter-beats). The paper's default,
@@ -26,10 +29,18 @@ SUBDIVISIONS = {"bar": 1, "beat": 1, "half": 2, "quarter": 4}
 
 @dataclass(frozen=True)
 class TempoCandidate:
-    """A tempo [beats/min] and the strength (0..1) of the evidence for it."""
+    """A tempo [beats/min] and the strength (0..1) of the evidence for it.
+
+    For the motion meter, ``strength`` is the candidate's probability of being the beat
+    (:mod:`dancebench.meter.beat_level`), ``score`` its log-odds score, ``made_from`` how
+    the candidate was made and ``evidence`` the measures it was scored on.
+    """
 
     bpm: float
     strength: float
+    score: float | None = None
+    made_from: str | None = None
+    evidence: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -40,19 +51,25 @@ class Meter:
         beat_times: Time of every beat [s], strictly increasing. Shape (beats,).
         bar_positions: Position of each beat in its bar, 0 = downbeat. Shape (beats,).
         beats_per_bar: Beats in a bar.
-        source: "file", "bpm" or "estimated".
+        source: "file", "bpm", "estimated", "clip" or "audio".
         bpm: Tempo [beats/min] (the median beat interval's, for a file).
         offset_s: Time of the first downbeat [s].
         confidence: How far the grid can be trusted, 0..1. 1.0 for "file" and "bpm" (the
-            user's own); for "estimated" and "audio", how strongly the signal the beats were
-            read from (the body's summed speed, the music's onset strength) repeats after one
-            beat: its autocorrelation at the beat period, negative values clipped to 0. 1 is a
-            signal that repeats exactly every beat, 0 one with no repetition at the beat; below
-            about 0.3 the grid is a guess.
+            user's own). For "estimated" and "clip", the calibrated probability that the
+            tempo is right (+-4 %, octave-correct; :mod:`dancebench.meter.beat_level`): on
+            dances the calibration did not see, a confidence >= 0.5 was right at least 90 %
+            of the time. For "audio", how strongly the music's onset strength repeats after
+            one beat (its autocorrelation at the beat period, negative values clipped to 0).
+            Below about 0.3 the grid is a guess.
         strength: For "estimated" and "audio", the strength (0..1) of the evidence for
-            ``bpm`` against its octave relatives; None otherwise.
-        runner_up: For "estimated" and "audio", the tempo at half or double ``bpm`` that was
-            the closest alternative, with its strength; None otherwise or when there is none.
+            ``bpm`` against its alternatives (for "estimated", its probability, the
+            confidence); None otherwise.
+        runner_up: For "estimated" and "audio", the closest alternative tempo, with its
+            strength; None otherwise or when there is none. (For "audio", the tempo at half
+            or double ``bpm``; for "estimated", the second most probable candidate.)
+        candidates: For "estimated" (and "clip"), every candidate tempo the beat level was
+            chosen from, most probable first (the first is ``bpm``); empty otherwise.
+        from_clip: For "clip", the clip whose motion the meter was estimated from.
     """
 
     beat_times: np.ndarray
@@ -64,6 +81,8 @@ class Meter:
     confidence: float
     strength: float | None = None
     runner_up: TempoCandidate | None = None
+    candidates: tuple[TempoCandidate, ...] = ()
+    from_clip: str | None = None
 
     @property
     def downbeat_index(self) -> int:

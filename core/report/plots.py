@@ -41,7 +41,14 @@ def dynamic_backends(metrics: dict, series: dict) -> list[str]:
 
 def render_plots(metrics: dict, series: dict) -> Plots:
     """Draw every figure the run's data allows (matplotlib imported here, on first use)."""
-    from dancebench.report import balance_plot, bars, joints_plot, steps_plot, stick_figures
+    from dancebench.report import (
+        balance_plot,
+        bars,
+        joints_plot,
+        meter_plot,
+        steps_plot,
+        stick_figures,
+    )
     from dancebench.report.style import rc_context
 
     backends = list(metrics["backends"])
@@ -131,5 +138,16 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             if human is None or robot is None
             else stick_figures.stick_figures_png(human, robot),
             "the series have no key-poses (keyposes.human.*, keyposes.nao.*)",
+        )
+        add(
+            "meter",
+            "The meter: the motion's periodicity, the candidate tempi, the beat grid",
+            "Top: the power of the body's velocities against tempo (0-1 of its largest), and "
+            "each candidate tempo of the motion meter as a stem as tall as its probability of "
+            "being the beat, labelled with its relation to the chosen one (coloured). "
+            "Bottom: the body's summed speed, with the beats (thin) and downbeats (thick) of "
+            "the meter the dance was made to.",
+            meter_plot.meter_png(metrics, series),
+            "the series have no meter data (meter.*)",
         )
     return Plots(plots, missing)

@@ -67,7 +67,7 @@ def _music_rows(inputs: dict, meter: dict) -> list:
         rows.append(("music", f"{audio.get('path')} (sha256 {str(audio.get('sha256'))[:12]}…), "
                               f"the clip from {fmt(inputs.get('audio_offset_s') or 0.0, 's')}"))
     runner = meter.get("runner_up")
-    if runner:
+    if runner and not meter.get("candidates"):  # the meter section lists the candidates
         rows.append(("tempo runner-up", f"{fmt(runner.get('bpm'))} bpm, strength "
                                         f"{fmt(runner.get('strength'))} (chosen: "
                                         f"{fmt(meter.get('strength'))})"))

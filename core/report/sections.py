@@ -1,8 +1,8 @@
 """The report's content: every section as document blocks, from the metrics and the plots.
 
-Sections, in order: the verdict, the measures per backend, balance, joint limits, Table 1,
-key-poses, cross-engine agreement, timings, inputs. A section whose data the run lacks (one
-backend, one mode, a failed engine) says so instead of disappearing.
+Sections, in order: the verdict, the measures per backend, balance, steps, joint limits,
+Table 1, key-poses, the meter, cross-engine agreement, timings, inputs. A section whose data
+the run lacks (one backend, one mode, a failed engine) says so instead of disappearing.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import math
 from dancebench.report import agreement_words, dance_words, step_targets, verdict
 from dancebench.report.document import Animation, Bullets, Heading, Image, Paragraph, table
 from dancebench.report.headline import HEADLINE, fmt, percent, value
+from dancebench.report.meter_section import meter_section
 from dancebench.report.plots import Plots, measured_backends
 from dancebench.report.run_info import input_blocks, timing_blocks
 
@@ -389,6 +390,7 @@ def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
         *step_targets.targets_section(metrics),
         *joints_section(metrics, plots),
         *keypose_section(metrics, plots),
+        *meter_section(metrics, plots),
         *agreement_section(metrics),
         *timing_blocks(metrics, render_s),
         *input_blocks(metrics),

@@ -37,6 +37,26 @@ class RunResult:
     dance: object  #: dancebench.run.pipeline.Dance
 
 
+#: tempi [beats/min] at which the report's meter panel draws the motion's periodicity
+PANEL_BPM = np.geomspace(30.0, 300.0, 400)
+PANEL_FPS = 60.0  #: [1/s] the summed speed is stored for the panel at no more than this rate
+
+
+def meter_series(motion) -> dict:
+    """The report's meter panel data: ``meter.times`` [s] and ``meter.speed`` [m/s] (the
+    body-frame summed speed the beats are placed by), ``meter.bpm`` and
+    ``meter.periodicity`` (:func:`dancebench.meter.beat_level.periodicity`, 0..1)."""
+    from dancebench.meter.beat_level import periodicity
+    from dancebench.meter.tempo import movement_points, summed_speed
+
+    positions = movement_points(motion)
+    every = max(1, int(round(motion.fps / PANEL_FPS)))
+    return {"meter.times": np.asarray(motion.times, dtype=float)[::every],
+            "meter.speed": summed_speed(positions, motion.fps)[::every],
+            "meter.bpm": PANEL_BPM,
+            "meter.periodicity": periodicity(positions, motion.fps, PANEL_BPM)}  # fmt: skip
+
+
 def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_record) -> dict:
     """What decides a run's numbers, as JSON data: the files (``describe_file`` of each), every
     option of ``inputs``, the backends and the modes."""
@@ -51,6 +71,8 @@ def inputs_record(inputs: DanceInputs, backend_names, modes, describe_file=file_
         "bpm": inputs.meter.bpm,
         "offset_s": inputs.meter.offset_s,
         "beats_per_bar": inputs.meter.beats_per_bar,
+        "bpm_range": None if inputs.meter.bpm_range is None else list(inputs.meter.bpm_range),
+        "meter_from": describe_file(inputs.meter.meter_from),
     }
     # Every other option, so one added to DanceInputs is recorded (and keys sweep cases).
     record.update({f.name: getattr(inputs, f.name) for f in fields(inputs)
@@ -495,6 +517,7 @@ def run_benchmark(
     per_backend, timings, series = {}, {}, {"times": times, "q_commanded": q}
     series.update(keypose_series(dance))
     series.update(plan_series(dance))
+    series.update(meter_series(dance.motion))
     settings = {}
     schedule = step_schedule(dance)
     if jobs > 1 and len(backend_names) > 1:

@@ -73,11 +73,21 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         raise DanceBenchError(f"{args.beats}: no such beat file")
     audio, audio_offset = getattr(args, "audio", None), getattr(args, "audio_offset", None)
     _check_audio_options(audio, audio_offset)
+    bpm_range = parse_bpm_range(getattr(args, "bpm_range", None))
+    meter_from = getattr(args, "meter_from", None)
+    if meter_from is not None and not Path(meter_from).is_file():
+        raise DanceBenchError(f"--meter-from {meter_from}: no such clip")
+    if bpm_range is not None and (args.beats is not None or args.bpm is not None
+                                  or audio is not None):  # fmt: skip
+        from dancebench.run.pipeline import BPM_RANGE_ALONE
+
+        raise DanceBenchError(BPM_RANGE_ALONE)
     return DanceInputs(
         mocap=path,
         fps=args.fps,
         meter=MeterOptions(args.beats, args.bpm, args.offset, args.beats_per_bar, audio=audio,
-                           audio_offset_s=audio_offset),
+                           audio_offset_s=audio_offset, bpm_range=bpm_range,
+                           meter_from=meter_from),
         seed=args.seed,
         variability=args.variability,
         retarget=getattr(args, "retarget", "analytic"),
@@ -86,6 +96,23 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         rig=_rig_choice(getattr(args, "rig", None)),
         dance=dance,
     )
+
+
+def parse_bpm_range(text: str | None) -> tuple[float, float] | None:
+    """``--bpm-range LO-HI`` as (low, high) [beats/min]; None when not given."""
+    if text is None:
+        return None
+    parts = str(text).split("-")
+    try:
+        low, high = (float(p) for p in parts) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        low = high = math.nan
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise DanceBenchError(f"--bpm-range: expected LO-HI in beats per minute, e.g. 80-160, "
+                              f"got {text!r}")  # fmt: skip
+    if not 0 < low < high <= MAX_BPM:
+        raise DanceBenchError(f"--bpm-range {text}: needs 0 < LO < HI <= {MAX_BPM:g}")
+    return low, high
 
 
 def _rig_choice(rig: str | None) -> str | None:

@@ -27,7 +27,7 @@ from dancebench.keyposes.support import metrical_support
 from dancebench.keyposes.synthesis import segment_lengths
 from dancebench.keyposes.tga import build_tga
 from dancebench.meter.beats import Meter, meter_from_beat_file, meter_from_bpm, metrical_classes
-from dancebench.meter.tempo import estimate_meter
+from dancebench.meter.tempo import DEFAULT_BPM_RANGE, estimate_meter
 from dancebench.mocap.body_model import body_points, to_body_frame
 from dancebench.mocap.load import load_motion
 from dancebench.mocap.support import human_support
@@ -50,6 +50,10 @@ class MeterOptions:
     beats_per_bar: int = 2
     audio: str | None = None  #: the music: beats tracked in this audio file
     audio_offset_s: float | None = None  #: where the clip starts in the song [s] (default 0)
+    #: admissible tempi (low, high) [beats/min] of the meter estimated from the motion
+    bpm_range: tuple[float, float] | None = None
+    #: another clip of the same recording (a partner's): the meter is estimated from it
+    meter_from: str | None = None
 
 
 @dataclass(frozen=True)
@@ -118,8 +122,33 @@ AUDIO_OFFSET_ALONE = ("--audio-offset sets where the clip starts in the --audio 
                       "--audio too")
 
 
+BPM_RANGE_ALONE = ("--bpm-range limits the tempo estimated from the motion; it cannot be given "
+                   "with --beats, --bpm or --audio")
+
+
 def meter_for(options: MeterOptions, motion) -> Meter:
     """The meter ``options`` ask for, over ``motion``'s duration."""
+    given = [o for o, v in (("--beats", options.beats), ("--bpm", options.bpm),
+                            ("--audio", options.audio), ("--meter-from", options.meter_from))
+             if v is not None]  # fmt: skip
+    if options.meter_from is not None and len(given) > 1:
+        raise MeterError(f"give one of --beats, --bpm, --audio and --meter-from, not "
+                         f"{' and '.join(given)}")  # fmt: skip
+    if options.bpm_range is not None and given and given[0] != "--meter-from":
+        raise MeterError(BPM_RANGE_ALONE)
+    bpm_range = options.bpm_range or DEFAULT_BPM_RANGE
+    if options.meter_from is not None:
+        if options.offset_s is not None or options.audio_offset_s is not None:
+            raise MeterError("--offset and --audio-offset go with --bpm and --audio, not "
+                             "--meter-from")  # fmt: skip
+        from dancebench.common.errors import DanceBenchError
+        from dancebench.meter.tempo import meter_from_clip
+
+        try:
+            other = load_motion(options.meter_from, trim_frames="auto")
+        except DanceBenchError as error:
+            raise MeterError(f"--meter-from: {error}") from None
+        return meter_from_clip(other, motion, options.beats_per_bar, bpm_range)
     if options.offset_s is not None and options.bpm is None:
         raise MeterError("--offset sets the downbeat of a --bpm grid; give --bpm too")
     if options.beats is not None and options.bpm is not None:
@@ -139,7 +168,7 @@ def meter_for(options: MeterOptions, motion) -> Meter:
     if options.bpm is not None:
         offset = 0.0 if options.offset_s is None else options.offset_s
         return meter_from_bpm(options.bpm, offset, motion.duration_s, options.beats_per_bar)
-    return estimate_meter(motion, beats_per_bar=options.beats_per_bar)
+    return estimate_meter(motion, beats_per_bar=options.beats_per_bar, bpm_range=bpm_range)
 
 
 def _meter_source(options: MeterOptions) -> str:
@@ -149,11 +178,15 @@ def _meter_source(options: MeterOptions) -> str:
         return f"--bpm {options.bpm:g}"
     if options.audio is not None:
         return f"the beats of {options.audio}"
+    if options.meter_from is not None:
+        return f"the meter estimated from the motion of {options.meter_from}"
     return "the meter estimated from the motion"
 
 
 def meter_record(meter: Meter) -> dict:
     """The meter as JSON data (the ``meter`` object of keyposes' and run's JSON)."""
+    from dancebench.meter.beat_level import relation
+
     runner_up = meter.runner_up
     return {
         "source": meter.source,
@@ -164,7 +197,12 @@ def meter_record(meter: Meter) -> dict:
         "strength": meter.strength,
         "runner_up": None if runner_up is None else {"bpm": runner_up.bpm,
                                                       "strength": runner_up.strength},
+        "candidates": [{"bpm": c.bpm, "probability": c.strength, "score": c.score,
+                        "relation": relation(c.bpm, meter.bpm), "made_from": c.made_from,
+                        "evidence": c.evidence} for c in meter.candidates],
+        "from_clip": meter.from_clip,
         "beat_times": [float(t) for t in meter.beat_times],
+        "bar_positions": [int(k) for k in meter.bar_positions],
     }  # fmt: skip
 
 
