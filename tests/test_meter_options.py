@@ -109,3 +109,25 @@ def test_a_malformed_partner_clip_is_named(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "--meter-from" in error and "partner.bvh" in error and error.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_sweep_takes_both_options_from_the_command_line_and_its_toml(tmp_path):
+    from dancebench.cli import build_parser
+    from dancebench.sweep.config import sweep_definition
+
+    def definition(*options):
+        return sweep_definition(build_parser().parse_args(["sweep", *options]))
+
+    toml = tmp_path / "sweep.toml"
+    partner = tmp_path / "partner.bvh"
+    partner.write_text(FOLLOW.read_text())
+    toml.write_text('bpm_range = "60-120"\nclips = ["cmu_05_03_modern_dance_cc", '
+                    '{path = "cmu_60_05_salsa_lead", meter_from = "partner.bvh"}]\n')  # fmt: skip
+    first, second = definition("--config", str(toml), "--backends", "mujoco").clips
+    assert first.meter.bpm_range == (60.0, 120.0) and first.meter.meter_from is None
+    assert second.meter.meter_from == str(partner.resolve())
+    cli = definition("--bpm-range", "150-220", "--clips", "cmu_60_05_salsa_lead").clips[0]
+    assert cli.meter.bpm_range == (150.0, 220.0)
+    toml.write_text('bpm_range = "fast"\n')
+    with pytest.raises(DanceBenchError, match=r"sweep.toml: bpm_range: --bpm-range"):
+        definition("--config", str(toml))

@@ -18,11 +18,14 @@ TOML (every key optional; paths relative to the TOML file's folder; a bare name 
     beats_per_bar = 2
     audio = "song.wav"             # instead of beats/bpm: beats tracked from the music
     audio_offset = 12.5            # where the clips start in the song [s] (default 0)
+    bpm_range = "150-220"          # the tempi the motion estimate may choose [beats/min]
+    meter_from = "partner.bvh"     # instead: the meter estimated from a partner's clip
 
 Options given on the command line replace the TOML's top-level values; a clip's own values
-replace both. A clip that names its own meter source (``beats``, ``bpm`` or ``audio``) drops
-the one it would inherit. Errors name the file and the field, before anything is written; an
-``audio`` file that is not audio too (a song shorter than its clip fails that case).
+replace both. A clip that names its own meter source (``beats``, ``bpm``, ``audio`` or
+``meter_from``) drops the one it would inherit. Errors name the file and the field, before
+anything is written; an ``audio`` file that is not audio too (a song shorter than its clip
+fails that case).
 """
 
 from __future__ import annotations
@@ -40,13 +43,15 @@ from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
             "beats", "beats_per_bar", "dance", "retarget", "balance", "repair_collisions",
-            "audio", "audio_offset")  # fmt: skip
+            "audio", "audio_offset", "bpm_range", "meter_from")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
 METHOD_DEFAULTS = {"dance": "refined", "retarget": "analytic", "balance": False,
                    "repair_collisions": False}  # fmt: skip
 CLIP_KEYS = ("path", "fps", "bpm", "offset", "beats", "beats_per_bar", "rig", "audio",
-             "audio_offset")
-METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar", "audio", "audio_offset")
+             "audio_offset", "bpm_range", "meter_from")
+METER_KEYS = ("fps", "bpm", "offset", "beats", "beats_per_bar", "audio", "audio_offset",
+              "bpm_range", "meter_from")
+_PATHS = ("beats", "audio", "meter_from")  #: meter keys that name a file
 DEFAULT_MODE = "both"  # as `dancebench run`
 
 
@@ -154,7 +159,18 @@ def _toml_meter(source: str, prefix: str, table: dict, base: Path) -> dict:
         if key not in table:
             continue
         value, field = table[key], prefix + key
-        if key in ("beats", "audio"):
+        if key == "bpm_range":
+            from dancebench.run.inputs import parse_bpm_range
+
+            if not isinstance(value, str):
+                raise DanceBenchError(f"{source}: {field}: expected \"LO-HI\" [beats/min], "
+                                      f"got {value!r}")  # fmt: skip
+            try:
+                parse_bpm_range(value)
+            except DanceBenchError as error:
+                raise DanceBenchError(f"{source}: {field}: {error}") from None
+            out[key] = value
+        elif key in _PATHS:
             if not isinstance(value, str):
                 raise DanceBenchError(f"{source}: {field}: expected a file path, got {value!r}")
             out[key] = str((base / value).resolve())
@@ -267,8 +283,10 @@ def _toml_clip(source: str, index: int, entry, base: Path) -> dict:
 def _overlay(base: dict, top: dict) -> dict:
     """``top``'s meter keys over ``base``'s; a meter source in ``top`` replaces ``base``'s."""
     out = dict(base)
-    drops = {"beats": ("bpm", "offset", "audio", "audio_offset"), "bpm": ("beats", "audio",
-             "audio_offset"), "audio": ("beats", "bpm", "offset")}  # fmt: skip
+    drops = {"beats": ("bpm", "offset", "audio", "audio_offset", "meter_from"),
+             "bpm": ("beats", "audio", "audio_offset", "meter_from"),
+             "audio": ("beats", "bpm", "offset", "meter_from"),
+             "meter_from": ("beats", "bpm", "offset", "audio", "audio_offset")}  # fmt: skip
     for source, dropped in drops.items():
         if source in top:
             for key in dropped:
@@ -303,7 +321,7 @@ def command_line_settings(args: argparse.Namespace) -> dict:
     for key in METER_KEYS:
         value = getattr(args, key, None)
         if value is not None:
-            settings[key] = str(Path(value).resolve()) if key in ("beats", "audio") else value
+            settings[key] = str(Path(value).resolve()) if key in _PATHS else value
     return settings
 
 
@@ -327,6 +345,7 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
             fps=_float(meter.get("fps")), beats=meter.get("beats"), bpm=_float(meter.get("bpm")),
             offset=_float(meter.get("offset")), beats_per_bar=meter.get("beats_per_bar", 2),
             audio=meter.get("audio"), audio_offset=_float(meter.get("audio_offset")),
+            bpm_range=meter.get("bpm_range"), meter_from=meter.get("meter_from"),
             seed=0, variability=1.0,
             rig=entry.get("rig") or getattr(args, "rig", None),  # a clip's own wins, as above
             **{key: settings.get(key, default) for key, default in METHOD_DEFAULTS.items()},

@@ -80,6 +80,9 @@ class SweepDefinition:
                     "repair_collisions": c.repair_collisions,
                     "audio": c.meter.audio,
                     "audio_offset_s": c.meter.audio_offset_s,
+                    # (only when given: a sweep folder written before them still resumes)
+                    **({"bpm_range": list(c.meter.bpm_range)} if c.meter.bpm_range else {}),
+                    **({"meter_from": c.meter.meter_from} if c.meter.meter_from else {}),
                 }
                 for c in self.clips
             ],  # fmt: skip
