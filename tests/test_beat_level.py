@@ -208,6 +208,7 @@ def test_the_stored_weights_are_what_the_calibration_fits(corpora):
     assert none == pytest.approx(NONE_SCORE, abs=2e-3)
 
 
+@pytest.mark.slow
 def test_the_calibration_fit_recovers_known_weights():
     # A corpus drawn from the model itself: the fit must find its weights again (a wrong
     # sign or a lost feature would not).

@@ -22,7 +22,7 @@ def wheel(tmp_path_factory) -> Path:
     try:  # build without downloading a build environment when this one can
         from setuptools import __version__ as setuptools_version
 
-        recent = int(setuptools_version.split(".")[0]) >= 68
+        recent = int(setuptools_version.split(".")[0]) >= 77  # pyproject's build-system
     except ImportError:
         recent = False
     isolation = ["--no-build-isolation"] if recent else []
@@ -58,6 +58,36 @@ def test_the_wheel_holds_only_the_dancebench_package_and_its_data(wheel):
                    "dancebench/mocap/rigs/daz_cmu.toml", "dancebench/__main__.py"):  # fmt: skip
         assert needed in names
     assert not any(n.startswith(("core/", "backends/", "robots/")) for n in names)
+
+
+def test_the_wheel_carries_the_licence_the_types_marker_and_its_metadata(wheel):
+    import tomllib
+
+    archive = zipfile.ZipFile(wheel)
+    names = archive.namelist()
+    assert "dancebench/py.typed" in names
+    licences = [n for n in names if ".dist-info/licenses/" in n]
+    assert [n.rsplit("/", 1)[-1] for n in licences] == ["LICENSE"]
+    assert "Apache License" in archive.read(licences[0]).decode()
+    (metadata,) = [n for n in names if n.endswith(".dist-info/METADATA")]
+    text = archive.read(metadata).decode()
+    assert "License-Expression: Apache-2.0" in text and "License-File: LICENSE" in text
+    assert "Classifier: Typing :: Typed" in text
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert any(r.startswith("setuptools>=7") and int(r.split(">=")[1].split(".")[0]) >= 77
+               for r in project["build-system"]["requires"])  # fmt: skip
+    extras = project["project"]["optional-dependencies"]
+    video = {r.split(">=")[0] for r in extras["video"]}
+    assert video <= {r.split(">=")[0] for r in extras["all"]}  # `dancebench video` after [all]
+    assert any(r.startswith("pillow") for r in project["project"]["dependencies"])
+
+
+def test_the_citation_cites_the_seed_paper():
+    text = (ROOT / "CITATION.cff").read_text()
+    for word in ("cff-version:", "Humanized Robot Dancing", "Sousa", "Oliveira", "Reis",
+                 "Gouyon", "2011", "license: Apache-2.0"):  # fmt: skip
+        assert word in text, word
+    assert (ROOT / "CHANGELOG.md").read_text().startswith("# Changelog")
 
 
 def test_the_installed_wheel_puts_only_dancebench_in_site_packages(installed):

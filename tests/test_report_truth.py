@@ -104,11 +104,13 @@ def test_warnings_thresholds():
 def test_a_short_clip_warns_in_the_terminal_and_the_json(tmp_path, capsys):
     out = tmp_path / "table.json"
     assert main(["keyposes", "--mocap", str(SHORT), "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
+    printed = capsys.readouterr()
     document = json.loads(out.read_text())
     kinds = [w["kind"] for w in document["warnings"]]
     assert "few_class_frames" in kinds  # 3.6 s at ~94 bpm: 2-3 frames per class
-    assert "warning: " in printed and "longer clip" in printed
+    # warnings go to stderr (issue 27), the table to stdout
+    assert "warning: " in printed.err and "longer clip" in printed.err
+    assert "warning: " not in printed.out and "eq. 16" in printed.out
     # the same clip played three times over (a longer dance) has enough frames per class
     text = SHORT.read_text()
     header, motion = text.split("MOTION", 1)

@@ -8,6 +8,6 @@ line.
 
 # Order here is the order in `dancebench --help`.
 COMMAND_MODULES = (
-    "run", "sweep", "keyposes", "video", "check", "sensitivity", "rig", "backends",
+    "run", "sweep", "keyposes", "video", "check", "sensitivity", "rig", "clips", "backends",
     "export_robot",
 )  # fmt: skip

@@ -25,7 +25,7 @@ from pathlib import Path
 from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_file
 from dancebench.commands.run import add_engine_options, jobs_option
 from dancebench.common.errors import DanceBenchError
-from dancebench.run.benchmark import MODE_CHOICES
+from dancebench.run.choices import MODE_CHOICES
 from dancebench.run.inputs import backend_names, dance_inputs
 
 

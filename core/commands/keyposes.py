@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_file
 from dancebench.run.inputs import dance_inputs
@@ -180,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
 
     warnings = dance_warnings(dance)
     for line in warning_lines(warnings):
-        print(line)
+        print(line, file=sys.stderr)
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
     if dance.inputs.dance == "paper":
         print(f"dance paper: the trajectory uses the {dance.inputs.retarget} angles")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from dancebench.common.errors import DanceBenchError
-from dancebench.run.pipeline import DANCES, RETARGET_METHODS
+from dancebench.run.choices import DANCES, RETARGET_METHODS
 
 
 def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) -> None:

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 
 from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_folder
 from dancebench.common.errors import DanceBenchError
-from dancebench.run.benchmark import MODE_CHOICES
+from dancebench.run.choices import MODE_CHOICES
 from dancebench.run.inputs import backend_names, dance_inputs
 
 
@@ -112,6 +113,10 @@ def run(args: argparse.Namespace) -> int:
                 out.rmdir()
                 out.parent.rmdir()  # ./results/ too, if this run made it (empty)
         raise
+    from dancebench.run.warnings import warning_lines
+
+    for line in warning_lines(result.metrics.get("warnings") or []):
+        print(line, file=sys.stderr)  # warnings go to stderr, the summary to stdout
     print(summary(result.metrics, out))
     failed = [n for n, r in result.metrics["backends"].items() if r["status"] == "failed"]
     return EXIT_BACKEND_FAILED if failed else 0
@@ -140,10 +145,9 @@ EXIT_BACKEND_FAILED = 1
 
 
 def summary(metrics: dict, out: Path) -> str:
-    """A few lines a person reads at the end of a run."""
-    from dancebench.run.warnings import warning_lines
-
-    lines = [f"results: {out}", *(f"  {w}" for w in warning_lines(metrics.get("warnings") or []))]
+    """A few lines a person reads at the end of a run (its warnings are printed apart, on
+    stderr)."""
+    lines = [f"results: {out}"]
     for name, result in metrics["backends"].items():
         if result["status"] != "ok":
             lines.append(f"  {name:<9} {result['status']}: {result['reason']}")

@@ -20,13 +20,11 @@ from dancebench.measures.agreement import compare
 from dancebench.measures.recording import measures, timing
 from dancebench.retarget.kinematic_balance import kinematic_balance
 from dancebench.robots.nao import JOINT_NAMES
+from dancebench.run.choices import MODE_CHOICES, MODES  # noqa: F401  (MODE_CHOICES: re-exported)
 from dancebench.run.pipeline import DanceInputs, meter_record, prepare_dance
 from dancebench.run.provenance import file_record, versions
 from dancebench.run.warnings import dance_warnings
 
-MODES = ("kinematic", "dynamic")
-#: ``--mode`` choices -> the modes they run
-MODE_CHOICES = {"kinematic": ("kinematic",), "dynamic": ("dynamic",), "both": MODES}
 SCHEMA_VERSION = 1
 
 

@@ -5,10 +5,17 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dancebench.common.errors import DanceBenchError
-from dancebench.meter.beats import MAX_BPM
-from dancebench.run.pipeline import DANCES, DanceInputs, MeterOptions
+from dancebench.run.choices import DANCES
+
+if TYPE_CHECKING:
+    from dancebench.run.pipeline import DanceInputs
+
+# The meter and the pipeline (numpy, scipy) are imported where a dance is made: the command
+# line builds its parsers from this module without them.
+MAX_BPM = 1000.0  # as dancebench.meter.beats.MAX_BPM (tests/test_cli_conventions.py checks)
 
 MAX_BEATS_PER_BAR = 16
 
@@ -82,6 +89,8 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         from dancebench.run.pipeline import BPM_RANGE_ALONE
 
         raise DanceBenchError(BPM_RANGE_ALONE)
+    from dancebench.run.pipeline import DanceInputs, MeterOptions
+
     return DanceInputs(
         mocap=path,
         fps=args.fps,

@@ -36,6 +36,7 @@ from dancebench.refine.optimise import optimise_keyposes
 from dancebench.refine.post_steps import refined_keyposes
 from dancebench.retarget.similarity import keypose_table
 from dancebench.retarget.trajectory import dance_trajectory, keypose_trajectory
+from dancebench.run.choices import DANCES, RETARGET_METHODS
 from dancebench.stepping.refinement import danced_keyposes, refine_stepping, stepping_trajectory
 
 
@@ -84,10 +85,6 @@ class DanceInputs:
 MAX_DURATION_S = 3600.0
 MAX_BEATS = 20_000  #: an hour at 333 beats/min
 
-#: The retargeting methods :class:`DanceInputs` accepts.
-RETARGET_METHODS = ("analytic", "optimised")
-#: The dances :class:`DanceInputs` accepts, the default first.
-DANCES = ("refined", "standing", "paper")
 
 
 @dataclass(frozen=True)
