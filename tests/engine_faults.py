@@ -16,6 +16,24 @@ class CrashingMuJoCo(MuJoCoBackend):
         super()._step(n)
 
 
+class FlailingMuJoCo(MuJoCoBackend):
+    """A real MuJoCo backend whose joints "diverge" once its torso is lower than ``below``
+    [m] (NAO on the floor): what MuJoCo and DART did with a fallen NAO on a clip outside the
+    bundle (an elbow at 296 rad/s, issue 27)."""
+
+    name = "flailing"
+    below = 0.2
+
+    def _step(self, n):
+        from dancebench.common.errors import SimulationDiverged
+
+        super()._step(n)
+        height = float(self._state().base_position[2])
+        if self.time > 0.05 and height < self.below:
+            raise SimulationDiverged(f"{self.name}: LElbowRoll at 296 rad/s, or the base at "
+                                     f"296 (> 200) at t={self.time:.3f} s")  # fmt: skip
+
+
 class InlinePool:
     """The sweep's executor interface, running each task in this process (so that a
     monkeypatched backend reaches the cases; the real pools spawn fresh interpreters)."""

@@ -216,6 +216,7 @@ def test_a_file_of_dancebench_is_replaced_only_with_overwrite(command, run_dir, 
     out = tmp_path / "out.json"
     argv = [*writers(run_dir)[command], str(out)]
     assert main(argv) == 0
+    capsys.readouterr()  # what the first write said (keyposes' warnings are on stderr)
     assert ownership.is_dancebench_file(out)
     first = out.read_bytes()
     refused(capsys, argv, "--overwrite")

@@ -245,3 +245,59 @@ def test_a_dance_that_stands_with_still_legs_says_so(run):
     assert "legs move only 2 % as much" in overall(standing)
     standing["trajectory"]["legs_motion_ratio"] = 0.8
     assert "legs move only" not in overall(standing)
+
+
+def test_a_margin_far_outside_reads_outside_with_its_count_not_metres():
+    from dancebench.report.headline import margin_text
+
+    assert margin_text(12.345, 0.0, 100) == "12.3 mm"
+    assert margin_text(-40.0, 0.1, 100) == "-40.0 mm"  # on the feet's scale: a distance
+    assert margin_text(-46_000.0, 0.37, 1400) == "outside, in 518 of 1400 samples"
+    assert margin_text(-365_000.0, 0.5, None) == "outside, 50 % of the time"
+    assert margin_text(None, None, 10) == "n/a"
+
+
+def test_a_stand_that_turns_on_the_spot_says_so():
+    from dancebench.report.verdict import backend_sentence
+
+    def result(turn):
+        return {"status": "ok", "reason": None, "dynamic": {
+            "balance": {"fell": False, "fall_time_s": None, "com_margin_min_mm": 20.0,
+                        "yaw_drift_deg": turn},
+            "frames": 100, "frames_measured": 100, "self_collisions": {"frames": 0}}}
+
+    turned = backend_sentence("mujoco", result(-42.0), 14.0)
+    assert "stays upright" in turned and "turns 42.0 deg right" in turned
+    assert "turns" not in backend_sentence("mujoco", result(3.0), 14.0)
+    assert "turns 6.00 deg left" in backend_sentence("mujoco", result(6.0), 14.0)
+
+
+def test_the_papers_own_dance_gives_up_nothing_and_is_not_compared_with_itself():
+    from dancebench.report.dance_words import legs_sentence
+
+    same = {"arms": 100.0, "legs": 900.0, "total": 1800.0}
+    rows = [{"adapted": same, "danced": same}] * 8
+    text = similarity_sentence(rows, {"dance": "paper"})
+    assert "gives up" not in text and "The key-poses danced are the paper's" in text
+    assert legs_sentence({"legs_motion_ratio": 1.0}, "paper") is None
+    said = legs_sentence({"legs_motion_ratio": 0.21}, "refined")
+    assert "21 %" in said
+    moved = {"arms": 110.0, "legs": 1200.0, "total": 2100.0}
+    refined = similarity_sentence([{"adapted": same, "danced": moved}] * 8, {"dance": "refined"})
+    assert "gives up 300 mm" in refined
+
+
+def test_a_run_reports_one_wall_time(tmp_path, capsys):
+    # the terminal, report.md and metrics.json: the same wall time (issue 27)
+    from dancebench.report.headline import fmt
+
+    out = tmp_path / "run"
+    assert main(["run", "--mocap", str(SHORT), "--dance", "paper", "--backends", "mujoco",
+                 "--mode", "dynamic", "--out", str(out), "-q"]) == 0  # fmt: skip
+    printed = capsys.readouterr().out
+    timings = json.loads((out / "metrics.json").read_text())["timings"]
+    wall = timings["wall_s"]
+    assert timings["wall_includes_report"] is True and timings["report_s"] < wall
+    assert f"wall {wall:.1f} s" in printed
+    report = (out / "report.md").read_text()
+    assert f"Wall time {fmt(wall, 's')} (the whole command" in report

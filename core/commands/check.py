@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_file
-from dancebench.commands.run import add_engine_options, jobs_option
+from dancebench.commands.run import add_engine_options, jobs_option, progress_for
 from dancebench.common.errors import DanceBenchError
 from dancebench.run.choices import MODE_CHOICES
 from dancebench.run.inputs import backend_names, dance_inputs
@@ -85,11 +85,10 @@ def _planned(args: argparse.Namespace):
 
 
 def _play(planned, args: argparse.Namespace, roundoff=None, label: str = "") -> dict:
-    from dancebench.common.progress import Progress
     from dancebench.run.benchmark import run_benchmark
 
     inputs, names, modes = planned
-    progress = Progress(quiet=args.quiet)
+    progress = progress_for(args)
     if label:
         progress.step(label)
     return run_benchmark(inputs, names, modes, progress=progress, jobs=jobs_option(args),

@@ -35,6 +35,22 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
+def add_verbosity_options(parser: argparse.ArgumentParser) -> None:
+    """``-q/--quiet`` (no progress output) and ``-v/--verbose`` (more of it in logs)."""
+    loud = parser.add_mutually_exclusive_group()
+    loud.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    loud.add_argument("-v", "--verbose", action="store_true",
+                      help="more progress lines where stderr is not a terminal (every tenth, "
+                      "not every quarter)")  # fmt: skip
+
+
+def progress_for(args: argparse.Namespace):
+    """The :class:`dancebench.common.progress.Progress` that ``-q``/``-v`` ask for."""
+    from dancebench.common.progress import Progress
+
+    return Progress(quiet=getattr(args, "quiet", False), verbose=getattr(args, "verbose", False))
+
+
 def add_engine_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--backends", metavar="LIST",
@@ -42,7 +58,7 @@ def add_engine_options(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--mode", choices=tuple(MODE_CHOICES), default="both",
                         help="kinematic, dynamic or both (default both)")  # fmt: skip
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_verbosity_options(parser)
     parser.add_argument("--jobs", type=int, default=None, metavar="N",
                         help="engines played at once, one process each (default: the "
                         "number of cores)")  # fmt: skip
@@ -90,7 +106,6 @@ def out_folder(args: argparse.Namespace, inputs) -> tuple[Path, bool]:
 
 def run(args: argparse.Namespace) -> int:
     from dancebench.common.atomic import reserved_folder
-    from dancebench.common.progress import Progress
     from dancebench.report.results_folder import write_results
     from dancebench.run.benchmark import run_benchmark
 
@@ -101,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     out, made = out_folder(args, inputs)
     try:
         with reserved_folder(out, kind="run", overwrite=args.overwrite) as run_id:
-            progress = Progress(quiet=args.quiet)
+            progress = progress_for(args)
             result = run_benchmark(inputs, names, MODE_CHOICES[args.mode], progress=progress,
                                    jobs=jobs)  # fmt: skip
             progress.step(f"writing {out}")

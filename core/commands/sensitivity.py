@@ -14,7 +14,7 @@ import argparse
 import json
 
 from dancebench.commands.options import add_dance_options, add_overwrite_option, writable_folder
-from dancebench.commands.run import add_engine_options, default_out_dir, jobs_option
+from dancebench.commands.run import add_engine_options, default_out_dir, jobs_option, progress_for
 from dancebench.common.errors import DanceBenchError
 from dancebench.run.inputs import backend_names, dance_inputs
 
@@ -39,7 +39,6 @@ def run(args: argparse.Namespace) -> int:
 
     from dancebench.common.atomic import folder_replacing, reserved_folder, write_text
     from dancebench.common.ownership import check_output_folder
-    from dancebench.common.progress import Progress
     from dancebench.report.markdown import render_markdown
     from dancebench.report.sensitivity import sensitivity_blocks
     from dancebench.run.sensitivity import run_sensitivity
@@ -59,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         made_here.rmdir()
     try:
         with reserved_folder(out, kind="sensitivity", overwrite=args.overwrite) as run_id:
-            document = run_sensitivity(inputs, names, progress=Progress(quiet=args.quiet),
+            document = run_sensitivity(inputs, names, progress=progress_for(args),
                                        jobs=jobs)  # fmt: skip
             with folder_replacing(out, kind="sensitivity", overwrite=args.overwrite,
                                   run_id=run_id) as staging:  # fmt: skip

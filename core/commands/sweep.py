@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 from dancebench.commands.options import add_dance_options, writable_folder
-from dancebench.commands.run import add_engine_options
+from dancebench.commands.run import add_engine_options, progress_for
 from dancebench.common.errors import DanceBenchError
 
 EXIT_FAILED_CASES = 1
@@ -62,7 +62,6 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dancebench.common.progress import Progress
     from dancebench.sweep.config import default_out_dir, sweep_definition
     from dancebench.sweep.run import check_jobs, make_pool, run_sweep
 
@@ -75,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
            else default_out_dir(definition))  # fmt: skip
     outcome = run_sweep(definition, out, executor=args.executor, workers=args.workers,
                         address=args.address, jobs=args.jobs, overwrite=args.overwrite,
-                        progress=Progress(quiet=args.quiet))  # fmt: skip
+                        progress=progress_for(args))  # fmt: skip
     states = outcome.states
     print(f"sweep: {outcome.out_dir}\n  {len(states)} cases: {outcome.count('skipped')} finished "
           f"before, {outcome.count('ok')} ran, {outcome.count('failed')} failed, "

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from dancebench.commands.options import add_overwrite_option, writable_file
+from dancebench.commands.run import add_verbosity_options, progress_for
 from dancebench.common.errors import DanceBenchError
 
 
@@ -28,12 +29,11 @@ def register(subparsers) -> None:
         help="video size in pixels, shared by the panels (default 1280x400)",
     )
     add_overwrite_option(parser, "--out's video")
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_verbosity_options(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from dancebench.common.progress import Progress
     from dancebench.report.video import parse_size, render_video, require_extra
 
     size = parse_size(args.size)
@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".mp4":
         raise DanceBenchError(f"--out {out}: the video is an MP4; give a name ending in .mp4")
     writable_file("--out", str(out), args.overwrite)
-    progress = Progress(quiet=args.quiet)
+    progress = progress_for(args)
     progress.step("rendering")
     result = render_video(run_dir, out, size, progress.update, overwrite=args.overwrite)
     print(

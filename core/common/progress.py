@@ -5,16 +5,31 @@ from __future__ import annotations
 import sys
 import time
 
+#: an estimate of the time left is shown once a step has run this long [s] (before, the rate
+#: is noise)
+ETA_AFTER_S = 2.0
+_CLEAR = "\r\x1b[2K"  # carriage return, then erase the line: a shorter redraw leaves nothing
+
+
+def eta(elapsed: float, done: int, total: int) -> str:
+    """``", 12 s left"`` (the time left at the rate so far [s]); "" before
+    :data:`ETA_AFTER_S`, with nothing done yet, or when finished."""
+    if elapsed < ETA_AFTER_S or done <= 0 or done >= total:
+        return ""
+    return f", {elapsed * (total - done) / done:.0f} s left"
+
 
 class Progress:
     """Reports ``done / total`` of a named step to ``stream`` (stderr by default).
 
-    On a terminal it redraws one bar line; elsewhere (CI logs, pipes) it prints a line at
-    every quarter, so logs stay short and readable.
+    On a terminal it clears and redraws one line, with the time left on long steps;
+    elsewhere (CI logs, pipes) it prints a line at every quarter (every tenth with
+    ``verbose``), so logs stay short and readable. ``quiet``: nothing at all.
     """
 
-    def __init__(self, quiet: bool = False, stream=None) -> None:
+    def __init__(self, quiet: bool = False, stream=None, verbose: bool = False) -> None:
         self.quiet = quiet
+        self.verbose = verbose and not quiet
         self.stream = stream if stream is not None else sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._label, self._start, self._last_quarter = "", 0.0, -1
@@ -36,14 +51,17 @@ class Progress:
             filled = int(width * done / total)
             bar = "#" * filled + "-" * (width - filled)
             end = "\n" if done >= total else ""
-            print(f"\r{self._label:<32} [{bar}] {done}/{total} {elapsed:5.1f} s", end=end,
-                  file=self.stream, flush=True)  # fmt: skip
+            print(f"{_CLEAR}{self._label:<32} [{bar}] {done}/{total} {elapsed:5.1f} s"
+                  f"{eta(elapsed, done, total)}", end=end, file=self.stream,
+                  flush=True)  # fmt: skip
             return
-        quarter = 4 * done // total
-        if quarter > self._last_quarter and quarter in (1, 2, 3, 4):
-            self._last_quarter = quarter
-            print(f"[dancebench] {self._label}: {25 * quarter}% ({done}/{total}, "
-                  f"{elapsed:.1f} s)", file=self.stream, flush=True)  # fmt: skip
+        parts = 10 if self.verbose else 4
+        part = parts * done // total
+        if part > self._last_quarter and 1 <= part <= parts:
+            self._last_quarter = part
+            print(f"[dancebench] {self._label}: {100 * part // parts}% ({done}/{total}, "
+                  f"{elapsed:.1f} s{eta(elapsed, done, total)})", file=self.stream,
+                  flush=True)  # fmt: skip
 
     def task(self, name: str, label: str, done: int, total: int) -> None:
         """Progress of one of several tasks running at once (the engines of a run)."""
@@ -53,17 +71,18 @@ class Progress:
         if self.tty:
             parts = [f"{label} {100 * d // t:3d}%" if label != "done" else f"{n} done"
                      for n, (label, d, t) in self._tasks.items()]  # fmt: skip
-            print("\r" + " | ".join(parts)[:150], end="", file=self.stream, flush=True)
+            print(_CLEAR + " | ".join(parts)[:150], end="", file=self.stream, flush=True)
             if all(label == "done" for label, _, _ in self._tasks.values()):
                 print(file=self.stream, flush=True)
             return
         quarter = 4 * done // total
         key = (name, label)
-        if label != "done" and quarter > self._quarters.get(key, -1) and quarter in (0, 2, 4):
+        shown = (0, 1, 2, 3, 4) if self.verbose else (0, 2, 4)
+        if label != "done" and quarter > self._quarters.get(key, -1) and quarter in shown:
             self._quarters[key] = quarter
-            state = "started" if quarter == 0 else f"{25 * quarter}%"
-            print(f"[dancebench] {label}: {state} ({done}/{total})", file=self.stream,
-                  flush=True)  # fmt: skip
+            # "started", not "started (0/1)": a count of nothing done says nothing
+            state = "started" if quarter == 0 else f"{25 * quarter}% ({done}/{total})"
+            print(f"[dancebench] {label}: {state}", file=self.stream, flush=True)
 
     def note(self, message: str) -> None:
         """A one-off line (a result, a warning)."""

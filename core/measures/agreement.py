@@ -2,9 +2,11 @@
 
 In kinematic mode every engine is given the same joint angles, so they must agree: same poses
 (similarity within 0.01 mm), same self-collision frames and pairs, same limit violations.
-Penetration depths are the exception that is allowed: engines measure the depth of a deep
-box-box overlap differently (within ``DEPTH_TOLERANCE_MM``). In dynamic mode nothing forces
-agreement; the spreads are reported as they are, and the largest ones are said in words.
+Two exceptions are allowed: engines measure the depth of a deep box-box overlap differently
+(within ``DEPTH_TOLERANCE_MM``), and a grazing contact (no deeper than ``GRAZING_MM``) may be
+reported by one engine's narrow phase and not another's (``grazing``, named in the report).
+In dynamic mode nothing forces agreement; the spreads are reported as they are, and the
+largest ones are said in words.
 """
 
 from __future__ import annotations
@@ -18,6 +20,11 @@ KINEMATIC_TOLERANCES = {  # measure-name suffix -> allowed spread across engines
     "normalised_mean": 1e-4,
 }
 DEPTH_TOLERANCE_MM = KINEMATIC_TOLERANCES["max_depth_mm"]
+#: [mm] a self-contact no deeper than this is grazing: one engine's narrow phase reports it,
+#: another's does not (0.09-0.24 mm were seen). Where engines differ only by such contacts,
+#: their self-collision measures agree within tolerance, and the contacts are named.
+GRAZING_MM = 0.5
+_COLLISIONS = "self_collisions."
 
 
 def flatten(tree: Mapping, prefix: str = "") -> dict[str, object]:
@@ -25,7 +32,7 @@ def flatten(tree: Mapping, prefix: str = "") -> dict[str, object]:
     out: dict[str, object] = {}
     for key, value in tree.items():
         name = f"{prefix}.{key}" if prefix else str(key)
-        if isinstance(value, Mapping) and not (name.endswith(".pairs") or key == "pairs"):
+        if isinstance(value, Mapping) and key not in ("pairs", "pair_depth_mm"):
             out.update(flatten(value, name))
         else:
             out[name] = value
@@ -59,7 +66,12 @@ def compare(per_backend: Mapping[str, Mapping], mode: str) -> dict:
         result["agree"] = None
         return result
     keys = sorted(set().union(*(f.keys() for f in flat.values())))
+    grazing = grazing_contacts(flat, names) if mode == "kinematic" else None
+    if grazing:
+        result["grazing"] = grazing
     for key in keys:
+        if key.endswith(".pair_depth_mm"):  # the depths behind ``pairs``, read just above
+            continue
         values = {b: flat[b].get(key) for b in names}
         numbers = [v for v in values.values() if isinstance(v, int | float) and
                    not isinstance(v, bool)]  # fmt: skip
@@ -69,6 +81,9 @@ def compare(per_backend: Mapping[str, Mapping], mode: str) -> dict:
             same = entry["spread"] <= _tolerance(key)
         else:
             same = len({repr(v) for v in values.values()}) == 1
+        if not same and grazing and key.startswith(_COLLISIONS) and \
+                key != _COLLISIONS + "max_depth_mm":  # fmt: skip
+            same = True  # they differ only by grazing contacts (result["grazing"])
         entry["agree"] = same if mode == "kinematic" else None
         result["measures"][key] = entry
         if not same and not key.endswith(("error", "first_s")):
@@ -79,6 +94,25 @@ def compare(per_backend: Mapping[str, Mapping], mode: str) -> dict:
     else:
         result["agree"] = None
     return result
+
+
+def grazing_contacts(flat: Mapping[str, Mapping], names: list[str]) -> list[dict] | None:
+    """Where the engines' self-collision pairs differ only by grazing contacts (each pair they
+    count differently no deeper than :data:`GRAZING_MM` in any engine): ``[{"pair",
+    "depth_mm", "frames": {backend: n}}]``, possibly empty; None where a deeper contact
+    differs (a real disagreement)."""
+    pairs = {b: flat[b].get(_COLLISIONS + "pairs") or {} for b in names}
+    depths = {b: flat[b].get(_COLLISIONS + "pair_depth_mm") or {} for b in names}
+    out = []
+    for pair in sorted(set().union(*(p.keys() for p in pairs.values()))):
+        counts = {b: int(pairs[b].get(pair, 0)) for b in names}
+        if len(set(counts.values())) == 1:
+            continue
+        deepest = max(float(depths[b].get(pair, 0.0) or 0.0) for b in names)
+        if deepest > GRAZING_MM or not all(pair in depths[b] for b in names if counts[b]):
+            return None
+        out.append({"pair": pair, "depth_mm": round(deepest, 6), "frames": counts})
+    return out
 
 
 def _sentence(key: str, values: Mapping[str, object], spread) -> str:

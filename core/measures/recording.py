@@ -188,17 +188,20 @@ def collision_measures(times: np.ndarray, collisions) -> dict:
     """Self-collision frames, the pairs involved, and the deepest penetration."""
     hit = [k for k, found in enumerate(collisions) if found]
     pairs: dict[str, int] = {}
+    depths: dict[str, float] = {}
     deepest = 0.0
     for found in collisions:
         for a, b, depth in found:
             key = f"{a}|{b}"
             pairs[key] = pairs.get(key, 0) + 1
+            depths[key] = max(depths.get(key, 0.0), depth)
             deepest = max(deepest, depth)
     return {
         "frames": len(hit),
         "fraction": round(len(hit) / len(collisions), 6) if len(collisions) else None,
         "first_s": None if not hit else round(float(times[hit[0]]), 6),
         "pairs": dict(sorted(pairs.items())),
+        "pair_depth_mm": {k: mm(v) for k, v in sorted(depths.items())},
         "max_depth_mm": mm(deepest),
     }
 

@@ -25,8 +25,12 @@ REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
 
 
-def write_report(metrics: dict, series: dict, out_dir: str | Path) -> dict:
+def write_report(metrics: dict, series: dict, out_dir: str | Path, on_rendered=None) -> dict:
     """Write report.md, report.html and plots/*.png into ``out_dir``.
+
+    ``on_rendered(render_s)``, if given, is called once the figures are drawn and before the
+    text is: the run stops its clock there (``timings.wall_s``), so that the report, the
+    terminal and metrics.json give one wall time.
 
     Returns ``{"markdown", "html", "plots", "render_s"}``: the paths written and the time
     [s] the figures took (stated in the report too; see its Timings section).
@@ -41,6 +45,8 @@ def write_report(metrics: dict, series: dict, out_dir: str | Path) -> dict:
     start = time.perf_counter()
     plots = render_plots(metrics, series)
     render_s = time.perf_counter() - start
+    if on_rendered is not None:
+        on_rendered(render_s)
     animation = animation_data(metrics, series)
     blocks = report_blocks(metrics, plots, render_s,
                            None if animation is None else payload(animation))

@@ -9,7 +9,7 @@ largest first, with the engine that stands apart named when there is one.
 
 from __future__ import annotations
 
-from dancebench.measures.agreement import KINEMATIC_TOLERANCES
+from dancebench.measures.agreement import GRAZING_MM, KINEMATIC_TOLERANCES
 from dancebench.report.headline import HEADLINE, fmt, percent
 
 AGREE_WITHIN = 0.05  # dynamic mode: a relative spread below 5 % reads as "agree"
@@ -105,6 +105,11 @@ def kinematic_sentences(result: dict) -> list[str]:
                 f" Penetration depths differ by up to {fmt(depth, 'mm')}: engines measure "
                 "a deep box-box overlap differently, which the tolerance allows."
             )
+        for contact in result.get("grazing") or []:
+            frames = ", ".join(f"{b} {n}" for b, n in contact["frames"].items())
+            text += (f" `{contact['pair']}` grazes ({fmt(contact['depth_mm'], 'mm')} deep at "
+                     f"most; frames: {frames}): under the {GRAZING_MM} mm at which engines' "
+                     "narrow phases stop agreeing on a touch, counted as agreement.")  # fmt: skip
         return [text]
     out = [
         "**The engines disagree in kinematic mode**, where they are given the same joint "

@@ -9,6 +9,10 @@ from dancebench.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, 
 
 POLYGON_EVERY_S = 0.4  # [s] draw one support polygon this often (more is a smear)
 MARGIN_FLOOR_MM = -200.0  # margins below this are drawn at it (a fallen robot's are metres)
+#: [mm] the top view shows the support polygons and this much around them (a ZMP metres away,
+#: the paper's dance as printed, would otherwise shrink the feet to a dot); what lies beyond
+#: is counted in the panel
+VIEW_MARGIN_MM = 150.0
 
 
 def _colour(trace: BalanceTrace, backends: list[str]) -> str:
@@ -44,6 +48,19 @@ def _top_view(ax, trace: BalanceTrace, colour: str) -> None:
     ax.plot(*com[0], marker="o", color=colour, ms=4, ls="none")
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
+    if drawn:
+        feet = np.concatenate(drawn)
+        low, high = feet.min(axis=0) - VIEW_MARGIN_MM, feet.max(axis=0) + VIEW_MARGIN_MM
+        points = np.concatenate([com[upright], pressure[upright]])
+        points = points[np.isfinite(points).all(axis=1)]
+        beyond = int(np.sum(((points < low) | (points > high)).any(axis=1)))
+        if beyond:
+            ax.set_aspect("equal", adjustable="box")  # fixed limits: the box gives way
+            ax.set_xlim(low[0], high[0])
+            ax.set_ylim(low[1], high[1])
+            ax.text(0.02, 0.02, f"{beyond} samples beyond the view", transform=ax.transAxes,
+                    fontsize=7, color="#555555",
+                    bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0})  # fmt: skip
     fell = "" if upright.all() else f", fell at {trace.fall_time_s:.2f} s"
     ax.set_title(trace.label + fell, y=1.0)
     ax.set_xlabel("x [mm]")

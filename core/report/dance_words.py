@@ -104,6 +104,11 @@ def danced_column(rows: list[dict], inputs: dict) -> str | None:
     return "adapted"
 
 
+#: [mm] danced and paper's pose errors closer than this are the same key-poses (no "gives up
+#: 0 mm" on the paper's own dance)
+SAME_MM = 0.05
+
+
 def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
     """What the refinement gave up or gained in similarity against the paper's angles."""
     paper = _mean(rows, "adapted")
@@ -117,11 +122,12 @@ def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
             "reports it); the paper's analytic angles score "
             f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses)."
         )
-    if column == "adapted":
+    danced = _mean(rows, column) if column != "adapted" else paper
+    unchanged = all(abs(danced[g] - paper[g]) < SAME_MM for g in GROUPS)
+    if column == "adapted" or inputs.get("dance") == "paper" or unchanged:
         return (f"The key-poses danced are the paper's: {fmt(paper['total'], 'mm')} pose error "
                 f"(total), {fmt(paper['arms'], 'mm')} arms, {fmt(paper['legs'], 'mm')} legs, "
                 "mean over the key-poses.")  # fmt: skip
-    danced = _mean(rows, column)
     parts = []
     for group in GROUPS:
         change = danced[group] - paper[group]
@@ -134,10 +140,13 @@ def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
             f"{fmt(abs(total), 'mm')} of similarity in total.")  # fmt: skip
 
 
-def legs_sentence(trajectory: dict) -> str | None:
-    """How much the danced legs still move, when the run records it."""
+def legs_sentence(trajectory: dict, dance: str | None = None) -> str | None:
+    """How much the danced legs still move against the paper's dance, when the run records
+    it (nothing for the paper's dance itself: it is the reference, 100 % by definition)."""
     ratio = trajectory.get("legs_motion_ratio")
     kept = trajectory.get("single_support_kept")
+    if dance == "paper":
+        return None
     parts = []
     if ratio is not None:
         parts.append(f"the legs move {100 * ratio:.0f} % as much as in the paper's dance")

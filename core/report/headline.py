@@ -135,6 +135,24 @@ def percent(fraction: float | None) -> str:
     return f"{value:.2g} %" if value < 1 else f"{value:.3g} %"
 
 
+#: [mm] a margin this far outside the support polygon is not a distance worth printing (a
+#: ZMP metres away: the paper's dance as printed): it reads "outside", with its share
+FAR_OUTSIDE_MM = -100.0
+
+
+def margin_text(margin_mm: float | None, outside_fraction: float | None,
+                samples: int | None = None) -> str:  # fmt: skip
+    """A support-polygon margin [mm] for a person: the margin while it is a distance on the
+    scale of the feet; far outside (< :data:`FAR_OUTSIDE_MM`), "outside" with how often (of
+    ``samples``, when given, else as a share)."""
+    if margin_mm is None or margin_mm >= FAR_OUTSIDE_MM:
+        return fmt(margin_mm, "mm")
+    if samples:
+        count = int(round((outside_fraction or 0.0) * samples))
+        return f"outside, in {count} of {samples} samples"
+    return f"outside, {percent(outside_fraction)} of the time"
+
+
 def fmt(number: float | None, unit: str = "") -> str:
     """A number for a table cell: about 3 significant digits, ``n/a`` for None."""
     if number is None or (isinstance(number, float) and not math.isfinite(number)):

@@ -135,14 +135,23 @@ def _write_into(result, out: Path, started: float | None) -> None:
     except ImportError:  # the report module is optional for a run
         write_report = None
     metrics = result.metrics
-    if write_report is not None:
-        written = write_report(metrics, result.series, out)
-        metrics["timings"]["report_s"] = round(float(written["render_s"]), 6)
-    if started is not None:
-        metrics["timings"]["wall_s"] = round(time.perf_counter() - started, 6)
-        from dancebench.run.benchmark import wall_over_step
 
-        metrics["timings"]["wall_over_engine_step"] = wall_over_step(metrics["timings"])
+    def stop_the_clock(render_s: float | None = None) -> None:
+        """The run's one wall time: the whole command up to the report's text (its figures
+        included), the same in report.md, metrics.json and the terminal."""
+        if render_s is not None:
+            metrics["timings"]["report_s"] = round(float(render_s), 6)
+        if started is not None:
+            from dancebench.run.benchmark import wall_over_step
+
+            metrics["timings"]["wall_s"] = round(time.perf_counter() - started, 6)
+            metrics["timings"]["wall_over_engine_step"] = wall_over_step(metrics["timings"])
+            metrics["timings"]["wall_includes_report"] = render_s is not None
+
+    if write_report is not None:
+        write_report(metrics, result.series, out, on_rendered=stop_the_clock)
+    else:
+        stop_the_clock()
     write_text(out / "metrics.json", _json(metrics))
 
 

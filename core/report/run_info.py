@@ -13,11 +13,13 @@ def timing_blocks(metrics: dict, render_s: float | None) -> list:
     timings = metrics.get("timings") or {}
     wall, step = timings.get("wall_s"), timings.get("engine_step_s")
     ratio = timings.get("wall_over_engine_step")
-    # write_results patches the wall time after the report is written, so from a run the
-    # numbers here stop at the end of the simulations; said, not hidden.
-    text = (f"As `metrics.json`'s timings stood when this report was drawn (from `dancebench "
-            f"run`: at the end of the simulations, before the results folder and this report "
-            f"were written): wall time {fmt(wall, 's')}, of which the engines' own step "
+    # a run stops its clock once the figures are drawn (write_results): this wall time is the
+    # terminal's and metrics.json's
+    whole = timings.get("wall_includes_report")
+    when = ("the whole command, up to this report's text (its figures included); the terminal "
+            "and metrics.json give the same" if whole else
+            "at the end of the simulations, before this report was drawn")  # fmt: skip
+    text = (f"Wall time {fmt(wall, 's')} ({when}), of which the engines' own step "
             f"functions {fmt(step, 's')} (pipeline {fmt(timings.get('pipeline_s'), 's')}); "
             f"ratio **{fmt(ratio)}** (the target, at most {WALL_TARGET}, is set for the "
             f"default run: all three engines, both modes).")  # fmt: skip
@@ -26,12 +28,13 @@ def timing_blocks(metrics: dict, render_s: float | None) -> list:
         text += (f" The ratio is over the engines that completed: the {fmt(failed, 's')} "
                  "during which only engines that failed ran are left out of the wall time, as "
                  "their step time is left out of the engines' time.")  # fmt: skip
-    if render_s is not None and wall is not None and step:
+    if render_s is not None and wall is not None and step and not whole:
         text += (
             f" Drawing this report's figures took {render_s:.2f} s, which these numbers do "
-            f"not include: with it the ratio is at least {(wall + render_s) / step:.2f}. "
-            "The final metrics.json holds the wall time of the whole command, report included."
+            f"not include: with it the ratio is at least {(wall + render_s) / step:.2f}."
         )
+    elif render_s is not None and whole:
+        text += f" Drawing the figures took {render_s:.2f} s of it."
     if not step:
         text += " No engine stepped (kinematic mode only), so there is no ratio."
     rows = []

@@ -11,7 +11,7 @@ import math
 
 from dancebench.report import agreement_words, dance_words, step_targets, verdict
 from dancebench.report.document import Animation, Bullets, Heading, Image, Paragraph, table
-from dancebench.report.headline import HEADLINE, fmt, percent, value
+from dancebench.report.headline import HEADLINE, fmt, margin_text, percent, value
 from dancebench.report.meter_section import meter_section
 from dancebench.report.plots import Plots, measured_backends
 from dancebench.report.run_info import input_blocks, timing_blocks
@@ -69,7 +69,8 @@ def overview(metrics: dict) -> list:
     blocks.append(Bullets(tuple(verdict.backend_sentence(n, r, duration)
                                 for n, r in metrics["backends"].items())))  # fmt: skip
     rows = metrics.get("keyposes") or []
-    said = [dance_words.similarity_sentence(rows, inputs), dance_words.legs_sentence(trajectory)]
+    said = [dance_words.similarity_sentence(rows, inputs),
+            dance_words.legs_sentence(trajectory, inputs.get("dance"))]
     blocks += [Paragraph(t) for t in said if t]
     blocks.append(Paragraph(verdict.commanded_sentence(metrics)))
     blocks.append(Paragraph(dance_words.EQ16_DEFINITION))
@@ -108,7 +109,9 @@ def _measured_frames(metrics: dict, names: list[str]) -> str:
         measured, frames = block.get("frames_measured"), block.get("frames")
         text = f"{name} {measured if measured is not None else frames} of {frames}"
         stopped = block.get("stopped_after_fall_s")
-        if stopped is not None:
+        if stopped is not None and block.get("stop_reason"):
+            text += f" (the engine stopped at {fmt(stopped, 's')}, after the fall)"
+        elif stopped is not None:
             text += f" (replay stopped at {fmt(stopped, 's')}, 1 s after the fall)"
         parts.append(text)
     return "Frames measured (upright) of the frames simulated: " + "; ".join(parts) + "."
@@ -147,9 +150,11 @@ def balance_section(metrics: dict, plots: Plots) -> list:
     kb = metrics.get("kinematic_balance") or {}
     blocks.append(table(
         ("commanded trajectory (no engine)", "value"),
-        [("ZMP margin, min", fmt(kb.get("zmp_margin_min_mm"), "mm")),
+        [("ZMP margin, min", margin_text(kb.get("zmp_margin_min_mm"),
+                                          kb.get("zmp_outside_fraction"), kb.get("samples"))),
          ("ZMP outside the support polygon", fmt(100 * (kb.get("zmp_outside_fraction") or 0), "%")),
-         ("CoM margin, min", fmt(kb.get("com_margin_min_mm"), "mm")),
+         ("CoM margin, min", margin_text(kb.get("com_margin_min_mm"),
+                                          kb.get("com_outside_fraction"), kb.get("samples"))),
          ("CoM outside the support polygon", fmt(100 * (kb.get("com_outside_fraction") or 0), "%")),
          ("single support", fmt(100 * (kb.get("single_support_fraction") or 0), "%"))],
     ))  # fmt: skip

@@ -8,7 +8,11 @@ it, since a trajectory whose ZMP leaves the feet cannot be danced by any engine.
 
 from __future__ import annotations
 
-from dancebench.report.headline import fmt, percent
+from dancebench.report.headline import FAR_OUTSIDE_MM, fmt, percent
+
+#: [deg] a turn of the base the plan did not ask for, beyond this, is said (a stand that turns
+#: 42 degrees on the spot is not "upright" and nothing more)
+TURN_WORTH_SAYING_DEG = 5.0
 
 
 def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
@@ -34,11 +38,19 @@ def backend_sentence(name: str, result: dict, duration_s: float | None) -> str:
         parts.append("falls at the very first frame of the dance (it went down while settling "
                      "into the first pose)" if when == 0 else f"falls at {fmt(when, 's')}"
                      + (f" of {fmt(duration_s, 's')}" if duration_s else ""))  # fmt: skip
+        if dynamic.get("stop_reason"):
+            parts.append(f"the engine stopped at {fmt(dynamic.get('stopped_after_fall_s'), 's')}"
+                         f", after the fall ({dynamic['stop_reason']}): a fallen robot "
+                         "flailing, measured up to there, not an engine failure")  # fmt: skip
     elif balance:
         parts.append(
             f"stays upright for the whole dance; CoM margin at least "
             f"{fmt(balance.get('com_margin_min_mm'), 'mm')}"
         )
+    turn = balance.get("yaw_drift_deg")
+    if isinstance(turn, int | float) and abs(turn) > TURN_WORTH_SAYING_DEG:
+        parts.append(f"turns {fmt(abs(turn), 'deg')} {'left' if turn > 0 else 'right'} on the "
+                     "spot that the dance did not ask for")  # fmt: skip
     frames = dynamic.get("frames_measured", dynamic.get("frames")) or 0
     while_up = "" if not balance.get("fell") else " while upright"
     if not frames:
@@ -124,6 +136,13 @@ def overall(metrics: dict) -> str:
     return "**No engine keeps NAO upright through this dance.**"
 
 
+def _worst(margin_mm: float | None) -> str:
+    """The worst margin [mm], or "far outside" where it is no distance on the feet's scale."""
+    if margin_mm is not None and margin_mm < FAR_OUTSIDE_MM:
+        return "far outside: more than 100 mm beyond the soles"
+    return fmt(margin_mm, "mm")
+
+
 def commanded_sentence(metrics: dict) -> str:
     """The commanded trajectory's balance and limits, before any engine."""
     kb = metrics.get("kinematic_balance") or {}
@@ -133,7 +152,7 @@ def commanded_sentence(metrics: dict) -> str:
     text = (f"The commanded trajectory itself (torso held upright, lowest sole on the floor, no "
             f"engine): its whole-body ZMP is outside the support polygon "
             f"{percent(kb.get('zmp_outside_fraction'))} of the time (at worst "
-            f"{fmt(kb.get('zmp_margin_min_mm'), 'mm')}), the CoM projection "
+            f"{_worst(kb.get('zmp_margin_min_mm'))}), the CoM projection "
             f"{percent(kb.get('com_outside_fraction'))}; it stands on one foot "
             f"{percent(kb.get('single_support_fraction'))} of the time.")  # fmt: skip
     if clamped:

@@ -86,4 +86,5 @@ def kinematic_balance(times: np.ndarray, q: np.ndarray) -> dict:
         "com_margin_min_mm": finite_min_mm(com_margin),
         "com_outside_fraction": fraction(com_margin < 0),
         "single_support_fraction": fraction(~on_floor.all(axis=1)),
+        "samples": int(len(times)),
     }

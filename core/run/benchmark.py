@@ -21,6 +21,7 @@ from dancebench.measures.recording import measures, timing
 from dancebench.retarget.kinematic_balance import kinematic_balance
 from dancebench.robots.nao import JOINT_NAMES
 from dancebench.run.choices import MODE_CHOICES, MODES  # noqa: F401  (MODE_CHOICES: re-exported)
+from dancebench.run.outcome import stopped_after_fall
 from dancebench.run.pipeline import DanceInputs, meter_record, prepare_dance
 from dancebench.run.provenance import file_record, versions
 from dancebench.run.warnings import dance_warnings
@@ -302,13 +303,22 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress, schedul
             except Exception as error:  # an engine crash must not end the whole run
                 status, reason = "failed", f"{mode}: {type(error).__name__}: {error}"
                 continue
-            if recording.error is not None:
-                status, reason = "failed", f"{mode}: {recording.error}"
             try:
                 block, seconds = measures(recording, schedule), timing(recording)
             except Exception as error:  # a mode that cannot be measured fails only itself
                 status, reason = "failed", f"{mode}: measures: {type(error).__name__}: {error}"
                 continue
+            if recording.error is not None:
+                recorded = recording.times[: len(recording.q)] if len(recording.q) else []
+                stop = stopped_after_fall(recording.error, block,
+                                          float(recorded[-1]) if len(recorded) else None)
+                if stop is None:  # stopped while NAO was up: the engine failed
+                    status, reason = "failed", f"{mode}: {recording.error}"
+                else:  # a fallen robot flailing: a result, measured up to the stop
+                    block["stopped_after_fall_s"], block["stop_reason"] = stop["at_s"], \
+                        stop["reason"]  # fmt: skip
+            if mode == "dynamic":
+                block.setdefault("stop_reason", None)
             out[mode], timings[mode], recordings[mode] = block, seconds, recording
     return status, reason, out, timings, recordings
 

@@ -294,6 +294,7 @@ def commanded_balance(times: np.ndarray, q: np.ndarray) -> dict:
         "com_margin_min_mm": finite_min_mm(com_margin),
         "com_outside_fraction": fraction(com_margin < 0),
         "single_support_fraction": fraction(base.on_floor.sum(axis=1) == 1),
+        "samples": int(len(times)),
     }
 
 

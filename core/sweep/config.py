@@ -7,7 +7,8 @@ TOML (every key optional; paths relative to the TOML file's folder; a bare name 
              {path = "mine/waltz.bvh", beats = "mine/waltz.beats", beats_per_bar = 3},
              {path = "mine/samba.bvh", rig = "mixamo"},   # rig: a bundled map, "auto" or a .toml
              {path = "mine/salsa.bvh", audio = "mine/salsa.flac", audio_offset = 3.2}]
-    seeds = [0, 1, 2]                                          # default [0]
+    seeds = [0, 1, 2]                                          # or "0-2", as --seeds; default [0]
+    rig = "daz_cmu"                # every clip's rig map, unless a clip names its own
     variability = [0.5, 1.0]                                   # default [1.0]
     backends = ["pybullet", "mujoco", "dart"]                  # default: all three
     mode = "kinematic"                                         # kinematic | dynamic | both
@@ -43,7 +44,7 @@ from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
             "beats", "beats_per_bar", "dance", "retarget", "balance", "repair_collisions",
-            "audio", "audio_offset", "bpm_range", "meter_from")  # fmt: skip
+            "audio", "audio_offset", "bpm_range", "meter_from", "rig")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
 METHOD_DEFAULTS = {"dance": "refined", "retarget": "analytic", "balance": False,
                    "repair_collisions": False}  # fmt: skip
@@ -211,8 +212,15 @@ def read_toml(path: str | Path) -> dict:
                              for k, entry in enumerate(_listed(data["clips"]))]  # fmt: skip
         if not settings["clips"]:
             raise DanceBenchError(f"{source}: clips is empty")
-    if "seeds" in data:
-        settings["seeds"] = check_seeds(_listed(data["seeds"]), f"{source}: seeds")
+    if "seeds" in data:  # a list, or what --seeds takes: "0-3", "0,2,5-7"
+        seeds = data["seeds"]
+        settings["seeds"] = (parse_seeds(seeds, f"{source}: seeds") if isinstance(seeds, str)
+                             else check_seeds(_listed(seeds), f"{source}: seeds"))  # fmt: skip
+    if "rig" in data:  # every clip's rig map, unless a clip names its own (as --rig)
+        rig = data["rig"]
+        if not isinstance(rig, str) or not rig:
+            raise DanceBenchError(f"{source}: rig: expected a rig name or a .toml path")
+        settings["rig"] = str((base / rig).resolve()) if rig.endswith(".toml") else rig
     if "variability" in data:
         settings["variability"] = check_variabilities(_listed(data["variability"]),
                                                       f"{source}: variability")  # fmt: skip
@@ -347,7 +355,8 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
             audio=meter.get("audio"), audio_offset=_float(meter.get("audio_offset")),
             bpm_range=meter.get("bpm_range"), meter_from=meter.get("meter_from"),
             seed=0, variability=1.0,
-            rig=entry.get("rig") or getattr(args, "rig", None),  # a clip's own wins, as above
+            # a clip's own wins, then --rig, then the TOML's top-level rig (as the meter keys)
+            rig=entry.get("rig") or getattr(args, "rig", None) or settings.get("rig"),
             **{key: settings.get(key, default) for key, default in METHOD_DEFAULTS.items()},
         )  # fmt: skip
         try:
