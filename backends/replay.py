@@ -16,7 +16,7 @@ engine's collision detector; that time is reported apart from the stepping.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,21 +77,37 @@ def play(
     after_fall_s: float | None = AFTER_FALL_S,
     progress: Callable[[int, int], None] | None = None,
 ) -> Recording:
-    """Play trajectory ``q`` (T, 26) [rad] sampled at ``times`` (T,) [s] in ``mode``.
+    """Play trajectory ``q`` sampled at ``times`` (T,) [s] in ``mode``.
 
-    Engine failures and divergence end the run early and are recorded in ``error``; they are
-    never raised. ``progress(done, total)`` is called now and then. ``after_fall_s`` [s]:
-    dynamic mode stops this long after a fall (None: plays the whole trajectory).
+    ``q``: the angles [rad] as a (T, 26) array in JOINT_NAMES order, or as the pipeline gives
+    them (``DanceTrajectory.angles``): NAOqi joint name -> (T,), every joint of JOINT_NAMES
+    (RHipYawPitch may be left out: it is LHipYawPitch). Engine failures and divergence end
+    the run early and are recorded in ``error``; they are never raised. ``progress(done,
+    total)`` is called now and then. ``after_fall_s`` [s]: dynamic mode stops this long after a
+    fall (None: plays the whole trajectory).
+
+    Raises:
+        TrajectoryError: a trajectory of the wrong shape or joints, or an unknown ``mode``.
     """
+    from dancebench.common.errors import TrajectoryError
+
     times = np.asarray(times, dtype=float)
+    if isinstance(q, Mapping):
+        angles = dict(q)
+        angles.setdefault("RHipYawPitch", angles.get("LHipYawPitch"))
+        missing = [name for name in JOINT_NAMES if angles.get(name) is None]
+        if missing:
+            raise TrajectoryError(f"trajectory: no angles for {', '.join(missing)}")
+        q = np.stack([np.asarray(angles[name], dtype=float) for name in JOINT_NAMES], axis=1)
     q = np.asarray(q, dtype=float)
     if q.shape != (len(times), len(JOINT_NAMES)):
-        raise ValueError(f"trajectory must be ({len(times)}, {len(JOINT_NAMES)}), got {q.shape}")
+        raise TrajectoryError(f"trajectory must be ({len(times)}, {len(JOINT_NAMES)}) angles "
+                              f"for {len(times)} times, got {q.shape}")  # fmt: skip
     if mode == "kinematic":
         return _play_kinematic(backend, times, q, progress)
     if mode == "dynamic":
         return _play_dynamic(backend, times, q, settle_s, after_fall_s, progress)
-    raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
+    raise TrajectoryError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
 
 
 class _Log:

@@ -35,3 +35,20 @@ try:
     __version__ = _version("dancebench")
 except _NotInstalled:  # a source tree used without installing it
     __version__ = "0+unknown"
+
+#: The Python API (:mod:`dancebench.api`), loaded on first use: ``import dancebench`` stays
+#: light (no numpy, no engine) until one of these is touched.
+_API = ("load_clip", "make_dance", "play", "write_report")
+__all__ = [*_API, "DanceBenchError", "__version__"]
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from dancebench import api
+
+        return getattr(api, name)
+    if name == "DanceBenchError":
+        from dancebench.common.errors import DanceBenchError
+
+        return DanceBenchError
+    raise AttributeError(f"module 'dancebench' has no attribute {name!r}")

@@ -48,3 +48,11 @@ class SimulationDiverged(BackendError):
 
 class EngineError(BackendError):
     """An engine call failed; the engine's own exception is chained as ``__cause__``."""
+
+
+class ClipNotFound(DanceBenchError, FileNotFoundError):
+    """A clip named by a path that does not exist and by no bundled clip's name."""
+
+
+class TrajectoryError(DanceBenchError, ValueError):
+    """A trajectory of the wrong shape, joints or values for a backend to play."""

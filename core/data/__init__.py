@@ -40,6 +40,25 @@ def default_clip() -> Path:
     return DATA_DIR / DEFAULT_CLIP
 
 
+def clip_path(clip) -> Path:
+    """``clip`` as a path: an existing file as it is, else the bundled clip of that name (file
+    name or stem, e.g. ``"cmu_05_03_modern_dance_cc"``).
+
+    Raises:
+        ClipNotFound: neither (the message names the bundled clips).
+    """
+    from dancebench.common.errors import ClipNotFound
+
+    path = Path(clip)
+    if path.is_file():
+        return path
+    for bundled in clips():
+        if str(clip) in (bundled.name, bundled.stem):
+            return bundled
+    names = ", ".join(p.stem for p in clips())
+    raise ClipNotFound(f"{clip}: no such clip (a BVH file, or a bundled clip: {names})")
+
+
 def clips() -> tuple[Path, ...]:
     """Paths of every bundled BVH clip, sorted by file name."""
     return tuple(sorted(DATA_DIR.glob("*.bvh")))

@@ -504,6 +504,7 @@ def run_benchmark(
     progress: Progress | None = None,
     jobs: int = 1,
     roundoff: RoundOff | None = None,
+    dance=None,
 ) -> RunResult:
     """The dance of ``inputs`` through ``backend_names`` in ``modes``, measured.
 
@@ -511,11 +512,14 @@ def run_benchmark(
     instance per process). The numbers do not depend on it; an engine that crashes its
     process is then recorded as failed instead of ending the run. ``roundoff`` perturbs the
     dance's inputs at the scale of round-off (:func:`prepare_dance`; ``baseline --spread``).
+    ``dance``: the :class:`dancebench.run.pipeline.Dance` of ``inputs``, already prepared
+    (the Python API's :func:`dancebench.play`); made here when None.
     """
     progress = progress or Progress(quiet=True)
     start = time.perf_counter()
     progress.step("pipeline: mocap, meter, TGA, key-poses, trajectory")
-    dance = prepare_dance(inputs, roundoff=roundoff)
+    if dance is None:
+        dance = prepare_dance(inputs, roundoff=roundoff)
     pipeline_s = time.perf_counter() - start
     times, q = trajectory_array(dance)
     progress.note(
