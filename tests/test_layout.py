@@ -26,7 +26,7 @@ STAGES = (
     ("golden",),
     ("report",),
     ("sweep",),
-    ("commands", "cli", "__main__"),
+    ("commands", "cli", "__main__", "api"),
 )
 RANK = {name: rank for rank, names in enumerate(STAGES) for name in names}
 
@@ -44,11 +44,29 @@ def modules() -> dict[str, Path]:
     return found
 
 
+def _nodes(tree: ast.AST):
+    """Every node of ``tree`` but those inside a module-level ``__getattr__``: a lazy
+    re-export (the package root's of the Python API, :mod:`dancebench.api`) makes no module
+    depend on what it names until a user asks for it."""
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            continue
+        yield node
+        yield from ast.walk(node) if not isinstance(node, ast.FunctionDef) else _walk(node)
+
+
+def _walk(node: ast.AST):
+    for child in ast.iter_child_nodes(node):
+        yield child
+        yield from _walk(child)
+
+
 def imports(name: str, path: Path, known: set[str]) -> set[str]:
-    """The package modules ``name`` imports (anywhere in the file, lazily or not)."""
+    """The package modules ``name`` imports (anywhere in the file, lazily or not, but for a
+    module-level ``__getattr__``'s re-exports: :func:`_nodes`)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in _nodes(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -141,3 +159,12 @@ def test_nothing_imports_the_folders_by_their_own_names():
                     if str(name).split(".")[0] in ("core", "backends", "robots"):
                         offenders.append(f"{path.relative_to(ROOT)}: {name}")
     assert not offenders, "\n".join(offenders)
+
+
+def test_a_lazy_import_counts_but_a_module_getattr_reexport_does_not(tmp_path):
+    path = tmp_path / "lazy.py"
+    path.write_text("def f():\n    from dancebench.report import write_report\n\n\n"
+                    "def __getattr__(name):\n    from dancebench import api\n"
+                    "    return getattr(api, name)\n")  # fmt: skip
+    found = imports("dancebench.retarget.lazy", path, set(modules()))
+    assert "dancebench.report" in found and "dancebench.api" not in found
