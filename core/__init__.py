@@ -18,7 +18,8 @@ imports only the stages before it and the shared utilities (``tests/test_layout.
    ``run_benchmark``), provenance, baselines;
 9. :mod:`.report` - the results folder and the report a person reads;
 10. :mod:`.sweep` - many runs, in parallel, resumable, summarised;
-11. :mod:`.commands` and :mod:`.cli` - the command line.
+11. :mod:`.commands` and :mod:`.cli` - the command line; :mod:`.api` - the Python API
+    (``load_clip``, ``make_dance``, ``play``, ``write_report``, re-exported here lazily).
 
 Beside them, below every stage: :mod:`.robots` (NAO as data, its kinematics) and
 :mod:`.backends` (PyBullet, MuJoCo and DART behind one interface; imports only
