@@ -7,12 +7,12 @@ from itertools import combinations
 import numpy as np
 
 from dancebench.common.rotations import matrix_to_quaternion
+from dancebench.common.stdio import quiet_stderr
 from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
 from dancebench.robots.nao.urdf import urdf_file
 
-from ._stdio import quiet_stderr
 from .base import FOOT_LINKS, Backend, Sample, State
 from .fairness import DIVERGENCE_SPEED, ENGINE_SETTINGS, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 

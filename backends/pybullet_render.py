@@ -10,11 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from dancebench.common.errors import BackendNotFound
+from dancebench.common.stdio import quiet_stderr
 from dancebench.robots.nao import JOINT_NAMES
 from dancebench.robots.nao.description import ROOT_LINK
 from dancebench.robots.nao.urdf import urdf_file
-
-from ._stdio import quiet_stderr
 
 try:
     with quiet_stderr():

@@ -238,7 +238,7 @@ def test_malformed_file_raises_one_line_naming_file_and_line(tmp_path, case):
 
 
 def test_unreadable_files_raise_format_errors(tmp_path):
-    with pytest.raises(MocapFormatError, match="cannot read"):
+    with pytest.raises(MocapFormatError, match="missing.bvh: no such BVH file"):
         read_bvh(tmp_path / "missing.bvh")
     binary = tmp_path / "binary.bvh"
     binary.write_bytes(b"\xff\xfe\x00HIERARCHY")

@@ -84,10 +84,12 @@ def test_within_tolerance_passes(golden, tmp_path):
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
 def test_a_non_finite_measured_value_fails(golden, tmp_path, value):
+    # dancebench writes no NaN into metrics.json (null instead): one there is a corrupt file
+    # (exit 2, naming the field); a non-finite value of a run just made regresses
     document = copy.deepcopy(METRICS)
     document["backends"]["mujoco"]["dynamic"]["pose"]["eq16_mean_mm"]["arms"] = value
     bad = run_folder(tmp_path, "nan", document)
-    assert main(["check", "--baseline", str(golden), "--run", str(bad), "--allow-better"]) == 1
+    assert main(["check", "--baseline", str(golden), "--run", str(bad), "--allow-better"]) == 2
     rows = check({"x_mm": {"value": 1.0, "better": "higher"}}, {"x_mm": {"value": value}})
     assert rows[0].verdict == "regressed"
 

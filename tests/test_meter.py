@@ -78,7 +78,7 @@ def test_bad_beat_files_name_file_and_line(tmp_path, case):
 
 
 def test_a_missing_beat_file_is_a_beat_file_error(tmp_path):
-    with pytest.raises(BeatFileError, match="cannot read beat file"):
+    with pytest.raises(BeatFileError, match="none.beats: no such beat file"):
         meter_from_beat_file(tmp_path / "none.beats", 10.0)
 
 

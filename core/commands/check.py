@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -66,15 +67,31 @@ def register(subparsers) -> None:
 def _run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run", metavar="DIR", help="an existing run's results folder "
                         "(default: run the job now)")  # fmt: skip
+    before = len(parser._actions)
     add_dance_options(parser)
     add_engine_options(parser)
+    # the options that make a run: with --run (a run already made) they would go unused
+    making = [(a.dest, a.default, a.option_strings[-1]) for a in parser._actions[before:]
+              if a.dest not in ("quiet", "verbose", "jobs")]  # fmt: skip
+    parser.set_defaults(run_making_options=making)
+
+
+def _check_run_alone(args: argparse.Namespace) -> None:
+    """``--run DIR`` compares a run already made: an option that would make one (``--mocap``,
+    ``--seed``, ...) is refused rather than silently left unused."""
+    given = [option for dest, default, option in args.run_making_options
+             if getattr(args, dest) != default]  # fmt: skip
+    if args.run and given:
+        raise DanceBenchError(f"--run {args.run} compares a run already made; {given[0]} "
+                              "would make a new one: give --run or the run's options, not "
+                              "both")  # fmt: skip
 
 
 def _read_run(folder: Path) -> dict:
     from dancebench.run.baseline import read_json, validate_metrics
 
     path = folder / "metrics.json"
-    if not path.is_file():
+    if not path.exists():
         raise DanceBenchError(f"{path}: no such file (not a complete dancebench run)")
     return validate_metrics(read_json(path, "metrics file"), str(path))
 
@@ -123,11 +140,13 @@ def run_check(args: argparse.Namespace) -> int:
     from dancebench.run.baseline import DEFAULT_RELATIVE, check, extract, format_comparisons
     from dancebench.run.baseline import made_from as made_from_of
 
+    relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance
+    if not (math.isfinite(relative) and relative >= 0):
+        raise DanceBenchError(f"--tolerance must be a finite number >= 0 (a fraction of the "
+                              f"baseline's value), got {args.tolerance!r}")  # fmt: skip
+    _check_run_alone(args)
     path = Path(args.baseline)
     baseline, golden_from = _golden(path)
-    relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance
-    if not relative >= 0:
-        raise DanceBenchError(f"--tolerance must be >= 0, got {args.tolerance!r}")
     if args.run:
         metrics = _read_run(Path(args.run))
         run_from = made_from_of(metrics)
@@ -174,6 +193,7 @@ def run_baseline(args: argparse.Namespace) -> int:
 
     if not 0 <= args.spread <= 100:
         raise DanceBenchError(f"--spread must be 0 to 100 repeats, got {args.spread}")
+    _check_run_alone(args)
     out = writable_file("--out", args.out, args.overwrite)
     if args.run:
         if args.spread:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dancebench.common.errors import DanceBenchError
+from dancebench.common.files import check_regular
 
 
 def register(subparsers) -> None:
@@ -65,9 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from dancebench.mocap.load import load_motion
     from dancebench.mocap.rigs import check_rig_choice
 
-    path = Path(args.file)
-    if not path.is_file():
-        raise DanceBenchError(f"{path}: no such motion-capture file")
+    path = check_regular(args.file, "motion-capture file")
     rig = None if args.rig is None else check_rig_choice(args.rig)
     motion = load_motion(path, trim_frames="auto", rig=rig)
     print("\n".join(describe(motion)))

@@ -38,6 +38,11 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         # mkstemp makes the file private (0600); give it the permissions a plain open() would.
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as error:
+        Path(tmp).unlink(missing_ok=True)
+        if error.filename is None or error.filename == tmp:  # a full disk names no file
+            raise OSError(error.errno, error.strerror or str(error), str(path)) from error
+        raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -181,6 +186,14 @@ def folder_replacing(target: str | os.PathLike, *, kind: str = "run", overwrite:
         os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes it private (0700)
         _commit_allowed(target, option, overwrite, run_id)
         replace_folder(staging, target)
+    except OSError as error:
+        shutil.rmtree(staging, ignore_errors=True)
+        if error.filename is None or str(staging) in str(error.filename):
+            # a full disk says neither where (numpy's and matplotlib's writes) nor, when it
+            # does, more than a hidden staging folder: say the folder the user asked for
+            raise OSError(error.errno, f"{error.strerror or error} (writing the results; "
+                          "nothing was written)", str(target)) from error  # fmt: skip
+        raise
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

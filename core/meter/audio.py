@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.common.errors import MeterError
+from dancebench.common.stdio import quiet_stderr
 from dancebench.meter.beats import Meter, TempoCandidate, _make_meter, check_beats_per_bar
 from dancebench.meter.tempo import autocorrelation, downbeat_phase, movement_points, summed_speed
 
@@ -55,15 +56,16 @@ def read_song(path: str | Path, start_s: float, end_s: float) -> tuple[np.ndarra
     """
     librosa, soundfile = _librosa()
     try:
-        info = soundfile.info(str(path))
-        rate = info.samplerate
-        first = max(int(np.floor(start_s * rate)), 0)
-        stop = min(int(np.ceil(end_s * rate)), info.frames)
-        data, _ = soundfile.read(str(path), start=first, stop=max(stop, first), dtype="float64",
-                                 always_2d=True)  # fmt: skip
+        with quiet_stderr():  # libmpg123 prints its resync notes on a damaged MP3
+            info = soundfile.info(str(path))
+            rate = info.samplerate
+            first = max(int(np.floor(start_s * rate)), 0)
+            stop = min(int(np.ceil(end_s * rate)), info.frames)
+            data, _ = soundfile.read(str(path), start=first, stop=max(stop, first),
+                                     dtype="float64", always_2d=True)  # fmt: skip
     except (RuntimeError, OSError, ValueError, TypeError) as error:  # LibsndfileError is both
-        reason = " ".join(str(error).split()) or type(error).__name__
-        raise MeterError(f"{path}: not an audio file soundfile can decode ({reason})") from None
+        raise MeterError(f"{path}: not an audio file soundfile can decode "
+                         f"({_reason(error)})") from None  # fmt: skip
     if info.frames <= 0 or rate <= 0:
         raise MeterError(f"{path}: the audio file holds no samples")
     mono = data.mean(axis=1)
@@ -245,6 +247,16 @@ def _fastest_strong(grids) -> float:
     return max(r for r, (_, strength) in grids.items() if strength >= best - 1e-12)
 
 
+def _reason(error: Exception) -> str:
+    """libsndfile's reason, on one line. It says "File does not exist or is not a regular
+    file" of every file it cannot open, existing ones of a format it does not know too; the
+    caller has checked the file exists, so that is said as what it means."""
+    reason = " ".join(str(error).split()) or type(error).__name__
+    if "does not exist or is not a regular file" in reason:
+        return "a damaged file, or a format libsndfile does not know"
+    return reason
+
+
 def check_audio_file(path: str | Path) -> float:
     """The song's length [s], reading only its header (a cheap check before any work).
 
@@ -253,10 +265,11 @@ def check_audio_file(path: str | Path) -> float:
     """
     _, soundfile = _librosa()
     try:
-        info = soundfile.info(str(path))
+        with quiet_stderr():
+            info = soundfile.info(str(path))
     except (RuntimeError, OSError, ValueError, TypeError) as error:
-        reason = " ".join(str(error).split()) or type(error).__name__
-        raise MeterError(f"{path}: not an audio file soundfile can decode ({reason})") from None
+        raise MeterError(f"{path}: not an audio file soundfile can decode "
+                         f"({_reason(error)})") from None  # fmt: skip
     if info.frames <= 0:
         raise MeterError(f"{path}: the audio file holds no samples")
     return info.frames / info.samplerate

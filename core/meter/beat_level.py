@@ -138,7 +138,9 @@ def candidate_evidence(positions, fps, feet=None, body_height_m=None,
     bpm = freqs * 60.0 * fps
     inside = (bpm >= bpm_range[0]) & (bpm <= bpm_range[1])
     if not inside.any():
-        raise MeterError(f"the movement shows no tempo in {bpm_range[0]:g}-{bpm_range[1]:g} bpm")
+        raise MeterError(f"the movement shows no tempo in {bpm_range[0]:g}-{bpm_range[1]:g} "
+                         "bpm (too short or too still to estimate one); give the meter: "
+                         "--bpm BPM, --beats FILE or --audio FILE")  # fmt: skip
     matrix = evidence(s, sp, freqs)[inside]
     return bpm[inside], [m for (_, m), keep in zip(made, inside, strict=True) if keep], matrix, \
         s, sp  # fmt: skip

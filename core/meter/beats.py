@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.common.errors import BeatFileError, MeterError
+from dancebench.common.files import read_text
 
 SUBDIVISIONS = {"bar": 1, "beat": 1, "half": 2, "quarter": 4}
 
@@ -131,11 +132,7 @@ def meter_from_beat_file(path: str | Path, duration_s: float, beats_per_bar: int
     """
     check_beats_per_bar(beats_per_bar)
     path = str(path)
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        reason = getattr(error, "strerror", None) or str(error)
-        raise BeatFileError(f"{path}:0: cannot read beat file: {reason}") from error
+    lines = read_text(path, "beat file", "beats", BeatFileError).splitlines()
 
     def fail(line: int, problem: str):
         raise BeatFileError(f"{path}:{line}: {problem}")

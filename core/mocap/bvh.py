@@ -31,6 +31,11 @@ from typing import NoReturn
 import numpy as np
 
 from dancebench.common.errors import MocapFormatError
+from dancebench.common.files import read_bytes
+
+#: the largest magnitude a motion value may have: 1 km in millimetres, 2778 turns in degrees.
+#: Larger ones are not a body's motion, and squared in the kinematics they overflow.
+MAX_VALUE = 1e6
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
@@ -137,6 +142,8 @@ class _Tokens:
             self.error(line, f"{what} must be a number, found {token!r}")
         if not np.isfinite(value):
             self.error(line, f"{what} is not finite: {token!r}")
+        if abs(value) > MAX_VALUE:
+            self.error(line, f"{what} {token} is beyond +-{MAX_VALUE:g} (no body has it)")
         return value
 
     def name(self, keyword: str, line: int) -> str:
@@ -302,15 +309,16 @@ def _parse_motion(
         fast = False
     if not fast:
         motion = _parse_motion_carefully(path, lines, first, frames, n_channels)
-    bad = ~np.isfinite(motion)
+    bad = ~(np.abs(motion) <= MAX_VALUE)  # NaN and inf too
     if bad.any():
         row, column = np.argwhere(bad)[0]
         number = [i + 1 for i in range(first, len(lines)) if lines[i].strip()][row]
         node, channel = _column_owner(skeleton, int(column))
-        raise MocapFormatError(
-            f"{path}:{number}: non-finite value {motion[row, column]} "
-            f"in {node} {channel} (value {column + 1})"
-        )
+        value = motion[row, column]
+        what = "non-finite value" if not np.isfinite(value) else (
+            f"value beyond +-{MAX_VALUE:g} (no capture of a body has it)")
+        raise MocapFormatError(f"{path}:{number}: {what} {value:g} in {node} {channel} "
+                               f"(value {column + 1})")  # fmt: skip
     return motion
 
 
@@ -363,10 +371,9 @@ def read_bvh(path: str | Path) -> BvhFile:
             motion section, a wrong number of values on a line, or a non-numeric/NaN/inf value.
     """
     path = str(path)
+    data = read_bytes(path, "BVH file", "bvh", MocapFormatError)
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")  # a byte-order mark is accepted
-    except OSError as error:
-        raise MocapFormatError(f"{path}:0: cannot read file: {error.strerror}") from error
+        text = data.decode("utf-8-sig")  # a byte-order mark is accepted
     except UnicodeDecodeError as error:
         raise MocapFormatError(f"{path}:0: not a text BVH file ({error.reason})") from error
     lines = text.splitlines()

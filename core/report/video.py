@@ -10,6 +10,7 @@ collide, labelled with the panel's name and the time; encoded by the ffmpeg that
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +22,16 @@ from dancebench.report.animation import FPS, LINKS, panel_states
 from dancebench.report.style import BACKEND_COLOURS, OTHER_COLOURS
 
 DEFAULT_SIZE = (1280, 400)  # [px] the whole video; each panel gets an equal share of the width
+#: the largest video [px]: 4K UHD. PyBullet's TinyRenderer draws each panel in memory (8 bytes
+#: a pixel and more per frame) and H.264 levels stop at 8192 px a side; 100000x100000 once
+#: ended in a segmentation fault with 2.4 GiB taken.
+MAX_SIZE = (3840, 2160)
 INSTALL = "pip install 'dancebench[video]'"
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"WxH"`` -> (W, H), both even (H.264 in yuv420p), at least 16 px."""
+    """``"WxH"`` -> (W, H), both even (H.264 in yuv420p), at least 16 px and at most
+    :data:`MAX_SIZE`."""
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -33,6 +39,8 @@ def parse_size(text: str) -> tuple[int, int]:
                               f"{text!r}") from None  # fmt: skip
     if width < 16 or height < 16 or width % 2 or height % 2:
         raise DanceBenchError(f"--size {text}: width and height must be even and at least 16 px")
+    if width > MAX_SIZE[0] or height > MAX_SIZE[1]:
+        raise DanceBenchError(f"--size {text}: at most {MAX_SIZE[0]}x{MAX_SIZE[1]} px (4K UHD)")
     return width, height
 
 
@@ -47,10 +55,18 @@ def load_run(run_dir: Path) -> tuple[dict, dict]:
                                   "folder of `dancebench run`")  # fmt: skip
     try:
         metrics = json.loads(metrics_file.read_text())
+    except (ValueError, OSError, RecursionError) as error:
+        raise DanceBenchError(f"{metrics_file}: unreadable results ({error})") from None
+    try:
         with np.load(series_file) as data:
             series = {k: data[k] for k in data.files}
-    except (ValueError, OSError) as error:
-        raise DanceBenchError(f"{run_dir}: unreadable results ({error})") from None
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+        # np.load says EOFError of an empty file, BadZipFile of a truncated one
+        reason = str(error) or "empty file"
+        raise DanceBenchError(f"{series_file}: damaged, not a complete series.npz ({reason}); "
+                              "make the run again") from None  # fmt: skip
+    if not isinstance(metrics, dict):
+        raise DanceBenchError(f"{metrics_file}: not a dancebench metrics document")
     return metrics, series
 
 
@@ -137,6 +153,14 @@ def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None,
                 progress(k + 1, len(clock))
         writer.close()
         publish_output(part, out, option="--out", overwrite=overwrite)
+    except (OSError, RuntimeError) as error:  # ffmpeg died: its pipe broke, or it exited != 0
+        writer.close()
+        part.unlink(missing_ok=True)
+        if isinstance(error, DanceBenchError):
+            raise
+        reason = " ".join(str(error).split())[:200]
+        raise DanceBenchError(f"--out {out}: ffmpeg could not encode the video ({reason})"
+                              ) from None  # fmt: skip
     except BaseException:
         writer.close()
         part.unlink(missing_ok=True)

@@ -25,11 +25,16 @@ def leg_motion_rms(angles: Mapping[str, np.ndarray]) -> float:
     return float(np.sqrt(np.mean((q - q.mean(axis=0)) ** 2)))
 
 
+#: [rad] RMS leg motion under which a reference's legs stand still (0.06 deg): a ratio over
+#: it would only measure round-off (a motionless clip once read "11274032799 %")
+STILL_RMS = 1e-3
+
+
 def legs_motion_ratio(angles: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray]):
     """:func:`leg_motion_rms` of ``angles`` over that of ``reference`` (joint -> (T,) [rad]);
-    None where the reference's legs do not move."""
+    None where the reference's legs stand still (under :data:`STILL_RMS`)."""
     base = leg_motion_rms(reference)
-    return None if base == 0.0 else leg_motion_rms(angles) / base
+    return None if base < STILL_RMS else leg_motion_rms(angles) / base
 
 
 def _array(angles: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -47,4 +52,4 @@ def single_support_kept(angles: Mapping[str, np.ndarray], reference: Mapping[str
     return float((single & single_ref).sum() / single_ref.sum())
 
 
-__all__ = ["LEG_JOINTS", "leg_motion_rms", "legs_motion_ratio", "single_support_kept"]
+__all__ = ["LEG_JOINTS", "STILL_RMS", "leg_motion_rms", "legs_motion_ratio", "single_support_kept"]

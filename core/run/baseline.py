@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 from dancebench.common.errors import DanceBenchError
+from dancebench.common.files import parse_json, read_text
 from dancebench.measures.agreement import flatten
 
 SCHEMA = 1
@@ -54,36 +55,29 @@ class BaselineError(DanceBenchError):
 
 
 def read_json(path, what: str):
-    """The parsed JSON document at ``path``; a missing, unreadable, non-UTF-8 or malformed
-    file raises :class:`BaselineError` naming the file (``what`` says what it should be)."""
-    import json
-    from pathlib import Path
-
-    path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise BaselineError(f"{path}: no such {what}") from None
-    except IsADirectoryError:
-        raise BaselineError(f"{path}: is a folder, not a {what}") from None
-    except OSError as error:
-        raise BaselineError(f"{path}: cannot read the {what} ({error.strerror})") from None
-    except UnicodeDecodeError as error:
-        raise BaselineError(f"{path}: not a {what}: not UTF-8 text (byte {error.start})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as error:
-        raise BaselineError(f"{path}: not valid JSON ({error})") from None
+    """The parsed JSON document at ``path``; a missing, unreadable, non-regular (a FIFO, a
+    device), oversized, non-UTF-8, malformed or absurdly nested file raises
+    :class:`BaselineError` naming the file (``what`` says what it should be)."""
+    text = read_text(path, what, "json", BaselineError)
+    return parse_json(text, path, what, BaselineError)
 
 
 def validate_metrics(document, path: str) -> dict:
     """A run's metrics.json document, checked to have what :func:`extract` and
-    :func:`make_baseline` read; raises :class:`BaselineError` naming the missing field."""
+    :func:`make_baseline` read, each measure of the type it must have (a finite number, or
+    true/false for a flag; null is a measure the run has no value for); raises
+    :class:`BaselineError` naming the field."""
+    from dancebench.run.benchmark import SCHEMA_VERSION
+
     if not isinstance(document, dict):
         raise BaselineError(
             f"{path}: not a dancebench metrics document (a JSON object with 'backends', "
             f"'trajectory' and 'inputs'), got {type(document).__name__}"
         )
+    schema = document.get("schema", SCHEMA_VERSION)
+    if isinstance(schema, bool) or schema != SCHEMA_VERSION:
+        raise BaselineError(f"{path}: field 'schema' is {schema!r}; this dancebench reads "
+                            f"metrics schema {SCHEMA_VERSION}")  # fmt: skip
     for field, kind in (("backends", dict), ("trajectory", dict), ("inputs", dict)):
         if not isinstance(document.get(field), kind):
             raise BaselineError(f"{path}: field {field!r} is missing or not an object "
@@ -96,35 +90,70 @@ def validate_metrics(document, path: str) -> dict:
     rows = document.get("keyposes")
     if rows is not None and not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
         raise BaselineError(f"{path}: field 'keyposes' is not a list of objects")
+    for name, result in document["backends"].items():
+        for mode in ("kinematic", "dynamic"):
+            if result.get(mode) is not None and not isinstance(result[mode], dict):
+                raise BaselineError(f"{path}: field 'backends.{name}.{mode}' is not an object")
+    extract(document, path)  # every measure of the type it must have
     return document
 
 
-def extract(metrics: dict) -> dict[str, dict]:
-    """The baseline measures of a run's metrics.json document."""
+def _measure(value, better: str, field: str, source: str):
+    """``value`` of the metrics field ``field`` if it has the type a measure must have (a
+    finite number; true or false for a flag), None for null; otherwise raises
+    :class:`BaselineError` naming the field (a string, a list or NaN is not a measure)."""
+    if value is None:
+        return None
+    if better == "false":
+        if isinstance(value, bool):
+            return value
+        raise BaselineError(f"{source}: field {field!r} must be true or false, got {value!r}")
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        return value
+    shown = repr(value) if len(repr(value)) <= 40 else f"a {type(value).__name__}"
+    raise BaselineError(f"{source}: field {field!r} must be a finite number or null, got {shown}")
+
+
+def _field(row: dict, key: str, where: str, source: str) -> dict:
+    if not isinstance(row[key], dict):
+        raise BaselineError(f"{source}: field '{where}.{key}' is not an object")
+    return row[key]
+
+
+def extract(metrics: dict, source: str = "the run's metrics") -> dict[str, dict]:
+    """The baseline measures of a run's metrics.json document (``source`` names it in the
+    error a measure of the wrong type raises, :class:`BaselineError`)."""
     out: dict[str, dict] = {}
     rows = metrics.get("keyposes") or []
     if rows:
         for group in ("arms", "legs", "total"):
             for column in ("adapted", "optimised", "danced"):
                 if all(column in r for r in rows):
-                    mean = sum(r[column][group] for r in rows) / len(rows)
-                    out[f"keyposes.{column}.{group}_mean_mm"] = {"value": round(mean, 6),
-                                                                "better": "lower"}  # fmt: skip
-    ratio = metrics["trajectory"].get("legs_motion_ratio")
+                    values = [_measure(_field(r, column, f"keyposes[{k}]", source).get(group),
+                                       "lower", f"keyposes[{k}].{column}.{group}", source)
+                              for k, r in enumerate(rows)]  # fmt: skip
+                    if any(v is None for v in values):
+                        continue
+                    out[f"keyposes.{column}.{group}_mean_mm"] = {
+                        "value": round(sum(values) / len(values), 6), "better": "lower"}
+    ratio = _measure(metrics["trajectory"].get("legs_motion_ratio"), "higher",
+                     "trajectory.legs_motion_ratio", source)  # fmt: skip
     if ratio is not None:
         out["trajectory.legs_motion_ratio"] = {"value": ratio, "better": "higher"}
     out["trajectory.limit_violations"] = {
         "value": len(metrics["trajectory"]["limit_violations"]), "better": "lower"
     }
     steps = metrics["trajectory"].get("steps")
-    if isinstance(steps, dict) and isinstance(steps.get("planned"), int):
-        out["trajectory.steps.planned"] = {"value": steps["planned"], "better": "higher"}
+    if isinstance(steps, dict) and steps.get("planned") is not None:
+        planned = _measure(steps["planned"], "higher", "trajectory.steps.planned", source)
+        out["trajectory.steps.planned"] = {"value": planned, "better": "higher"}
     for name, result in metrics["backends"].items():
         for mode in ("kinematic", "dynamic"):
             flat = flatten(result.get(mode) or {})
             for key, better in _BACKEND_MEASURES.items():
-                if key in flat and flat[key] is not None:
-                    out[f"{name}.{mode}.{key}"] = {"value": flat[key], "better": better}
+                value = _measure(flat.get(key), better, f"backends.{name}.{mode}.{key}", source)
+                if value is not None:
+                    out[f"{name}.{mode}.{key}"] = {"value": value, "better": better}
     return out
 
 

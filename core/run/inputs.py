@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dancebench.common.errors import DanceBenchError
+from dancebench.common.files import check_regular
 from dancebench.run.choices import DANCES
 
 if TYPE_CHECKING:
@@ -52,8 +53,7 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
     path = Path(given) if given is not None else default_clip()
     if path.is_dir():
         raise DanceBenchError(f"--mocap: {path} is a folder, not a BVH file")
-    if not path.is_file():
-        raise DanceBenchError(f"{path}: no such motion-capture file")
+    check_regular(path, "motion-capture file")
     for name in ("bpm", "fps"):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -76,14 +76,14 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
                              or getattr(args, "repair_collisions", False)):  # fmt: skip
         raise DanceBenchError("--balance and --repair-collisions are post-steps of --dance "
                               f"paper; the {dance} dance is balanced and collision-free")
-    if args.beats is not None and not Path(args.beats).is_file():
-        raise DanceBenchError(f"{args.beats}: no such beat file")
+    if args.beats is not None:
+        check_regular(args.beats, "beat file")
     audio, audio_offset = getattr(args, "audio", None), getattr(args, "audio_offset", None)
     _check_audio_options(audio, audio_offset)
     bpm_range = parse_bpm_range(getattr(args, "bpm_range", None))
     meter_from = getattr(args, "meter_from", None)
-    if meter_from is not None and not Path(meter_from).is_file():
-        raise DanceBenchError(f"--meter-from {meter_from}: no such clip")
+    if meter_from is not None:
+        check_regular(meter_from, "clip", prefix="--meter-from ")
     if bpm_range is not None and (args.beats is not None or args.bpm is not None
                                   or audio is not None):  # fmt: skip
         from dancebench.run.pipeline import BPM_RANGE_ALONE
@@ -138,5 +138,5 @@ def _check_audio_options(audio, offset) -> None:
         raise DanceBenchError(AUDIO_OFFSET_ALONE)
     if offset is not None and not (math.isfinite(offset) and offset >= 0):
         raise DanceBenchError(f"--audio-offset must be a time >= 0 in seconds, got {offset!r}")
-    if audio is not None and not Path(audio).is_file():
-        raise DanceBenchError(f"{audio}: no such audio file")
+    if audio is not None:
+        check_regular(audio, "audio file")

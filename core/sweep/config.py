@@ -40,6 +40,7 @@ import tomllib
 from pathlib import Path
 
 from dancebench.common.errors import DanceBenchError
+from dancebench.common.files import check_regular, read_text
 from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
 TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
@@ -73,8 +74,8 @@ def resolve_clip(text: str, base: Path | None, field: str) -> Path:
 
     candidates = [Path(text)] if base is None or Path(text).is_absolute() else [base / text]
     for candidate in candidates:
-        if candidate.is_file():
-            return candidate.resolve()
+        if candidate.exists():
+            return check_regular(candidate, "motion-capture file", prefix=f"{field}: ").resolve()
     bundled = bundled_clip(text)
     if bundled is not None:
         return bundled.resolve()
@@ -104,7 +105,8 @@ def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
         if high < low:
             raise DanceBenchError(f"{field}: empty range {word!r}")
         ranges.append(range(low, high + 1))
-    _check_count(sum(len(r) for r in ranges), field)
+    # counted by arithmetic: len() of a range past 2**63 raises OverflowError
+    _check_count(sum(r.stop - r.start for r in ranges), field)
     return check_seeds([seed for r in ranges for seed in r], field)
 
 
@@ -193,13 +195,9 @@ def read_toml(path: str | Path) -> dict:
     from dancebench import backends
     path = Path(path)
     source = str(path)
+    text = read_text(path, "sweep file", "toml", prefix="--config: ")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as error:
-        reason = getattr(error, "strerror", None) or str(error)
-        raise DanceBenchError(
-            f"--config: {source}: cannot read the sweep file: {reason}"
-        ) from error
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise DanceBenchError(f"--config: {source}: not valid TOML: {error}") from error
     unknown = [key for key in data if key not in TOP_KEYS]

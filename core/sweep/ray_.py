@@ -24,6 +24,8 @@ that its lost worker had already finished is not written again
 from __future__ import annotations
 
 import logging
+import os
+import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
@@ -31,6 +33,21 @@ from dancebench.common.errors import DanceBenchError
 
 INSTALL = "pip install 'dancebench[ray]'"
 RESUBMITS = 3  #: times a task whose worker or node was lost is submitted again
+
+
+#: Ray (>= 2.52) reads its cluster token from this variable, else from ~/.ray/auth_token,
+#: which it generates and saves on a first ray.init: a local sweep would write outside --out
+TOKEN_VARIABLE = "RAY_AUTH_TOKEN"
+
+
+def _session_token() -> str | None:
+    """A token for the local cluster this sweep starts, in the environment its processes
+    inherit (so Ray saves none in the home folder); None if the user set one."""
+    if os.environ.get(TOKEN_VARIABLE) or os.environ.get("RAY_AUTH_TOKEN_PATH"):
+        return None
+    token = uuid.uuid4().hex
+    os.environ[TOKEN_VARIABLE] = token
+    return token
 
 
 def import_ray():
@@ -61,6 +78,7 @@ class RayPool:
         self.address, self.workers = address, workers
         self._started = False
         self._running: dict = {}
+        self._token: str | None = None
 
     def describe(self) -> str:
         """Where the tasks run (call inside the ``with``)."""
@@ -74,11 +92,15 @@ class RayPool:
             return self
         try:
             if self.address is None:
+                self._token = _session_token()
                 ray.init(address="local", num_cpus=self.workers, include_dashboard=False,
                          logging_level=logging.WARNING)  # fmt: skip
             else:
                 ray.init(address=self.address, logging_level=logging.WARNING)
         except Exception as error:  # ConnectionError, RuntimeError, ...: all say "no Ray here"
+            if self._token is not None:
+                os.environ.pop(TOKEN_VARIABLE, None)
+                self._token = None
             where = "start a local Ray" if self.address is None else f"join {self.address!r}"
             raise DanceBenchError(f"--address: cannot {where}: {type(error).__name__}: "
                                   f"{error}") from error  # fmt: skip
@@ -92,6 +114,9 @@ class RayPool:
         if self._started:
             self.ray.shutdown()
             self._started = False
+        if self._token is not None:
+            os.environ.pop(TOKEN_VARIABLE, None)
+            self._token = None
 
     def map_unordered(
         self, function: Callable, tasks: Iterable[tuple]

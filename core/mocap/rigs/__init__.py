@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.common.errors import SkeletonMapError
+from dancebench.common.files import check_regular, read_text
 from dancebench.mocap.bvh import END_SITE_SUFFIX
 from dancebench.mocap.labels import LABELS
 
@@ -163,11 +164,9 @@ def load_rig(path: str | Path) -> Rig:
             not in the body model, a missing label, or a malformed expression.
     """
     path = str(path)
+    text = read_text(path, "rig map", "toml", SkeletonMapError)
     try:
-        with open(path, "rb") as file:
-            data = tomllib.load(file)
-    except OSError as error:
-        raise SkeletonMapError(f"{path}: cannot read rig map: {error.strerror}") from error
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SkeletonMapError(f"{path}: invalid TOML: {error}") from error
     for key in ("name", "unit", "labels"):
@@ -247,9 +246,7 @@ def check_rig_choice(rig: str, option: str = "--rig") -> str:
     if rig == "auto":
         return rig
     if rig.endswith(".toml"):
-        path = Path(rig)
-        if not path.is_file():
-            raise SkeletonMapError(f"{option}: {rig}: no such rig map file")
+        path = check_regular(rig, "rig map file", SkeletonMapError, prefix=f"{option}: ")
         load_rig(path)
         return str(path.resolve())
     names = [r.name for r in bundled_rigs()]

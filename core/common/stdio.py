@@ -1,4 +1,5 @@
-"""Muting what engines' C/C++ libraries print straight to the process's file descriptors."""
+"""Muting what C/C++ libraries (the engines, libsndfile's decoders) print straight to
+the file descriptors of the process."""
 
 from __future__ import annotations
 
