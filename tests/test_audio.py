@@ -119,6 +119,34 @@ def test_a_stereo_44k_song_gives_the_same_beats(tmp_path):
     np.testing.assert_allclose(b.beat_times, a.beat_times, atol=0.025)
 
 
+def test_a_clip_late_in_the_song_gets_its_beats_in_motion_time(tmp_path):
+    """``--audio-offset`` 12.3 s, beyond the CONTEXT_S decoded either side of the clip: the
+    decoded window starts 7.3 s into the song, so a beat the tracker finds at window time w
+    is at song time w + 7.3 s and at motion time w + 7.3 - 12.3 s (the window's start
+    subtracted instead, or left out, puts the beats off the clicks or out of the clip). The
+    clicks are 22 onset frames apart (0.5108 s, 117.45 bpm), so the onset strength repeats
+    exactly one beat apart: the confidence, its autocorrelation one beat apart, is about 1
+    (one frame off, where the clicks' onsets do not overlap, it is not)."""
+    from dancebench.meter.audio import CONTEXT_S, HOP, SAMPLE_RATE
+
+    offset, seconds, every = 12.3, 30.0, 22 * HOP  # [s], [s], [samples]
+    assert offset > CONTEXT_S
+    t = np.arange(int(seconds * RATE)) / RATE
+    clicks = np.arange(int(0.3 * RATE), t.size - int(0.1 * RATE), every) / RATE  # song time
+    song = 0.5 * sum(decay(t, c, 0.01) * np.sin(2 * np.pi * 1000.0 * t) for c in clicks)
+    path = write_wav(tmp_path / "song.wav", song)
+    period = every / SAMPLE_RATE
+    meter = meter_from_audio(path, stepping(100.0, 10.0, 60 / period, 0.5), 100.0,
+                             offset_s=offset)  # fmt: skip
+    expected = clicks - offset
+    expected = expected[(expected >= 0.0) & (expected <= 9.99)]
+    assert meter.beat_times.size == expected.size == 20
+    # within about a frame (23 ms) of each click: the tracker's grid is whole frames
+    np.testing.assert_allclose(meter.beat_times, expected, atol=0.03)
+    assert meter.bpm == pytest.approx(60 / period, rel=1e-3)
+    assert meter.confidence > 0.95
+
+
 @pytest.mark.parametrize("accented", [0, 1])
 def test_the_bar_phase_comes_from_the_motions_accents(tmp_path, accented):
     # 120 bpm clicks give no downbeat; the dancer stops deepest on every other beat.

@@ -84,6 +84,82 @@ def test_relations_are_named():
     assert relation(101.0, 166.0) == "other"
 
 
+def _pulses(frames: int, period: int, shift: int = 0) -> np.ndarray:
+    """1 every ``period`` frames (from ``shift``), 0 elsewhere."""
+    return ((np.arange(frames) - shift) % period == 0).astype(float)
+
+
+def test_the_autocorrelation_is_one_a_period_apart_and_low_one_frame_off():
+    """A pulse every P = 20 frames over 20 periods, mean removed: the unbiased
+    autocorrelation is exactly 1 at lags 0, P, 2P and -1/(P - 1) between (by hand: the
+    centred pulses' products sum to -(n - k)/P^2 per lag, r[0] = (1 - 1/P)/P), so a lag read
+    one frame early or late gives about -0.05 instead of 1. A sine of period P gives cos(2 pi
+    k / P) at lag k."""
+    from dancebench.meter.tempo import autocorrelation
+
+    period, frames = 20, 400
+    rho = autocorrelation(_pulses(frames, period))
+    np.testing.assert_allclose(rho[[0, period, 2 * period]], 1.0, atol=1e-9)
+    for lag in (period - 1, period + 1, 2 * period - 1, 2 * period + 1):
+        assert rho[lag] == pytest.approx(-1 / (period - 1), abs=0.005), lag
+    rho = autocorrelation(np.sin(2 * np.pi * np.arange(frames) / period))
+    assert rho[period] == pytest.approx(1.0, abs=1e-9)
+    assert rho[5] == pytest.approx(0.0, abs=0.01)  # a quarter period
+    assert rho[10] == pytest.approx(-1.0, abs=0.01)  # half a period
+
+
+def test_the_repeat_evidence_is_the_autocorrelation_one_candidate_beat_apart():
+    """Signals made by hand (no detrending): two velocity channels and the speed, each a
+    pulse every 20 frames. The autocorrelations one beat apart (velocity_repeat,
+    speed_repeat) are 1 for the candidate of period 20 frames, -1/19 for period 19, and
+    halfway between 1 and -1/19 for period 20.5 (a fractional lag is interpolated)."""
+    from dancebench.meter.evidence import Signals, evidence, spectra
+
+    period, frames = 20, 400
+    none = np.zeros(0)
+    pulses = _pulses(frames, period)
+    velocity = np.stack([pulses, _pulses(frames, period, 5)], axis=1)
+    s = Signals(frames, 50.0, velocity, pulses - pulses.mean(), pulses, none, none, none)
+    found = evidence(s, spectra(s), 1.0 / np.array([period, period - 1, period + 0.5]))
+    repeat = found[:, [FEATURES.index("velocity_repeat"), FEATURES.index("speed_repeat")]]
+    off = -1 / (period - 1)
+    np.testing.assert_allclose(repeat[0], 1.0, atol=1e-9)
+    np.testing.assert_allclose(repeat[1:], [[off, off], [(1 + off) / 2] * 2], atol=0.005)
+
+
+def test_the_chosen_beats_periodicity_is_the_speeds_autocorrelation_one_beat_apart():
+    """A point that moves in a short burst (8 frames of a squared sine) once every 25 frames
+    at 50 fps: the beat is 120 bpm and its summed speed repeats exactly one beat (25 frames)
+    apart, where its autocorrelation is about 1; one frame off it is under 0.9."""
+    from dancebench.meter.evidence import signals, spectra
+
+    fps, period, frames = 50.0, 25, 1000
+    phase = np.arange(frames) % period
+    burst = np.where(phase < 8, np.sin(np.pi * phase / 8) ** 2, 0.0)
+    positions = np.zeros((frames, 1, 3))
+    positions[:, 0, 0] = 0.01 * np.cumsum(burst)
+    level = beat_level.choose_beat_level(positions, fps)
+    assert level.bpm == pytest.approx(60.0 * fps / period, rel=1e-3)
+    assert level.periodicity > 0.99
+    acf = spectra(signals(positions, fps)).speed_acf
+    assert max(acf[period - 1], acf[period + 1]) < 0.9  # so a lag one frame off would show
+
+
+def test_the_periodicity_panel_peaks_at_the_motions_tempo():
+    """A point swaying at 2 Hz for 1000 frames at 51.2 fps: its velocity's line lies exactly
+    on bin 320 of the spectrum zero-padded to 8192 (2 / 51.2 = 320 / 8192; a bin is 0.375
+    bpm), so the panel's periodicity over the bins around 120 bpm is 1 there and lower one
+    bin to either side."""
+    fps, frames = 51.2, 1000
+    t = np.arange(frames) / fps
+    positions = np.zeros((frames, 1, 3))
+    positions[:, 0, 0] = 0.05 * np.sin(2 * np.pi * 2.0 * t)
+    grid = 120.0 + 0.375 * np.arange(-3, 4)
+    found = beat_level.periodicity(positions, fps, grid)
+    assert found[3] == pytest.approx(1.0, abs=1e-9)
+    assert found[2] < 0.99 and found[4] < 0.99
+
+
 # --- the issue's examples -----------------------------------------------------------------------
 
 

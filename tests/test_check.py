@@ -154,3 +154,74 @@ def test_a_corrupt_or_foreign_run_is_one_line_and_exit_2(golden, tmp_path, capsy
         assert err.startswith("dancebench: error: ") and err.count("\n") == 1, err
         assert "metrics" in err
     assert not out.exists()
+
+
+def _section(out: str, title: str) -> str:
+    """``title``'s table in check's output: up to the next blank line or the verdict line."""
+    start = out.index(f"{title} (")
+    table = out[start:].split("\n\n", 1)[0].splitlines()
+    return "\n".join(line for line in table if not line.startswith(("FAILED:", "passed:")))
+
+
+def test_a_measure_the_run_lacks_is_missing_and_fails(tmp_path, capsys):
+    """An engine that failed leaves none of its measures, and a measure recorded as None
+    (n/a) is no number either: each is "missing", listed with the worse ones, and the check
+    fails, with --allow-better too (counted as unchanged, the failed engine would pass)."""
+    two = copy.deepcopy(METRICS)
+    two["inputs"]["backends"] = ["dart", "mujoco"]
+    two["backends"]["dart"] = copy.deepcopy(METRICS["backends"]["mujoco"])
+    golden = baseline_of(tmp_path, two)
+    document = copy.deepcopy(two)
+    document["backends"]["dart"] = {"status": "failed", "reason": "the engine's process died"}
+    document["backends"]["mujoco"]["dynamic"]["balance"]["com_outside_fraction"] = None
+    run = run_folder(tmp_path, "failed", document)
+    lost = {f"dart.dynamic.{key}" for key in ("pose.eq16_mean_mm.arms", "pose.eq16_mean_mm.legs",
+                                              "pose.eq16_mean_mm.total", "self_collisions.frames",
+                                              "balance.fell", "balance.com_outside_fraction")}
+    lost.add("mujoco.dynamic.balance.com_outside_fraction")
+    for extra in ([], ["--allow-better"]):
+        assert main(["check", "--baseline", str(golden), "--run", str(run), *extra]) == 1
+        out = capsys.readouterr().out
+        assert "\nbetter (" not in out and out.splitlines()[-1].startswith("FAILED")
+        worse = _section(out, "worse")
+        assert worse.startswith(f"worse ({len(lost)}):")
+        rows = {line.split()[0]: line.split()[-1] for line in worse.splitlines()[2:]}
+        assert rows == {name: "missing" for name in lost}
+        assert f"{len(lost)} worse, 0 better" in out
+    # the verdict itself, apart from the command's counting
+    baseline = extract(two)
+    verdicts = {r.name: r.verdict for r in check(baseline, extract(document))}
+    assert {n for n, v in verdicts.items() if v != "ok"} == lost
+    assert {verdicts[n] for n in lost} == {"missing"}
+    # and the same run with dart's numbers back and the fraction a number again passes
+    assert main(["check", "--baseline", str(golden),
+                 "--run", str(run_folder(tmp_path, "whole", two))]) == 0  # fmt: skip
+
+
+@pytest.mark.parametrize("sign", [1, -1])  # worse, better
+def test_tolerance_sets_the_allowed_relative_change(golden, tmp_path, capsys, sign):
+    """``--tolerance`` is the relative tolerance: a change of 8 % passes at 0.1 and fails at
+    0.05 and 0.02; one of 3 % passes at the default 0.05 and fails at 0.02. eq16 total is
+    400 mm, so every one of these is far above its 0.5 mm floor, and the hand-made baseline
+    has no measured spread that could allow it instead."""
+    name = "mujoco.dynamic.pose.eq16_mean_mm.total"
+    stored = json.loads(golden.read_text())["measures"][name]
+    assert stored["value"] == 400.0 and not stored.get("spread")
+    eight = run_folder(tmp_path, "eight", changed("pose.eq16_mean_mm.total", 1 + sign * 0.08))
+    three = run_folder(tmp_path, "three", changed("pose.eq16_mean_mm.total", 1 + sign * 0.03))
+    cases = [(eight, ["--tolerance", "0.1"], 0), (eight, ["--tolerance", "0.05"], 1),
+             (eight, ["--tolerance", "0.02"], 1), (eight, [], 1),
+             (three, [], 0), (three, ["--tolerance", "0.05"], 0),
+             (three, ["--tolerance", "0.02"], 1)]  # fmt: skip
+    for run, extra, status in cases:
+        capsys.readouterr()
+        assert main(["check", "--baseline", str(golden), "--run", str(run), *extra]) == status, (
+            run.name, extra)
+        out = capsys.readouterr().out
+        relative = float(extra[1]) if extra else 0.05
+        assert f"tolerance {relative:g} relative" in out
+        if status:
+            (line,) = [row for row in out.splitlines() if row.startswith(name)]
+            allowed = float(line.split()[-2])  # the table's "allowed" column
+            assert allowed == pytest.approx(relative * 400.0)
+            assert line.split()[-1] == ("regressed" if sign > 0 else "improved")

@@ -291,6 +291,36 @@ def test_dynamic_balance_stops_at_the_fall_and_counts_outside_frames():
     assert n == 200
 
 
+def test_foot_slip_stops_at_the_fall():
+    """The hand-made stand (2 mm slide and 10 mrad hip roll over frames 0-100), then a 60 deg
+    tilt from frame 150 (fallen at 1.5 s) with the fallen robot dragged 0.3 m along x on both
+    loaded feet: the slip is the upright frames' (left hypot(2, 248.01 sin 0.01) mm, right
+    2 mm), not the fall's 0.3 m plus the tilt's swing of the soles."""
+    recording = standing_recording()
+    recording.base_rotation[150:] = rotation_y(np.radians(60.0))
+    recording.base_position[150:, 0] += np.linspace(0.0, 0.3, 50)
+    assert (recording.foot_force > 0.02 * nao.total_mass() * balance.GRAVITY).all()
+    out = dynamic_balance(recording)
+    assert out["fell"] and out["fall_time_s"] == pytest.approx(1.5)
+    left = np.hypot(2.0, 248.01 * np.sin(0.01))
+    assert out["foot_slip_max_mm"] == {"left": pytest.approx(left, abs=1e-3),
+                                       "right": pytest.approx(2.0, abs=1e-6)}  # fmt: skip
+    # with the plan: the left foot planned up over the slide (frames 0-109) has no slip
+    # upright, though it is planned down again while the fallen robot is dragged
+    from dancebench.measures.steps import StepSchedule
+
+    support = np.full(200, 3)
+    support[:110] = 2
+    out = dynamic_balance(recording, StepSchedule(support, (), np.zeros(200)))
+    assert out["foot_slip_max_mm"] == {"left": pytest.approx(0.0, abs=1e-9),
+                                       "right": pytest.approx(2.0, abs=1e-6)}  # fmt: skip
+    # down from the first frame: no upright frame, so no slip measured (n/a, not 0)
+    recording.base_rotation[:] = rotation_y(np.radians(60.0))
+    out = dynamic_balance(recording)
+    assert out["fall_time_s"] == 0.0
+    assert out["foot_slip_max_mm"] == {"left": None, "right": None}
+
+
 # -- eqs. 3-5 where eq. 4 cannot hold -----------------------------------------------------------
 def test_eq5_moves_the_other_sides_chain_when_eq4_cannot_hold():
     """A TGA of NAO's own neutral pose, but with the dancer's whole right leg 30 mm ahead:

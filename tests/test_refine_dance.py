@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stances import stance_with_margin
 
 import dancebench.refine.dance as refine
 from dancebench.data import clips
+from dancebench.meter.beats import meter_from_bpm
 from dancebench.refine.balance import STANCE, feet_and_com, leg_angles
 from dancebench.refine.collision_repair import pair_distances
 from dancebench.refine.path_balance import com_from_left_sole, segment_com, segment_zmp
@@ -115,6 +117,38 @@ def test_the_safe_stance_passes_every_check(salsa):
     x = refine.pose_variables(np.tile(refine.safe_stance(), (8, 1)))
     check = refine.check_dance(x, salsa.meter, duration)
     assert check.ok, check
+
+
+@pytest.mark.parametrize(("inside_mm", "ok"), [(0.02, False), (10.0, False), (19.5, False),
+                                               (21.0, True), (40.0, True)])  # fmt: skip
+def test_the_dance_check_holds_the_zmp_and_com_to_the_margin(inside_mm, ok):
+    """Eight key-poses of one still stance whose CoM, and so its kinematic ZMP, is
+    ``inside_mm`` inside both soles (worked out by hand, tests/stances.py): the check reports
+    the margins in metres and fails under MARGIN (20 mm, less its 0.1 mm slack); a margin in
+    mm against MARGIN in metres would pass even 0.02 mm."""
+    x, margin = stance_with_margin(inside_mm / 1e3)
+    meter = meter_from_bpm(120.0, 0.0, 2.0)
+    check = refine.check_dance(np.tile(x, (8, 1)), meter, 2.0)
+    assert check.zmp_margin_m == pytest.approx(margin, abs=1e-6)
+    assert check.com_margin_m == pytest.approx(margin, abs=1e-6)
+    assert check.ok == ok, check
+
+
+@pytest.mark.parametrize(("inside_mm", "ok"), [(25.0, False), (35.0, True)])
+def test_the_dance_check_holds_the_zmp_to_the_margin_where_the_com_is_inside(inside_mm, ok):
+    """Key-poses swaying the CoM between ``inside_mm`` and 1 mm more inside, a key-pose each
+    quarter beat at 120 bpm: the sway's acceleration carries the kinematic ZMP about 10 mm
+    further out than the CoM goes. At 25 mm the CoM keeps MARGIN (20 mm) but the ZMP does
+    not, and the ZMP alone fails the check; at 35 mm both keep it."""
+    (near, margin), (far, _) = stance_with_margin(inside_mm / 1e3), stance_with_margin(
+        inside_mm / 1e3 + 0.001)  # fmt: skip
+    check = refine.check_dance(np.concatenate([near, far] * 4), meter_from_bpm(120.0, 0.0, 2.0),
+                               2.0)  # fmt: skip
+    assert check.com_margin_m == pytest.approx(margin, abs=1e-6)
+    assert check.com_margin_m >= refine.MARGIN
+    assert 0.0 < check.zmp_margin_m < check.com_margin_m - 0.005
+    assert (check.zmp_margin_m >= refine.MARGIN) == ok
+    assert check.ok == ok, check
 
 
 def test_refined_salsa_checked_independently(salsa):

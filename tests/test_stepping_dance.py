@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stances import stance_with_margin
 
 from dancebench.data import clips
 from dancebench.mocap.support import BOTH
@@ -119,6 +120,71 @@ def test_the_check_fails_a_dance_that_drops_the_balance(salsa):
                            made.zmp_reference)  # fmt: skip
     assert not check.ok and check.zmp_outside > 0
     assert any("ZMP" in f for f in check.failures())
+
+
+def _still(target_m: float):
+    """``stance_with_margin(target_m)`` held for 11 samples at 100 Hz: (times, q (11, 26),
+    the margin worked out by hand [m])."""
+    from dancebench.refine.variables import angles_of
+    from dancebench.robots.nao import JOINT_NAMES
+
+    x, margin = stance_with_margin(target_m)
+    angles = angles_of(x)
+    q = np.tile([float(angles[name][0]) for name in JOINT_NAMES], (11, 1))
+    return np.arange(11) / 100.0, q, margin
+
+
+@pytest.mark.parametrize("inside_mm", [0.02, 5.0, 10.0, 14.0])
+def test_the_check_fails_a_zmp_barely_inside_the_soles(inside_mm):
+    """A stance still on both soles with its whole-body ZMP 0.02 to 14 mm inside the
+    polygon: inside, but under MARGIN (15 mm), so the check fails on the ZMP alone, from the
+    first sample (a margin in mm compared with MARGIN in metres passes it as 20 mm and
+    more)."""
+    times, q, margin = _still(inside_mm / 1e3)
+    assert margin == pytest.approx(inside_mm / 1e3, abs=1e-7)
+    check = check_stepping(times, q)
+    assert check.zmp_margin_m == pytest.approx(margin, abs=1e-6)  # metres, as named
+    assert check.zmp_outside == 0
+    assert not check.ok
+    (failure,) = check.failures()
+    assert failure.startswith(f"whole-body ZMP {inside_mm:.1f} mm inside at worst")
+    assert check.first_failure_s == 0.0
+
+
+@pytest.mark.parametrize("inside_mm", [16.0, 20.0, 40.0])
+def test_the_check_passes_a_zmp_comfortably_inside_the_soles(inside_mm):
+    """The same stance with its ZMP MARGIN + 1 mm and more inside passes every check."""
+    times, q, margin = _still(inside_mm / 1e3)
+    check = check_stepping(times, q)
+    assert check.zmp_margin_m == pytest.approx(inside_mm / 1e3, abs=1e-6)
+    assert check.zmp_margin_m >= stepping_check.MARGIN
+    assert check.ok and check.failures() == [] and check.first_failure_s is None, check
+
+
+@pytest.mark.parametrize(("inside_mm", "ok"), [(0.02, False), (10.0, False), (14.0, False),
+                                               (16.0, True), (40.0, True)])  # fmt: skip
+def test_the_check_holds_the_zmp_reference_to_its_margin(inside_mm, ok):
+    """A plan without steps (both soles down all along, the left at the origin, the right
+    STANCE beside it: the planned polygon is the rectangle of SOLE_CORNERS x from the heel
+    to the toe) and a ZMP reference held ``inside_mm`` ahead of the heels, midway between the
+    feet; the stance itself 40 mm inside. Under REFERENCE_MARGIN (15 mm) the reference alone
+    fails the check; over it, everything passes."""
+    from dancebench.refine.balance import STANCE
+    from dancebench.robots.nao.description import SOLE_CORNERS
+    from dancebench.stepping.plan import StepPlan
+
+    times, q, _ = _still(0.040)
+    plan = StepPlan(steps=(), start={"left": (0.0, 0.0, 0.0), "right": (0.0, STANCE[1], 0.0)},
+                    human_changes=0, merged=0, held=0, keypose_times=np.zeros(0),
+                    keypose_support=np.zeros(0, dtype=int))  # fmt: skip
+    heel = min(c[0] for c in SOLE_CORNERS)
+    reference = np.tile([heel + inside_mm / 1e3, 0.5 * STANCE[1]], (len(times), 1))
+    check = check_stepping(times, q, plan, foot_tracks(plan, times), reference)
+    assert check.reference_margin_m == pytest.approx(inside_mm / 1e3, abs=1e-9)
+    assert check.contact_mismatch == 0 and check.zmp_margin_m >= stepping_check.MARGIN
+    assert check.ok == ok
+    assert check.failures() == ([] if ok else [f"ZMP reference {inside_mm:.1f} mm inside at "
+                                               "worst"])  # fmt: skip
 
 
 @pytest.mark.parametrize("variant", ["mirrored", "warp0.8", "warp1.25", "seed3"])
