@@ -34,6 +34,37 @@ class FlailingMuJoCo(MuJoCoBackend):
                                      f"296 (> 200) at t={self.time:.3f} s")  # fmt: skip
 
 
+class FaultyMuJoCo(MuJoCoBackend):
+    """A real MuJoCo backend that fails 100 poses into the kinematic run and at its first
+    dynamic step (before any frame is recorded)."""
+
+    name = "faulty"
+
+    def __init__(self, **options) -> None:
+        self._poses = 0
+        super().__init__(**options)
+
+    def _set_joint_positions(self, q) -> None:
+        from dancebench.common.errors import EngineError
+
+        self._poses += 1
+        if self._poses > 100:
+            raise EngineError(f"{self.name}: simulated failure at pose {self._poses}")
+        super()._set_joint_positions(q)
+
+    def _step(self, n):
+        raise RuntimeError("simulated crash at the first step")
+
+
+class UnloadableMuJoCo(MuJoCoBackend):
+    """A MuJoCo backend whose engine cannot even load its model."""
+
+    name = "unloadable"
+
+    def __init__(self, **options) -> None:
+        raise RuntimeError("simulated model that does not load")
+
+
 class InlinePool:
     """The sweep's executor interface, running each task in this process (so that a
     monkeypatched backend reaches the cases; the real pools spawn fresh interpreters)."""

@@ -13,6 +13,7 @@ FOLDERS = {"dancebench": ROOT / "core", "dancebench.backends": ROOT / "backends"
 #: Stages in pipeline order (README "Layout"); a module may import its own stage and lower ones.
 STAGES = (
     ("common", "data", ""),
+    ("schemas",),
     ("robots",),
     ("backends",),
     ("mocap",),

@@ -55,7 +55,11 @@ def test_the_wheel_holds_only_the_dancebench_package_and_its_data(wheel):
     assert {t for t in top if not t.endswith(".dist-info")} == {"dancebench"}
     for needed in ("dancebench/backends/mujoco_.py", "dancebench/robots/nao/description.py",
                    "dancebench/data/cmu_60_05_salsa_lead.bvh", "dancebench/data/LICENSE",
-                   "dancebench/mocap/rigs/daz_cmu.toml", "dancebench/__main__.py"):  # fmt: skip
+                   "dancebench/mocap/rigs/daz_cmu.toml", "dancebench/__main__.py",
+                   "dancebench/schemas/metrics.schema.json",
+                   "dancebench/schemas/keyposes.schema.json",
+                   "dancebench/schemas/sweep_results.schema.json",
+                   "dancebench/schemas/sweep_error.schema.json"):  # fmt: skip
         assert needed in names
     assert not any(n.startswith(("core/", "backends/", "robots/")) for n in names)
 

@@ -56,3 +56,8 @@ class ClipNotFound(DanceBenchError, FileNotFoundError):
 
 class TrajectoryError(DanceBenchError, ValueError):
     """A trajectory of the wrong shape, joints or values for a backend to play."""
+
+
+class SchemaError(DanceBenchError, ValueError):
+    """A JSON document that does not match its dancebench schema (:mod:`dancebench.schemas`;
+    names the field path and what is wrong), or a schema name that does not exist."""

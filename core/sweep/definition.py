@@ -148,6 +148,7 @@ def identity_from_record(inputs_record: dict) -> dict:
     return {**inputs_record, "mocap": file(inputs_record["mocap"]),
             "beats": file(inputs_record["beats"]),
             "audio": file(inputs_record.get("audio")),
+            "meter_from": file(inputs_record.get("meter_from")),
             **({"rig": file(rig)} if isinstance(rig, dict) else {})}  # fmt: skip
 
 
