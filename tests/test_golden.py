@@ -16,7 +16,7 @@ from dancebench.cli import main
 from dancebench.common.roundoff import SIZE, RoundOff
 from dancebench.golden.same_inputs import differences, identity, version_changes
 from dancebench.golden.spread import with_spread
-from dancebench.run.baseline import check, extract, make_baseline
+from dancebench.run.baseline import SPREAD_FACTOR, check, extract, make_baseline
 
 CLIP = {"path": "bundled:clip.bvh", "name": "clip.bvh", "sha256": "a" * 64, "bytes": 10}
 INPUTS = {"mocap": CLIP, "beats": None, "audio": None, "audio_offset_s": None, "fps": None,
@@ -136,9 +136,11 @@ def test_the_spread_is_the_observed_range_and_widens_only_its_measure():
                                              extract(velocity_frames(METRICS, 28)))}[
         frames] == "improved"  # fmt: skip
     rows = {r.name: r for r in check(measures, extract(velocity_frames(METRICS, 28)))}
-    assert rows[frames].verdict == "ok" and rows[frames].tolerance == 22
-    assert {r.name: r.verdict for r in check(measures, extract(velocity_frames(METRICS, 69)))}[
-        frames] == "regressed"  # 46 + 22 < 69
+    assert rows[frames].verdict == "ok" and rows[frames].tolerance == SPREAD_FACTOR * 22 == 66
+    # another machine may move it by 3 ranges (SPREAD_FACTOR), no more: 46 + 66 = 112
+    verdicts = {v: {r.name: r.verdict for r in check(measures, extract(velocity_frames(
+        METRICS, v)))}[frames] for v in (112, 113, 0)}  # fmt: skip
+    assert verdicts == {112: "ok", 113: "regressed", 0: "ok"}  # 46 - 0 is within 66 too
     # the spread is the measure's own: another measure keeps its 5 %
     worse = copy.deepcopy(METRICS)
     worse["backends"]["mujoco"]["dynamic"]["pose"]["eq16_mean_mm"]["total"] = 430.0

@@ -4,7 +4,7 @@
 with ``--spread N`` it makes the run N more times with its inputs perturbed at the scale of
 round-off and stores the range each measure took, which ``check`` allows. ``check``
 compares a run with a baseline (a baseline file, or another run's folder or metrics.json)
-and exits 1 if any measure changed beyond max(its spread, the tolerance) in either
+and exits 1 if any measure changed beyond max(3x its spread, the tolerance) in either
 direction (the baseline is golden: an unexplained improvement is a finding too), listing
 what got worse and what got better apart; ``--allow-better`` fails on worse only. Exit 0
 otherwise; 2 on a corrupt or foreign file, or a run made from other inputs than the
@@ -137,7 +137,8 @@ def _golden(path: Path) -> tuple[dict, dict]:
 
 def run_check(args: argparse.Namespace) -> int:
     from dancebench.golden.same_inputs import differences, version_changes
-    from dancebench.run.baseline import DEFAULT_RELATIVE, check, extract, format_comparisons
+    from dancebench.run.baseline import (DEFAULT_RELATIVE, SPREAD_FACTOR, check, extract,
+                                         format_comparisons)  # fmt: skip
     from dancebench.run.baseline import made_from as made_from_of
 
     relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance
@@ -179,7 +180,8 @@ def run_check(args: argparse.Namespace) -> int:
     spread = sum(1 for m in baseline.values() if m.get("spread"))
     print(f"{verdict}: {len(rows)} measures against {path}: {len(regressed)} worse, "
           f"{len(improved)} better{' (allowed)' if args.allow_better else ''}, tolerance "
-          f"{relative:g} relative or the measured spread ({spread} measures have one) "
+          f"{relative:g} relative or {SPREAD_FACTOR:g}x the measured spread ({spread} measures "
+          "have one) "
           f"({time.perf_counter() - started:.1f} s)")
     return 1 if verdict == "FAILED" else 0
 

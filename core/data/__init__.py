@@ -52,11 +52,24 @@ def clip_path(clip) -> Path:
     path = Path(clip)
     if path.is_file():
         return path
-    for bundled in clips():
-        if str(clip) in (bundled.name, bundled.stem):
-            return bundled
-    names = ", ".join(p.stem for p in clips())
-    raise ClipNotFound(f"{clip}: no such clip (a BVH file, or a bundled clip: {names})")
+    bundled = bundled_clip(str(clip))
+    if bundled is not None:
+        return bundled
+    raise ClipNotFound(f"{clip}: no such clip (a BVH file, or a bundled clip: {clip_names()})")
+
+
+def bundled_clip(name: str) -> Path | None:
+    """The bundled clip called ``name`` (file name or stem, as ``dancebench clips`` lists
+    them), if there is one."""
+    for path in clips():
+        if name in (path.name, path.stem):
+            return path
+    return None
+
+
+def clip_names() -> str:
+    """The bundled clips' stems, comma-separated (for messages)."""
+    return ", ".join(p.stem for p in clips())
 
 
 def clips() -> tuple[Path, ...]:

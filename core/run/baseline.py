@@ -6,7 +6,7 @@ false, e.g. a fall) and ``spread`` is the range the measure was seen to take ove
 perturbed at the scale of round-off (``dancebench baseline --spread N``,
 :mod:`dancebench.golden.spread`; 1 for a flag that flipped). :func:`check` compares a run's
 metrics.json with it: a measure *regresses* when it is worse than the baseline by more than
-the tolerance, ``max(relative * |baseline|, absolute, spread)``, with the absolute floor
+the tolerance, ``max(relative * |baseline|, absolute, SPREAD_FACTOR * spread)``, with the absolute floor
 chosen by the measure's unit (:data:`ABSOLUTE`), and *improves* when it is better by more
 than that. The baseline is golden: ``dancebench check``
 fails on either (an unexplained improvement is a finding too, e.g. a time step left at an
@@ -24,6 +24,15 @@ from dancebench.measures.agreement import flatten
 
 SCHEMA = 1
 DEFAULT_RELATIVE = 0.05
+#: how many times its measured spread a measure may move on another machine. The spread is
+#: the range of n = N + 1 runs (the baseline and ``--spread N`` repeats, 5 for the shipped
+#: baselines): it estimates sigma ~ R / 2.33 (the mean range of 5 normal draws) from few
+#: samples, and another machine's value differs from the baseline's single value by
+#: sqrt(2) sigma, so a two-sided 99 % prediction bound is t(0.995, 4 dof) * sqrt(2) / 2.33
+#: = 4.60 * 1.41 / 2.33 = 2.8 ranges. Measured: MuJoCo's velocity-limit frames on the
+#: default dance read 12 (range 6 over 5 runs) with this machine's OpenBLAS kernel, 19 with
+#: Nehalem's and 27 with Prescott's (OPENBLAS_CORETYPE): 2.5 ranges away.
+SPREAD_FACTOR = 3.0
 ABSOLUTE = {  # unit suffix -> absolute tolerance floor (what run-to-run noise can move)
     "_mm": 0.5,
     "_fraction": 0.01,
@@ -253,8 +262,8 @@ def check(
 ) -> list[Comparison]:
     """Every baseline measure against the current run's: verdict "regressed" (worse beyond
     the tolerance, or not a finite number), "improved" (better beyond it), "ok" or
-    "missing". The tolerance is ``max(relative * |baseline|, the unit's absolute floor, the
-    measure's stored spread)``."""
+    "missing". The tolerance is ``max(relative * |baseline|, the unit's absolute floor,
+    SPREAD_FACTOR * the measure's stored spread)``."""
     out = []
     for name, entry in sorted(baseline.items()):
         value, better = entry["value"], entry["better"]
@@ -269,7 +278,7 @@ def check(
                 "improved" if (value and not now) else "ok")
             out.append(Comparison(name, value, now, better, spread, verdict))
             continue
-        tolerance = max(relative * abs(value), _absolute(name), spread)
+        tolerance = max(relative * abs(value), _absolute(name), SPREAD_FACTOR * spread)
         if isinstance(now, bool) or not isinstance(now, int | float) or not math.isfinite(now):
             out.append(Comparison(name, value, now, better, tolerance, "regressed"))
             continue

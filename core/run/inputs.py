@@ -53,6 +53,8 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
     path = Path(given) if given is not None else default_clip()
     if path.is_dir():
         raise DanceBenchError(f"--mocap: {path} is a folder, not a BVH file")
+    if not path.exists() and not path.is_symlink():
+        path = _bundled(str(given))
     check_regular(path, "motion-capture file")
     for name in ("bpm", "fps"):
         value = getattr(args, name)
@@ -83,6 +85,8 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
     bpm_range = parse_bpm_range(getattr(args, "bpm_range", None))
     meter_from = getattr(args, "meter_from", None)
     if meter_from is not None:
+        if not Path(meter_from).exists() and not Path(meter_from).is_symlink():
+            meter_from = str(_bundled(str(meter_from)))
         check_regular(meter_from, "clip", prefix="--meter-from ")
     if bpm_range is not None and (args.beats is not None or args.bpm is not None
                                   or audio is not None):  # fmt: skip
@@ -105,6 +109,17 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         rig=_rig_choice(getattr(args, "rig", None)),
         dance=dance,
     )
+
+
+def _bundled(name: str) -> Path:
+    """The bundled clip called ``name``, else the one-line error naming the bundled ones."""
+    from dancebench.data import bundled_clip, clip_names
+
+    clip = bundled_clip(name)
+    if clip is None:
+        raise DanceBenchError(f"{name}: no such motion-capture file, nor a bundled clip "
+                              f"({clip_names()})")  # fmt: skip
+    return clip
 
 
 def parse_bpm_range(text: str | None) -> tuple[float, float] | None:

@@ -57,20 +57,10 @@ _PATHS = ("beats", "audio", "meter_from")  #: meter keys that name a file
 DEFAULT_MODE = "both"  # as `dancebench run`
 
 
-def bundled_clip(name: str) -> Path | None:
-    """The bundled clip called ``name`` (file name or stem), if there is one."""
-    from dancebench.data import clips
-
-    for path in clips():
-        if name in (path.name, path.stem):
-            return path
-    return None
-
-
 def resolve_clip(text: str, base: Path | None, field: str) -> Path:
     """A clip path: relative to ``base`` (a TOML file's folder) or the current folder, else a
     bundled clip's name. Absolute, so every worker records the same path."""
-    from dancebench.data import clips
+    from dancebench.data import bundled_clip, clip_names
 
     candidates = [Path(text)] if base is None or Path(text).is_absolute() else [base / text]
     for candidate in candidates:
@@ -79,9 +69,8 @@ def resolve_clip(text: str, base: Path | None, field: str) -> Path:
     bundled = bundled_clip(text)
     if bundled is not None:
         return bundled.resolve()
-    names = ", ".join(p.stem for p in clips())
     raise DanceBenchError(f"{field}: {text}: no such motion-capture file, nor a bundled clip "
-                          f"({names})")  # fmt: skip
+                          f"({clip_names()})")  # fmt: skip
 
 
 #: the most cases a sweep may have (clips x seeds x variabilities); a bigger one is refused
