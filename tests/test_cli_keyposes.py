@@ -79,6 +79,7 @@ def test_json_has_exactly_the_documented_fields(tables):
             assert all(isinstance(v, float) and v >= 0 for v in row[name].values())
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_same_seed_same_table_to_the_last_digit(tmp_path, capsys):
     first = table(tmp_path, "--seed", "4")
     printed = capsys.readouterr().out

@@ -79,6 +79,7 @@ def test_mink_reaches_poses_nao_can_reach(peer):
     assert result.seconds_per_pose > 0 and np.all(result.iterations >= 1)
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 @pytest.mark.parametrize("clip", clips(), ids=[c.name for c in clips()])
 def test_optimised_is_at_least_as_similar_as_mink_in_the_same_run(clip):
     dance = prepare_dance(DanceInputs(clip), with_table=False)

@@ -248,6 +248,7 @@ def test_an_mp4_that_is_not_dancebench_is_never_replaced(run_dir, tmp_path, caps
     assert out.read_bytes() == before
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_sweep_resumes_only_its_own_folder(run_dir, tmp_path, capsys):
     out = tmp_path / "sweep"
     argv = [*writers(run_dir)["sweep"], str(out)]

@@ -143,6 +143,10 @@ def test_ci_installs_the_pinned_versions_and_runs_readmes_test_command():
     for name in ("pybullet", "mujoco", "dartpy", "numpy", "scipy", "mink", "librosa",
                  "pytest", "pytest-benchmark"):
         assert name in pins, f"constraints.txt does not pin {name}"
-    # the golden checks with one and two threads; the OpenBLAS kernel left to the machine
-    assert "for threads in 1 2" in ci and "OPENBLAS_NUM_THREADS=$threads" in ci
-    assert "OPENBLAS_CORETYPE=" not in ci and "OPENBLAS_L2_SIZE=" not in ci
+    # the golden checks with one and two threads, then under OpenBLAS's oldest x86-64 kernel
+    # (another CPU's sums); the machine's own kernel in the first two
+    assert "for setting in 1 2 prescott" in ci and "OPENBLAS_NUM_THREADS=$threads" in ci
+    assert 'if [ "$setting" = prescott ]; then export OPENBLAS_CORETYPE=Prescott; fi' in ci
+    assert ci.count("OPENBLAS_CORETYPE=") == 1 and "OPENBLAS_L2_SIZE=" not in ci
+    loop = ci[ci.index("for setting in"):]
+    assert loop.count("dancebench check") == 3 and loop.rstrip().endswith("done")

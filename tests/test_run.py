@@ -65,6 +65,7 @@ def test_naoqi_export_is_playable(short_run):
     compile((short_run / "play_on_nao.py").read_text(), "play_on_nao.py", "exec")
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_same_inputs_and_seed_give_identical_metrics(short_run, tmp_path):
     again = tmp_path / "again"
     assert main(["run", "--mocap", str(SHORT), "--out", str(again), "--quiet"]) == 0

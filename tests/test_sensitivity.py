@@ -49,6 +49,7 @@ def test_every_engine_has_the_three_timesteps_and_its_alternatives():
         assert any(options for _, _, options in cases), name
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_the_command_plays_every_case_with_its_settings(tmp_path, capsys):
     require("mujoco")
     out = tmp_path / "sens"

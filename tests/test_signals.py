@@ -48,6 +48,7 @@ def wait_for(condition, what: str) -> None:
         time.sleep(0.05)
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_ctrl_c_during_a_run_stops_it_with_one_line_and_exit_130(tmp_path, jobs):
     out = tmp_path / "run"

@@ -187,6 +187,7 @@ def test_the_check_holds_the_zmp_reference_to_its_margin(inside_mm, ok):
                                                "worst"])  # fmt: skip
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 @pytest.mark.parametrize("variant", ["mirrored", "warp0.8", "warp1.25", "seed3"])
 def test_variants_of_a_clip_dance_with_steps(variant, tmp_path):
     from dancebench.mocap.variants import mirrored, time_warped

@@ -82,6 +82,7 @@ def test_a_robot_that_falls_at_once_keeps_both_modes(monkeypatch, jobs):
     assert per["kinematic"]["frames"] == len(result.series["times"])
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_failure_in_one_mode_keeps_the_other_modes_results(monkeypatch, jobs):
     real = benchmark.measures

@@ -137,8 +137,13 @@ def _golden(path: Path) -> tuple[dict, dict]:
 
 def run_check(args: argparse.Namespace) -> int:
     from dancebench.golden.same_inputs import differences, version_changes
-    from dancebench.run.baseline import (DEFAULT_RELATIVE, SPREAD_FACTOR, check, extract,
-                                         format_comparisons)  # fmt: skip
+    from dancebench.run.baseline import (
+        DEFAULT_RELATIVE,
+        SPREAD_FACTOR,
+        check,
+        extract,
+        format_comparisons,
+    )
     from dancebench.run.baseline import made_from as made_from_of
 
     relative = DEFAULT_RELATIVE if args.tolerance is None else args.tolerance

@@ -6,9 +6,9 @@ false, e.g. a fall) and ``spread`` is the range the measure was seen to take ove
 perturbed at the scale of round-off (``dancebench baseline --spread N``,
 :mod:`dancebench.golden.spread`; 1 for a flag that flipped). :func:`check` compares a run's
 metrics.json with it: a measure *regresses* when it is worse than the baseline by more than
-the tolerance, ``max(relative * |baseline|, absolute, SPREAD_FACTOR * spread)``, with the absolute floor
-chosen by the measure's unit (:data:`ABSOLUTE`), and *improves* when it is better by more
-than that. The baseline is golden: ``dancebench check``
+the tolerance, ``max(relative * |baseline|, absolute, SPREAD_FACTOR * spread)``, with the
+absolute floor chosen by the measure's unit (:data:`ABSOLUTE`), and *improves* when it is
+better by more than that. The baseline is golden: ``dancebench check``
 fails on either (an unexplained improvement is a finding too, e.g. a time step left at an
 engine's default), unless ``--allow-better``. A non-finite current value always regresses.
 """
