@@ -103,14 +103,14 @@ def test_the_default_run_is_valid(default_run):
     assert "report_s" in default_run["timings"]
 
 
-def test_the_readmes_example_validates_a_run(default_run, tmp_path, monkeypatch):
-    """README's "File formats" block, as written, on a real metrics.json."""
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+def test_the_docs_example_validates_a_run(default_run, tmp_path, monkeypatch):
+    """The "File formats" block of docs/results.md, as written, on a real metrics.json."""
+    text = (Path(__file__).resolve().parents[1] / "docs" / "results.md").read_text()
     block = re.search(r"```python\n(.*?)```", text.split("\n## File formats\n", 1)[1], re.S)
     (tmp_path / "results" / "run").mkdir(parents=True)
     (tmp_path / "results" / "run" / "metrics.json").write_text(json.dumps(default_run))
     monkeypatch.chdir(tmp_path)
-    exec(compile(block.group(1), "README.md", "exec"), {})
+    exec(compile(block.group(1), "docs/results.md", "exec"), {})
 
 
 def test_failed_missing_and_fallen_engines_are_valid(failures):
