@@ -194,6 +194,16 @@ def test_a_number_given_as_a_string_is_refused(default_run):
     assert "backends.mujoco.dynamic.balance.cop_margin_min_mm: '50.2' is not of type" in message
 
 
+def test_a_long_wrong_value_is_shortened_in_the_message(default_run):
+    # reprlib.Repr() took no arguments before Python 3.12: this raised a TypeError on 3.11
+    def change(d):
+        d["backends"]["mujoco"]["dynamic"]["balance"]["cop_margin_min_mm"] = "5" * 200
+
+    message = refused(default_run, "metrics", change)
+    assert "cop_margin_min_mm: '5555" in message and "..." in message
+    assert "5" * 60 not in message
+
+
 def test_an_integer_field_with_a_fraction_is_refused(default_run):
     def change(d):
         d["trajectory"]["samples"] = 359.5

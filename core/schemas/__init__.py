@@ -134,7 +134,9 @@ def _describe(error) -> tuple[str, str]:
     if problem.startswith(shown) and len(shown) > 60:
         import reprlib
 
-        short = reprlib.Repr(maxstring=40, maxother=40, maxdict=3, maxlist=3)
+        short = reprlib.Repr()  # Python 3.11's Repr takes no arguments (3.12 added them)
+        short.maxstring = short.maxother = 40
+        short.maxdict = short.maxlist = 3
         problem = short.repr(instance) + problem[len(shown):]
     problem = " ".join(problem.split())
     if len(problem) > _LONGEST:
