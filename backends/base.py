@@ -240,7 +240,7 @@ class Backend(ABC):
         joint limits) with an upright torso and its lowest sole corner on the floor; zero
         velocities, time 0, servo targets = that pose."""
         self._check_open()
-        pose = {name: 0.0 for name in JOINT_NAMES}
+        pose: dict[str, float | np.ndarray] = {name: 0.0 for name in JOINT_NAMES}
         pose.update(resolve_mimic(_validated(q or {})))
         pose = {
             name: min(max(float(v), _LIMITS[name][0]), _LIMITS[name][1]) for name, v in pose.items()
@@ -298,8 +298,9 @@ class Backend(ABC):
         sample = self._sample()
         if steps:
             steps.append(sample[4:])
-            sample = sample._replace(**dict(zip(Sample._fields[4:], mean_contacts(steps),
-                                                strict=True)))  # fmt: skip
+            points, forces, parts = mean_contacts(steps)
+            sample = sample._replace(contact_points=points, contact_forces=forces,
+                                     contact_parts=parts)  # fmt: skip
         self._check_speed(self._tick_speeds(sample))
         return sample, seconds
 

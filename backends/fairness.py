@@ -90,7 +90,7 @@ PROTOCOL = {
 
 #: What each engine must report, read back after loading (``Backend.settings()``), besides
 #: the time step and gravity. Names are the engines' own.
-ENGINE_SETTINGS = {
+ENGINE_SETTINGS: dict[str, dict[str, object]] = {
     "mujoco": {
         "integrator": "mjINT_DISCRETE",
         # Pyramidal (MuJoCo's default) or elliptic with impratio 10 (its documented remedy
@@ -108,7 +108,7 @@ ENGINE_SETTINGS = {
 
 #: Each engine's documented alternatives to its contact setting (``dancebench sensitivity``):
 #: name -> backend options (``dancebench.backends.make(name, **options)``).
-ALTERNATIVES = {
+ALTERNATIVES: dict[str, dict[str, dict[str, object]]] = {
     "mujoco": {
         "elliptic_cone": {"cone": "elliptic", "impratio": 10.0},
         "noslip": {"noslip_iterations": 10},
@@ -119,7 +119,7 @@ ALTERNATIVES = {
 }
 
 #: How an option changes what the engine reports: option -> (settings key, value map).
-_OPTION_SETTINGS = {
+_OPTION_SETTINGS: dict[str, tuple[str, dict[str, str] | None]] = {
     "cone": ("cone", {"elliptic": "mjCONE_ELLIPTIC", "pyramidal": "mjCONE_PYRAMIDAL"}),
     "integrator": ("integrator", {"implicitfast": "mjINT_IMPLICITFAST",
                                   "discrete": "mjINT_DISCRETE"}),  # fmt: skip
@@ -134,7 +134,8 @@ _OPTION_SETTINGS = {
 def expected_settings(engine: str, timestep: float = DEFAULT_TIMESTEP, options=None) -> dict:
     """What ``engine`` must read back after loading with ``timestep`` [s] and backend
     ``options``: the protocol's values with the options' changes."""
-    out = {"timestep_s": float(timestep), "gravity_m_s2": GRAVITY, **ENGINE_SETTINGS[engine]}
+    out: dict[str, object] = {"timestep_s": float(timestep), "gravity_m_s2": GRAVITY,
+                              **ENGINE_SETTINGS[engine]}  # fmt: skip
     for name, value in (options or {}).items():
         if name in _OPTION_SETTINGS:
             key, table = _OPTION_SETTINGS[name]

@@ -7,6 +7,8 @@ a picture. The only other module that imports ``pybullet``; it simulates nothing
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from dancebench.common.errors import BackendNotFound
@@ -28,7 +30,8 @@ HIT_RGBA = (0.89, 0.0, 0.23, 1.0)  # a link in a colliding pair
 
 def _rgba(colour: str) -> tuple[float, float, float, float]:
     colour = colour.lstrip("#")
-    return (*(int(colour[k : k + 2], 16) / 255 for k in (0, 2, 4)), 1.0)
+    return cast(tuple[float, float, float, float],
+                (*(int(colour[k : k + 2], 16) / 255 for k in (0, 2, 4)), 1.0))  # fmt: skip
 
 
 class Renderer:
@@ -121,5 +124,5 @@ def _quaternion_xyzw(r: np.ndarray) -> list[float]:
         v[j] = (r[j, i] + r[i, j]) / (4 * v[i])
         v[m] = (r[m, i] + r[i, m]) / (4 * v[i])
         q = [*v, (r[m, j] - r[j, m]) / (4 * v[i])]
-    q = np.asarray(q, dtype=float)
-    return (q / np.linalg.norm(q)).tolist()
+    quaternion = np.asarray(q, dtype=float)
+    return (quaternion / np.linalg.norm(quaternion)).tolist()

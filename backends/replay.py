@@ -93,7 +93,7 @@ def play(
 
     times = np.asarray(times, dtype=float)
     if isinstance(q, Mapping):
-        angles = dict(q)
+        angles: dict[str, object] = dict(q)
         angles.setdefault("RHipYawPitch", angles.get("LHipYawPitch"))
         missing = [name for name in JOINT_NAMES if angles.get(name) is None]
         if missing:

@@ -16,6 +16,7 @@ command line prints.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 from dancebench.common.errors import DanceBenchError
 
@@ -48,9 +49,11 @@ def make_dance(clip, *, dance: str = "refined", seed: int = 0, variability: floa
         return None if value is None else str(value)
 
     partner = None if meter_from is None else clip_path(meter_from)
+    # a list is taken too
+    bpm_pair = None if bpm_range is None else cast("tuple[float, float]", tuple(bpm_range))
     meter = MeterOptions(beats=text(beats), bpm=bpm, offset_s=offset_s,
                          beats_per_bar=beats_per_bar, audio=text(audio),
-                         bpm_range=None if bpm_range is None else tuple(bpm_range),
+                         bpm_range=bpm_pair,
                          meter_from=text(partner))  # fmt: skip
     inputs = DanceInputs(mocap=clip_path(clip), fps=fps, meter=meter, seed=seed,
                          variability=variability, retarget=retarget, rig=rig,

@@ -141,8 +141,19 @@ def test_ci_installs_the_pinned_versions_and_runs_readmes_test_command():
             assert version, f"constraints.txt: {line!r} is not an exact pin"
             pins[name.lower().replace("_", "-")] = version
     for name in ("pybullet", "mujoco", "dartpy", "numpy", "scipy", "mink", "librosa",
-                 "pytest", "pytest-benchmark"):
+                 "pytest", "pytest-benchmark", "mypy", "ruff"):
         assert name in pins, f"constraints.txt does not pin {name}"
+    # the static checks (issue 27), after the tests in the same venv: ruff on every Python
+    # file, mypy on the whole package (the built wheel: mypy cannot follow package_dir)
+    static = ci[ci.index(test_command):ci.index("for setting in")]
+    assert "ruff check core backends robots tests bench setup.py" in static
+    assert "pip wheel -q --no-deps" in static and "mypy --config-file" in static
+    assert "-p dancebench" in static
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    test_extra = {r.split(">=")[0] for r in project["project"]["optional-dependencies"]["test"]}
+    assert {"mypy", "ruff"} <= test_extra and project["tool"]["mypy"]["warn_unused_ignores"]
     # the golden checks with one and two threads, then under OpenBLAS's oldest x86-64 kernel
     # (another CPU's sums); the machine's own kernel in the first two
     assert "for setting in 1 2 prescott" in ci and "OPENBLAS_NUM_THREADS=$threads" in ci

@@ -24,7 +24,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     if len(pts) <= 2:
         return pts
 
-    def half(sequence):
+    def half(sequence) -> list[np.ndarray]:
         chain: list[np.ndarray] = []
         for p in sequence:
             while len(chain) >= 2 and _cross(chain[-2], chain[-1], p) <= 0:

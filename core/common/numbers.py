@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 
 def mm(value) -> float | None:
@@ -18,7 +19,7 @@ def finite_min_mm(values: np.ndarray):
     return mm(values.min()) if values.size else None
 
 
-def fraction(mask: np.ndarray) -> float | None:
+def fraction(mask: npt.ArrayLike) -> float | None:
     """Share of frames where ``mask`` holds; None without frames (e.g. fallen from the start,
     where 0 would read as perfect balance)."""
     mask = np.asarray(mask)

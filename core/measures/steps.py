@@ -116,7 +116,8 @@ def step_measures(recording, schedule: StepSchedule, upright: int) -> dict:
     """``{"touchdowns", "timing_error_ms_max", "placement_error_mm_max"}`` of a dynamic
     recording against its plan (module docstring), over its first ``upright`` samples."""
     times = recording.times[:upright]
-    out = {"touchdowns": 0, "timing_error_ms_max": None, "placement_error_mm_max": None}
+    out: dict[str, int | float | None] = {"touchdowns": 0, "timing_error_ms_max": None,
+                                          "placement_error_mm_max": None}  # fmt: skip
     if upright < 2 or not schedule.touchdowns:
         return out
     weight = total_mass() * balance.GRAVITY

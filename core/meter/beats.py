@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -134,10 +135,12 @@ def meter_from_beat_file(path: str | Path, duration_s: float, beats_per_bar: int
     path = str(path)
     lines = read_text(path, "beat file", "beats", BeatFileError).splitlines()
 
-    def fail(line: int, problem: str):
+    def fail(line: int, problem: str) -> NoReturn:
         raise BeatFileError(f"{path}:{line}: {problem}")
 
-    times, positions, with_position = [], [], None
+    times: list[tuple[float, int]] = []
+    positions: list[int] = []
+    with_position = None
     for number, raw in enumerate(lines, start=1):
         words = raw.split("#", 1)[0].split()
         if not words:
@@ -174,12 +177,13 @@ def meter_from_beat_file(path: str | Path, duration_s: float, beats_per_bar: int
     if len(times) < 2:
         fail(times[0][1], "only one beat: a grid needs at least two")
     beats = np.array([t for t, _ in times])
+    bar_positions: list[int] | np.ndarray = positions
     if not with_position:
-        positions = np.arange(beats.size) % beats_per_bar
+        bar_positions = np.arange(beats.size) % beats_per_bar
     elif 0 not in positions:
         fail(times[0][1], f"no beat has position 1 (a downbeat) in {beats.size} beats")
     bpm = 60.0 / float(np.median(np.diff(beats)))
-    return _make_meter(beats, positions, beats_per_bar, "file", bpm, 1.0)
+    return _make_meter(beats, bar_positions, beats_per_bar, "file", bpm, 1.0)
 
 
 MAX_BPM = 1000.0  # [beats/min] a 16th-note grid at this tempo is still coarser than 1 ms

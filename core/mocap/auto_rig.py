@@ -57,7 +57,7 @@ def tokens(name: str) -> list[str]:
     words = re.findall(r"[A-Z]+(?=[A-Z][a-z])|[A-Z]?[a-z]+|[A-Z]+|\d+", name)
     # OptiTrack Motive's LUArm / LFArm: the side letter glued to the capital of U(pper)/F(ore)
     # reads as one capital run "LF" + "Arm"; split it into the side and the segment.
-    split = []
+    split: list[str] = []
     for w in words:
         if split and len(split[-1]) == 2 and split[-1][0] in "LR" and split[-1][1] in "UF" \
                 and w == "Arm":  # fmt: skip
@@ -250,8 +250,8 @@ def _head_expression(m: _Mapper, head: int) -> str:
 
 def _mid_spine(m: _Mapper, found) -> int | None:
     """The joint between the pelvis and the shoulders nearest halfway between CHIP and CSH."""
-    chain = set(_ancestors(m.parents, found["LSH"])) - set(_ancestors(m.parents, found["LHIP"]))
-    chain = [j for j in chain if m.usable(j) or not m.end[j]]
+    spine = set(_ancestors(m.parents, found["LSH"])) - set(_ancestors(m.parents, found["LHIP"]))
+    chain = [j for j in spine if m.usable(j) or not m.end[j]]
     if not chain:
         return None
     p = m.positions
@@ -273,11 +273,11 @@ def _sanity(m: _Mapper, found, head) -> dict[str, bool]:
             )
     for s in ("L", "R"):
         for chain in (("HIP", "KNEE", "ANK"), ("SH", "ELB", "HND")):
-            keys = [s + c for c in chain]
-            if all(k in found for k in keys):
+            joints = [s + c for c in chain]
+            if all(k in found for k in joints):
                 ok = all(found[b] in _descendants(m.parents, found[a])
-                         for a, b in zip(keys, keys[1:], strict=False))  # fmt: skip
-                checks[f"{'-'.join(keys)} in order"] = ok
+                         for a, b in zip(joints, joints[1:], strict=False))  # fmt: skip
+                checks[f"{'-'.join(joints)} in order"] = ok
     if head is not None and {"LHIP", "RHIP", "LANK", "RANK"} <= found.keys():
         p = m.positions
         up = p[:, head] - (p[:, found["LANK"]] + p[:, found["RANK"]]) / 2

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn
+from typing import NoReturn, cast
 
 import numpy as np
 
@@ -163,7 +163,7 @@ class _Tokens:
 
 
 class _Skeleton:
-    def __init__(self):
+    def __init__(self) -> None:
         self.names: list[str] = []
         self.parents: list[int] = []
         self.offsets: list[tuple[float, float, float]] = []
@@ -172,7 +172,8 @@ class _Skeleton:
 
 def _parse_offset(tokens: _Tokens) -> tuple[float, float, float]:
     tokens.expect("OFFSET")
-    return tuple(tokens.number(f"OFFSET {axis}") for axis in "xyz")
+    return cast(tuple[float, float, float],
+                tuple(tokens.number(f"OFFSET {axis}") for axis in "xyz"))  # fmt: skip
 
 
 def _parse_channels(tokens: _Tokens) -> tuple[str, ...]:
@@ -262,7 +263,7 @@ def _parse_hierarchy(path: str, lines: list[str]) -> tuple[_Skeleton, int]:
 def _parse_header(path: str, lines: list[str], motion_line: int) -> tuple[int, str, int]:
     """Parse ``Frames:`` and ``Frame Time:``; returns (frames, frame time text, first data line)."""
     index = motion_line + 1
-    header = []
+    header: list[tuple[int, list[str]]] = []
     while len(header) < 2:
         if index >= len(lines):
             raise MocapFormatError(

@@ -184,7 +184,7 @@ def load_motion(
         raw, root_mode = _root_translation(bvh, rig_map, offsets, translations, rotations,
                                            raw, axis, restated)  # fmt: skip
     raw = to_z_up(raw, axis)
-    n_trim = reference_frames(bvh, raw) if trim_frames == "auto" else (trim_frames or 0)
+    n_trim = reference_frames(bvh, raw) if trim_frames == "auto" else int(trim_frames or 0)
     if n_trim >= bvh.n_frames:
         raise DanceBenchError(f"{path}: trim_frames={n_trim} leaves none of {bvh.n_frames} frames")
     raw = raw[n_trim:]

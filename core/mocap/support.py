@@ -102,7 +102,7 @@ class HumanSupport:
     steps: tuple[Step, ...]
     squats: np.ndarray
     scale: float
-    toe_out: dict = None  # type: ignore[assignment]
+    toe_out: dict | None = None
 
     def fractions(self) -> dict[str, float]:
         """Share of the frames in each support state."""

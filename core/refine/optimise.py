@@ -126,11 +126,11 @@ def label_points_and_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     x = np.atleast_2d(x)
     poses = link_poses(angles_of(x))
-    points = []
+    on_links = []
     for name, offset in _ON_LINK.values():
         rotation, position = poses[joint(name).child]
-        points.append(position if offset is None else position + rotation @ offset)
-    points = np.stack(points, axis=1)  # (n, linked, 3)
+        on_links.append(position if offset is None else position + rotation @ offset)
+    points = np.stack(on_links, axis=1)  # (n, linked, 3)
     axes = np.stack(
         [poses[joint(j).child][0] @ _AXES[k] for k, j in enumerate(_MOVING)], axis=1
     )  # world axes (n, joints, 3): a joint's rotation leaves its own axis unchanged

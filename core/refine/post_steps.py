@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from dancebench.meter.beats import Meter
+
+if TYPE_CHECKING:
+    from dancebench.refine.collision_repair import CollisionRepair
 
 
 def refined_keyposes(keypose_angles, target, meter: Meter, duration_s: float, *, balance: bool):
@@ -24,6 +28,7 @@ left then is reported by the repair, never raised.
     from dancebench.refine.optimise import keypose_spacing
     from dancebench.refine.variables import VARIABLES
 
+    repair: CollisionRepair | None
     spacing = keypose_spacing(meter, duration_s)
     if not balance:
         repair = repair_collisions(keypose_angles, spacing, joints=VARIABLES, target=target)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+import numpy.typing as npt
 
 from dancebench.retarget.similarity import similarity
 from dancebench.robots import nao
@@ -68,7 +69,7 @@ def before_after_similarity(target, angles: dict, start_angles: dict) -> tuple[d
             similarity(target, robot_points(start_angles)))  # fmt: skip
 
 
-def variables_of(angles: Mapping[str, object]) -> np.ndarray:
+def variables_of(angles: Mapping[str, npt.ArrayLike]) -> np.ndarray:
     """Variables (poses, 19) [rad] from joint angles (missing joints count as 0)."""
     n = max((np.atleast_1d(v).shape[0] for v in angles.values()), default=1)
     return np.stack(

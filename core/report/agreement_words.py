@@ -9,6 +9,8 @@ largest first, with the engine that stands apart named when there is one.
 
 from __future__ import annotations
 
+from typing import cast
+
 from dancebench.measures.agreement import GRAZING_MM, KINEMATIC_TOLERANCES
 from dancebench.report.headline import HEADLINE, fmt, percent
 
@@ -54,7 +56,7 @@ def outlier(values: dict) -> str | None:
     others' own spread), or None. Needs three backends or more."""
     if len(values) < 3 or not all(is_number(v) for v in values.values()):
         return None
-    ranked = sorted(values, key=values.get)
+    ranked = sorted(values, key=lambda b: values[b])
     for name, neighbour, rest in ((ranked[0], ranked[1], ranked[1:]),
                                   (ranked[-1], ranked[-2], ranked[:-1])):  # fmt: skip
         gap = abs(values[name] - values[neighbour])
@@ -74,10 +76,11 @@ def _set_difference(key: str, values: dict) -> str | None:
     sets = {b: set(v) if isinstance(v, list | dict) else None for b, v in values.items()}
     if any(s is None for s in sets.values()):
         return None
-    everyone = set.intersection(*sets.values())
+    known = cast(dict[str, set], sets)  # no None left
+    everyone = set.intersection(*known.values())
     only = {}
-    for item in sorted(set.union(*sets.values()) - everyone):
-        only[item] = [b for b, s in sets.items() if item in s]
+    for item in sorted(set.union(*known.values()) - everyone):
+        only[item] = [b for b, s in known.items() if item in s]
     if not only:
         return None
     said = "; ".join(f"{item} ({', '.join(by)})" for item, by in list(only.items())[:6])
@@ -147,7 +150,8 @@ def dynamic_sentences(result: dict) -> list[str]:
             "differences below are in how each engine's robot lies and moves on the "
             "floor, not in how it dances."
         )
-    ranked, agreeing = [], []
+    ranked: list[tuple[float, str, dict]] = []
+    agreeing: list[tuple[float, str, dict]] = []
     for key, entry in measures.items():
         if key.startswith(_SKIP_PREFIX) or key.endswith(_SKIP_SUFFIX):
             continue

@@ -123,6 +123,7 @@ def similarity_sentence(rows: list[dict], inputs: dict) -> str | None:
             f"{fmt(paper['total'], 'mm')} pose error (total, mean over the key-poses)."
         )
     danced = _mean(rows, column) if column != "adapted" else paper
+    assert danced is not None  # danced_column names a column of every row (a dict: the schema)
     unchanged = all(abs(danced[g] - paper[g]) < SAME_MM for g in GROUPS)
     if column == "adapted" or inputs.get("dance") == "paper" or unchanged:
         return (f"The key-poses danced are the paper's: {fmt(paper['total'], 'mm')} pose error "

@@ -15,7 +15,8 @@ MAX_ROWS = 6  #: candidates listed (the most probable); the count says how many
 SHOWN = (("velocity_power", "velocity line [log]"), ("landing_lock", "landings on the beat"),
          ("waist_lock", "waist on beat or bar"), ("accent_f", "body stops on the grid"))
 
-_SOURCES = {
+#: keyed by metrics.json's meter "source", which may be missing (None)
+_SOURCES: dict[str | None, str] = {
     "estimated": "estimated from the motion",
     "clip": "estimated from the motion of another clip of the recording",
     "audio": "tracked in the music",

@@ -10,7 +10,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dancebench.report.balance_traces import commanded_trace, dynamic_trace, stepping_trace
+from dancebench.report.balance_traces import (
+    BalanceTrace,
+    commanded_trace,
+    dynamic_trace,
+    stepping_trace,
+)
 
 
 @dataclass(frozen=True)
@@ -74,8 +79,8 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "no backend produced measures",
         )
         stepping = isinstance((metrics.get("trajectory") or {}).get("steps"), dict)
-        traces = [(stepping_trace if stepping else commanded_trace)(series["times"],
-                                                                   series["q_commanded"])]
+        trace = stepping_trace if stepping else commanded_trace
+        traces: list[BalanceTrace | None] = [trace(series["times"], series["q_commanded"])]
         for name in dynamic:
             balance = metrics["backends"][name]["dynamic"].get("balance") or {}
             traces.append(dynamic_trace(series, name, balance.get("fall_time_s")))

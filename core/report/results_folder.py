@@ -18,6 +18,7 @@ import csv
 import io
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -130,6 +131,7 @@ def _write_into(result, out: Path, started: float | None) -> None:
     np.savez_compressed(buffer, **result.series)
     write_bytes(out / "series.npz", buffer.getvalue())
     write_text(out / "metrics.csv", metrics_csv(result.metrics))
+    write_report: Callable[..., dict] | None
     try:
         from dancebench.report import write_report
     except ImportError:  # the report module is optional for a run

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from dancebench.report import agreement_words, dance_words, step_targets, verdict
-from dancebench.report.document import Animation, Bullets, Heading, Image, Paragraph, table
+from dancebench.report.document import Animation, Block, Bullets, Heading, Image, Paragraph, table
 from dancebench.report.headline import HEADLINE, fmt, margin_text, percent, value
 from dancebench.report.meter_section import meter_section
 from dancebench.report.plots import Plots, measured_backends
@@ -349,7 +349,7 @@ def _agreement_table(result: dict):
 
 
 def agreement_section(metrics: dict) -> list:
-    blocks = [Heading(2, "Cross-engine agreement")]
+    blocks: list[Block] = [Heading(2, "Cross-engine agreement")]
     agreement = metrics.get("agreement") or {}
     if not agreement:
         return blocks + [Paragraph("No agreement data in this run.")]

@@ -30,7 +30,8 @@ def keypose_points(series: dict, who: str) -> dict[str, np.ndarray] | None:
 
 def _segments(points: dict[str, np.ndarray], pose: int, axis: int, shift: float):
     """Left-side and right-side/centre segments [(x, z), (x, z)] of one pose in one view."""
-    left, right = [], []
+    left: list[list[tuple[float, float]]] = []
+    right: list[list[tuple[float, float]]] = []
     for child, parent in NAO_PARENT.items():
         if child not in points or parent not in points:
             continue

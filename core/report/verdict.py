@@ -105,7 +105,9 @@ def overall(metrics: dict) -> str:
     clean = [n for n in upright if not (dynamic[n].get("self_collisions") or {}).get("frames")]
     if clean:
         inputs = metrics.get("inputs") or {}
-        what = {"refined": "the refined dance", "standing": "the standing dance"}.get(
+        dances: dict[str | None, str] = {"refined": "the refined dance",
+                                         "standing": "the standing dance"}  # fmt: skip
+        what = dances.get(
             inputs.get("dance"), "the refined dance" if inputs.get("balance") or inputs.get(
                 "retarget") == "optimised" or inputs.get("repair_collisions") else "it")
         text = f"NAO dances {what} upright and without self-collision in {', '.join(clean)}."

@@ -335,9 +335,9 @@ def _extract(p: dict[str, Vec], out: dict[str, np.ndarray], rows: slice) -> None
     lower = body_axes(p["LHIP"], p["RHIP"], p["CSH"], p["CHIP"])
     angles = {}
     for side in "LR":
-        a = [_local(upper, _sub(p[f"{side}{k1}"], p[f"{side}{k0}"]))
-             for k0, k1 in (("SH", "ELB"), ("ELB", "HND"))]  # fmt: skip
-        angles.update(arm_angles(*a, side))
+        upper_arm, forearm = [_local(upper, _sub(p[f"{side}{k1}"], p[f"{side}{k0}"]))
+                              for k0, k1 in (("SH", "ELB"), ("ELB", "HND"))]  # fmt: skip
+        angles.update(arm_angles(upper_arm, forearm, side))
     legs = {
         side: [_local(lower, _sub(p[f"{side}{k1}"], p[f"{side}{k0}"]))
                for k0, k1 in (("HIP", "KNEE"), ("KNEE", "ANK"), ("ANK", "FOOT"))]
@@ -346,7 +346,8 @@ def _extract(p: dict[str, Vec], out: dict[str, np.ndarray], rows: slice) -> None
     hyp = shared_hip_yaw_pitch(leg_plane_normal(*legs["L"]), leg_plane_normal(*legs["R"]))
     angles["LHipYawPitch"] = angles["RHipYawPitch"] = hyp
     for side in "LR":
-        angles.update(leg_angles(*legs[side], hyp, side))
+        thigh, shank, ball = legs[side]
+        angles.update(leg_angles(thigh, shank, ball, hyp, side))
     for name, value in angles.items():
         out[name][rows] = value
 

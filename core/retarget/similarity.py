@@ -151,7 +151,7 @@ def keypose_table(
         "neutral": {k: np.repeat(v, n, axis=0) for k, v in robot_points({}).items()},
         "non_adapted": robot_points(clamp_to_limits(nao_angles(normal))),
     }
-    names = COMPARISONS
+    names: tuple[str, ...] = COMPARISONS
     if optimised is not None:
         robots[OPTIMISED] = robot_points(optimised)
         names = (*COMPARISONS, OPTIMISED)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -130,8 +131,8 @@ def refinement_seconds(dance) -> float | None:
         return round(float(stepping.seconds), 6)
     parts = [getattr(r, "seconds", None) for r in (dance.refinement, dance.balance,
                                                   dance.collision_repair) if r is not None]
-    parts = [p for p in parts if p is not None]
-    return round(float(sum(parts)), 6) if parts else None
+    known = [p for p in parts if p is not None]
+    return round(float(sum(known)), 6) if known else None
 
 
 def plan_series(dance) -> dict[str, np.ndarray]:
@@ -237,7 +238,8 @@ def refinement_record(dance) -> dict | None:
     repair = dance.collision_repair
     if repair is None and dance.balance is None:
         return None
-    out = {"method": "balance" if dance.balance is not None else "repair-collisions"}
+    method = "balance" if dance.balance is not None else "repair-collisions"
+    out: dict[str, object] = {"method": method}
     if repair is not None:
         out["clearance_min_mm"] = round(1e3 * repair.min_distance_m, 3)
         out["collisions_left"] = _left(repair.pairs_after, repair.colliding_after,
@@ -309,7 +311,8 @@ def _play(name: str, modes: Sequence[str], times, q, progress: Progress, schedul
                 status, reason = "failed", f"{mode}: measures: {type(error).__name__}: {error}"
                 continue
             if recording.error is not None:
-                recorded = recording.times[: len(recording.q)] if len(recording.q) else []
+                recorded: np.ndarray | list[float] = (
+                    recording.times[: len(recording.q)] if len(recording.q) else [])
                 stop = stopped_after_fall(recording.error, block,
                                           float(recorded[-1]) if len(recorded) else None)
                 if stop is None:  # stopped while NAO was up: the engine failed
@@ -377,7 +380,9 @@ def wall_over_step(timings: dict) -> float | None:
     return round((timings["wall_s"] - timings.get("failed_engine_s", 0.0)) / step, 6)
 
 
-_QUEUE = None  # a worker process's channel back to the parent's progress display
+#: a worker process's channel back to the parent's progress display (the multiprocessing
+#: queue _worker_init sets; None in the parent)
+_QUEUE: Any = None
 
 
 def _worker_init(queue, parent: int) -> None:
@@ -550,7 +555,7 @@ def run_benchmark(
             series.update({f"{name}.{mode}.{key}": value for key, value in rec_series.items()})
         progress.note(f"{name}: {status}" + (f" ({reason})" if reason else ""))
     agreement = {
-        mode: compare({n: r.get(mode) for n, r in per_backend.items() if mode in r}, mode)
+        mode: compare({n: r[mode] for n, r in per_backend.items() if mode in r}, mode)
         for mode in modes
     }
     engine_step_s = sum(t[m]["step_s"] for n, t in timings.items() for m in t

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dancebench.common.errors import MeterError, RetargetError
 from dancebench.common.roundoff import RoundOff
@@ -38,6 +39,17 @@ from dancebench.retarget.similarity import keypose_table
 from dancebench.retarget.trajectory import dance_trajectory, keypose_trajectory
 from dancebench.run.choices import DANCES, RETARGET_METHODS
 from dancebench.stepping.refinement import danced_keyposes, refine_stepping, stepping_trajectory
+
+if TYPE_CHECKING:
+    from dancebench.keyposes.synthesis import KeyPoses
+    from dancebench.keyposes.tga import TGA
+    from dancebench.mocap.load import Motion
+    from dancebench.refine.balance import BalanceRefinement
+    from dancebench.refine.collision_repair import CollisionRepair
+    from dancebench.refine.dance import DanceRefinement
+    from dancebench.refine.optimise import Retargeting
+    from dancebench.retarget.trajectory import DanceTrajectory
+    from dancebench.stepping.refinement import SteppingRefinement
 
 
 @dataclass(frozen=True)
@@ -92,24 +104,24 @@ class Dance:
     """The pipeline's products for one :class:`DanceInputs`."""
 
     inputs: DanceInputs
-    motion: object  #: dancebench.mocap.load.Motion
+    motion: Motion
     meter: Meter
-    tga: object  #: dancebench.keyposes.tga.TGA
+    tga: TGA
     human_lengths: dict
-    keyposes: object  #: dancebench.keyposes.synthesis.KeyPoses, adapted to NAO (body frame, metres)
+    keyposes: KeyPoses  #: adapted to NAO (body frame, metres)
     table: list  #: Table-1 rows (dancebench.retarget.similarity.keypose_table)
-    trajectory: object  #: dancebench.retarget.trajectory.DanceTrajectory
-    #: dancebench.refine.optimise.Retargeting of the key-poses (if computed)
-    retargeting: object = None
-    balance: object = None  #: dancebench.refine.balance.BalanceRefinement (with inputs.balance)
-    #: dancebench.refine.collision_repair.CollisionRepair (if asked)
-    collision_repair: object = None
-    #: dancebench.refine.dance.DanceRefinement (dance="standing", or "refined" fallen back)
-    refinement: object = None
+    trajectory: DanceTrajectory
+    #: the similarity-optimised retargeting of the key-poses (if computed)
+    retargeting: Retargeting | None = None
+    balance: BalanceRefinement | None = None  #: with inputs.balance
+    #: the collision repair (if asked)
+    collision_repair: CollisionRepair | None = None
+    #: dance="standing", or "refined" fallen back
+    refinement: DanceRefinement | None = None
     #: the paper's clamped analytic trajectory of the same key-poses (the legs' reference)
-    paper_trajectory: object = None
-    #: dancebench.stepping.refinement.SteppingRefinement (dance="refined")
-    stepping: object = None
+    paper_trajectory: DanceTrajectory | None = None
+    #: dance="refined"
+    stepping: SteppingRefinement | None = None
     #: eq. 16 [mm] per group of what the trajectory dances at each class's key-pose instants
     #: (the stepping dance: the mean over the instants), {"arms", "legs", "total"} -> (n,)
     danced_mm: dict | None = None
@@ -269,6 +281,7 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
     table = keypose_table(tga, lengths, inputs.seed, optimised=optimised) if with_table else []
     paper = dance_trajectory(keyposes, meter, duration)
     if inputs.retarget == "optimised":
+        assert retargeting is not None  # optimised above (retarget "optimised")
         trajectory = keypose_trajectory(retargeting.angles, meter, duration)
     else:
         trajectory = paper
@@ -276,6 +289,7 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
     # the refinements start from the similarity-optimised angles whatever --retarget says:
     # the problem is not convex and that start measured 13-30 % closer than the analytic
     if inputs.dance == "refined":
+        assert retargeting is not None  # optimised above (a dance other than "paper")
         stepping = refine_stepping(retargeting.angles, keyposes, tga, meter, duration)
         refinement = stepping.standing  # fallen back to standing: its refinement
         if stepping.dance is not None:
@@ -283,8 +297,10 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
                                                      duration)  # fmt: skip
             trajectory = stepping_trajectory(stepping.dance, keypose_angles)
         else:
+            assert refinement is not None  # no stepping dance: it fell back to standing
             trajectory = keypose_trajectory(refinement.angles, meter, duration)
     if inputs.dance == "standing":
+        assert retargeting is not None  # optimised above (a dance other than "paper")
         refinement = refine_dance(retargeting.angles, keyposes.points, meter, duration)
         trajectory = keypose_trajectory(refinement.angles, meter, duration)
     if inputs.balance or inputs.repair_collisions:

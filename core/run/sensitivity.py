@@ -47,7 +47,7 @@ def settings_cases(engine: str) -> list[tuple[str, float, dict]]:
     """``(setting name, time step [s], backend options)`` of every case one engine plays."""
     from dancebench.backends.fairness import ALTERNATIVES, DEFAULT_TIMESTEP
 
-    cases = [("protocol", DEFAULT_TIMESTEP, {})]
+    cases: list[tuple[str, float, dict]] = [("protocol", DEFAULT_TIMESTEP, {})]
     cases += [(f"dt_{1e3 * dt:g}ms", dt, {}) for dt in TIMESTEPS if dt != DEFAULT_TIMESTEP]
     cases += [(name, DEFAULT_TIMESTEP, dict(options))
               for name, options in ALTERNATIVES.get(engine, {}).items()]  # fmt: skip

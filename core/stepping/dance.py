@@ -195,9 +195,9 @@ def servo_lag(times: np.ndarray, values: np.ndarray, tau: float = SERVO_TAU_S) -
         decay = float(np.exp(-dt[0] / tau))
         error[1:] = lfilter([1.0], [1.0, -decay], -(1.0 - decay) * tau * slope, axis=0)
     else:
-        decay = np.exp(-dt / tau)
+        decays = np.exp(-dt / tau)
         for k in range(1, len(values)):
-            error[k] = decay[k - 1] * error[k - 1] - (1.0 - decay[k - 1]) * tau * slope[k - 1]
+            error[k] = decays[k - 1] * error[k - 1] - (1.0 - decays[k - 1]) * tau * slope[k - 1]
     return values + error
 
 
@@ -227,8 +227,8 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     """
     begin = time.perf_counter()
     plan = plan_steps(meter, duration_s, tga.support) if plan is None else plan
-    times, upper = build_trajectory(keypose_angles, meter, duration_s)
-    upper = np.stack([upper[name] for name in JOINT_NAMES], axis=1)
+    times, upper_angles = build_trajectory(keypose_angles, meter, duration_s)
+    upper = np.stack([upper_angles[name] for name in JOINT_NAMES], axis=1)
     tracks = swing.foot_tracks(plan, times)
     reference = swing.zmp_reference(plan, times, tracks)
     torso_z = torso_heights(points, meter, duration_s, times)
@@ -258,6 +258,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
                                     iterations=UPDATE_ITERATIONS, in_air=in_air,
                                     torso_roll=roll)  # fmt: skip
         com, zmp = executed_zmp(times, solution)
+    assert solution.swing_tilt is not None  # whole_body.solve always measures it
     # the engines' world: the torso starts at the origin
     shift = np.append(solution.base_position[0, :2], 0.0)
     tracks = {f: track - np.append(shift, 0.0) for f, track in tracks.items()}

@@ -43,6 +43,7 @@ Times in seconds, positions in metres (the floor plane of the world, z-up), angl
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -154,6 +155,12 @@ class StepPlan:
                 "kept_ratio": None if ratio is None else round(float(ratio), 6),
                 "merged": int(self.merged), "held": int(self.held),
                 "list": [s.record() for s in self.steps]}  # fmt: skip
+
+
+def pose_tuple(pose) -> tuple[float, float, float]:
+    """A foot's pose (x [m], y [m], theta [rad]) as the three floats a :class:`PlannedStep`
+    holds."""
+    return cast(tuple[float, float, float], tuple(float(v) for v in pose))
 
 
 def human_flights(times: np.ndarray, support: np.ndarray) -> list[tuple[str, float, float,
@@ -323,9 +330,9 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
         feet[foot] = compose(feet[other], step)
         planned.append(PlannedStep(
             foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
-            swing_height(height, s["lift_s"], s["land_s"]), tuple(float(v) for v in begin),
-            tuple(float(v) for v in feet[foot]), tuple(float(v) for v in feet[other]),
-            s["human_lands"], tuple(float(v) for v in target),
+            swing_height(height, s["lift_s"], s["land_s"]), pose_tuple(begin),
+            pose_tuple(feet[foot]), pose_tuple(feet[other]), s["human_lands"],
+            pose_tuple(target),
         ))  # fmt: skip
     return StepPlan(tuple(planned), start, support_changes(support), merged, held,
                     times, support)  # fmt: skip

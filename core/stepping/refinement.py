@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,8 +32,11 @@ from dancebench.refine.optimise import keypose_spacing
 from dancebench.stepping.check import SteppingCheck, check_stepping
 from dancebench.stepping.dance import SteppingDance, stepping_dance
 from dancebench.stepping.footsteps import clip_step, compose
-from dancebench.stepping.plan import StepPlan, plan_steps
+from dancebench.stepping.plan import StepPlan, plan_steps, pose_tuple
 from dancebench.stepping.upper_body import dance_arms
+
+if TYPE_CHECKING:
+    from dancebench.refine.dance import DanceRefinement
 
 SAFE_WIDTH = 0.10  #: [m] the narrowest foot-to-foot step of the narrower plan
 CALMER = (0.7, 0.4)  #: factors the arms keep of their motion from the rest arms
@@ -64,7 +68,7 @@ class SteppingRefinement:
     first_check: SteppingCheck | None
     arms: dict
     fallbacks: tuple[str, ...]
-    standing: object
+    standing: DanceRefinement | None
     seconds: float
 
 
@@ -85,9 +89,9 @@ def narrower(plan: StepPlan) -> StepPlan:
         begin = feet[s.foot].copy()
         feet[s.foot] = compose(feet[other], step)
         steps.append(replace(s, dx_m=float(step[0]), dy_m=float(step[1]),
-                             dtheta_rad=float(step[2]), start=tuple(map(float, begin)),
-                             end=tuple(map(float, feet[s.foot])),
-                             support=tuple(map(float, feet[other]))))  # fmt: skip
+                             dtheta_rad=float(step[2]), start=pose_tuple(begin),
+                             end=pose_tuple(feet[s.foot]),
+                             support=pose_tuple(feet[other])))  # fmt: skip
     return replace(plan, steps=tuple(steps))
 
 
@@ -101,9 +105,8 @@ def without_step(plan: StepPlan, index: int) -> StepPlan:
         other = "right" if s.foot == "left" else "left"
         begin = feet[s.foot].copy()
         feet[s.foot] = compose(feet[other], np.array([s.dx_m, s.dy_m, s.dtheta_rad]))
-        steps.append(replace(s, start=tuple(map(float, begin)),
-                             end=tuple(map(float, feet[s.foot])),
-                             support=tuple(map(float, feet[other]))))  # fmt: skip
+        steps.append(replace(s, start=pose_tuple(begin), end=pose_tuple(feet[s.foot]),
+                             support=pose_tuple(feet[other])))  # fmt: skip
     return replace(plan, steps=tuple(steps), held=plan.held + 2)
 
 
@@ -125,7 +128,7 @@ def _trouble_step(plan: StepPlan, dance: SteppingDance, check: SteppingCheck) ->
     if not times or not plan.steps:
         return None
     ends = np.array([s.land_s for s in plan.steps])
-    return int(min(np.searchsorted(ends, min(times)), len(plan.steps) - 1))
+    return min(int(np.searchsorted(ends, min(times))), len(plan.steps) - 1)
 
 
 def passes(dance: SteppingDance, check: SteppingCheck) -> bool:

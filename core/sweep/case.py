@@ -43,15 +43,19 @@ def read_json(path: Path) -> dict | None:
 def finished_key(folder: Path) -> str | None:
     """The key of the finished case in ``folder`` (from its metrics.json), if any."""
     metrics = read_json(folder / METRICS_FILE)
+    if metrics is None:  # no metrics.json
+        return None
     try:
         return identity_key(identity_from_record(metrics["inputs"]))
-    except (TypeError, KeyError):  # no metrics.json, or one of another schema
+    except (TypeError, KeyError):  # one of another schema
         return None
 
 
 def backend_failures(metrics: dict | None) -> str | None:
     """The backends of a results document that failed, with their reasons, as one line
     (None when none failed): a case whose backend failed is a failed case."""
+    if metrics is None:
+        return None
     try:
         per = metrics["backends"]
         failed = [f"{name}: {r.get('reason')}" for name, r in per.items()

@@ -146,7 +146,7 @@ def _number(source: str, field: str, value) -> float:
 
 def _toml_meter(source: str, prefix: str, table: dict, base: Path) -> dict:
     """The meter/fps keys of a TOML table, typed; ``beats`` resolved against ``base``."""
-    out = {}
+    out: dict[str, object] = {}
     for key in METER_KEYS:
         if key not in table:
             continue

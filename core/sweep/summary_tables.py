@@ -235,7 +235,7 @@ def sections(results: list[CaseResult]) -> list[tuple[str, list[str], list[tuple
 def tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]:
     """Every table of summary.md/.html as ``(title, header, rows)``; cells are text or
     :class:`Link`, or lists of them (shown one a line)."""
-    out = []
+    out: list[tuple[str, list[str], list[list]]] = []
     for title, backends, rows, _ in sections(results):
         if not rows:
             continue

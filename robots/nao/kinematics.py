@@ -8,6 +8,7 @@ or arrays of shape (frames,); outputs have a leading frames axis.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import cast
 
 import numpy as np
 
@@ -124,7 +125,7 @@ def com_position(q: Mapping[str, object]) -> np.ndarray:
         inertial.mass * (poses[link][1] + poses[link][0] @ np.asarray(inertial.com))
         for link, inertial in INERTIALS.items()
     )
-    return weighted / total
+    return cast(np.ndarray, weighted / total)  # a sum of arrays
 
 
 def sole_corners(q: Mapping[str, object]) -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
+from typing import cast
 from xml.sax.saxutils import quoteattr
 
 from dancebench.common.atomic import write_text
@@ -43,7 +44,7 @@ def _capsule_parts(shape: Shape) -> list[Shape]:
     for sign in (-1.0, 1.0):
         centre = list(shape.center)
         centre[axis] += sign * length / 2
-        ends.append(Shape("sphere", (radius,), tuple(centre)))
+        ends.append(Shape("sphere", (radius,), cast(tuple[float, float, float], tuple(centre))))
     return [Shape("cylinder", (radius, length), shape.center, shape.axis), *ends]
 
 
