@@ -305,14 +305,42 @@ def test_legs_that_stand_still_give_no_ratio():
     assert legs_motion_ratio(_angles(0.1), _angles(0.2)) == pytest.approx(0.5)
 
 
-def test_a_motionless_clip_without_a_meter_says_what_to_give(tmp_path):
+def _still_clip(tmp_path: Path) -> Path:
     lines = SHORT.read_text().splitlines()
     first = next(i for i, line in enumerate(lines) if line.startswith("Frame Time")) + 1
     still = tmp_path / "still.bvh"
     still.write_text("\n".join(lines[:first] + [lines[first]] * (len(lines) - first)) + "\n")
-    result = child(["run", "--mocap", str(still), "--out", "r", "-q"], tmp_path)
-    assert_one_line(result, "no tempo", "--bpm BPM")
-    assert not (tmp_path / "r").exists()
+    return still
+
+
+def test_a_motionless_clip_is_danced_at_a_guessed_tempo_it_says_is_a_guess(tmp_path, capsys):
+    """Valid input gives a result: a pose held still has no tempo; it is danced at
+    FALLBACK_BPM with confidence 0, and the warning names what to give."""
+    from dancebench.meter.tempo import FALLBACK_BPM
+
+    out = tmp_path / "r"
+    assert main(["run", "--mocap", str(_still_clip(tmp_path)), "--out", str(out), "-q",
+                 "--backends", "mujoco", "--mode", "kinematic"]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "confidence 0.00" in err and "--bpm BPM" in err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["meter"]["bpm"] == pytest.approx(FALLBACK_BPM)
+    assert metrics["meter"]["confidence"] == 0.0 and metrics["meter"]["candidates"] == []
+    assert metrics["trajectory"]["legs_motion_ratio"] is None
+    from dancebench.schemas import validate
+
+    validate(metrics, "metrics")  # an odd run is still a well-formed one
+    assert "%" not in (out / "report.md").read_text().split("legs move", 1)[-1][:20]
+
+
+def test_no_tempo_within_a_range_the_user_gave_is_an_error_naming_the_options():
+    from dancebench.common.errors import MeterError
+    from dancebench.meter.tempo import FALLBACK_BPM, estimate_meter
+
+    still = np.zeros((600, 3))
+    assert estimate_meter(still, 120.0).bpm == pytest.approx(FALLBACK_BPM)
+    with pytest.raises(MeterError, match="no tempo in 60-200 bpm .* --bpm BPM"):
+        estimate_meter(still, 120.0, bpm_range=(60.0, 200.0))
 
 
 @pytest.mark.slow

@@ -21,6 +21,9 @@ from dancebench.meter.beats import Meter, TempoCandidate, check_beats_per_bar, r
 
 #: Admissible tempi [beats/min]: slow dances to salsa music at 150-220 bpm and beyond.
 DEFAULT_BPM_RANGE = (40.0, 240.0)
+#: [beats/min] the tempo a motion with no periodicity at all is danced to (confidence 0): the
+#: common default of music software, inside the dance-tempo prior's flat band (84-208)
+FALLBACK_BPM = 120.0
 
 
 def movement_points(points_or_motion) -> np.ndarray:
@@ -161,13 +164,22 @@ def estimate_meter(
             f"{low:g}-{high:g} bpm; give a beat file or --bpm"
         )
     feet, height = _feet(points_or_motion)
-    level = choose_beat_level(positions, fps, feet, height, (low, high))
+    end_s = start_s + (n_frames - 1) / fps
+    try:
+        level = choose_beat_level(positions, fps, feet, height, (low, high))
+    except MeterError:
+        if (low, high) != DEFAULT_BPM_RANGE:
+            raise  # a range the user asked for: no tempo in it is theirs to widen
+        # Valid motion with no tempo at all (a still pose): still a dance, at a guessed
+        # tempo whose confidence 0 says so (the run warns and names --bpm, --beats, --audio)
+        meter = regular_meter(60.0 / FALLBACK_BPM, start_s, start_s, end_s, beats_per_bar,
+                              "estimated", 0.0)  # fmt: skip
+        return replace(meter, strength=0.0, candidates=(), runner_up=None)
     speed = summed_speed(positions, fps)
     period = 60.0 / level.bpm * fps  # [frames]
     # Phase: fold the speed at the beat period and put the beats at its lowest point.
     phases = np.linspace(0.0, period, 96, endpoint=False)
     phase = phases[int(np.nanargmin(folded_mean(speed, period, phases)))]
-    end_s = start_s + (n_frames - 1) / fps
     first = start_s + phase / fps
     beats = first + (60.0 / level.bpm) * np.arange(int(np.floor((end_s - first) * level.bpm / 60
                                                                   + 1e-9)) + 1)  # fmt: skip
