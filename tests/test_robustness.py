@@ -377,3 +377,29 @@ def test_a_local_ray_writes_nothing_in_the_home_folder(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     assert "Ray" in result.stdout
     assert list(home.iterdir()) == [], list(home.rglob("*"))
+
+
+def test_the_bounds_themselves_are_accepted(tmp_path):
+    """The limits are inclusive: 4K UHD is rendered, a value of exactly 1e6 is read."""
+    from dancebench.mocap.bvh import MAX_VALUE, read_bvh
+    from dancebench.report.video import MAX_SIZE, parse_size
+
+    assert parse_size("3840x2160") == MAX_SIZE == (3840, 2160)
+    assert parse_size("3840x16") == (3840, 16)
+    path, _ = _with_value(tmp_path, "1000000", 0)
+    assert MAX_VALUE == 1e6 and read_bvh(path).motion[10, 0] == 1e6
+    path, _ = _with_value(tmp_path, "-1000000.5", 0)
+    with pytest.raises(Exception, match="beyond"):
+        read_bvh(path)
+
+
+def test_a_file_at_the_cap_is_read_and_one_byte_more_is_not(tmp_path, monkeypatch):
+    from dancebench.common import files
+
+    monkeypatch.setitem(files.CAPS, "json", 64)
+    path = tmp_path / "x.json"
+    path.write_bytes(b" " * 62 + b"{}")  # 64 bytes: at the cap
+    assert files.read_text(path, "metrics file", "json") == " " * 62 + "{}"
+    path.write_bytes(b" " * 63 + b"{}")
+    with pytest.raises(files.DanceBenchError, match="larger than"):
+        files.read_bytes(path, "metrics file", "json")
