@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from dancebench.cli import build_parser
@@ -37,3 +39,31 @@ def test_a_top_level_rig_applies_to_every_clip_that_names_none(tmp_path):
     toml.write_text("rig = 3\n")
     with pytest.raises(DanceBenchError, match=r"sweep.toml: rig: expected a rig name"):
         definition("--config", str(toml))
+
+
+def test_another_dance_or_rig_is_another_sweep(tmp_path):
+    """A --dance paper sweep must not take a refined sweep's folder for its own (it would
+    replace the complete cases one by one without --overwrite); the default dance and no
+    rig leave the record as older sweep folders have it, so they still resume."""
+    from dancebench.sweep.definition import same_definition
+
+    clip = ("--clips", "cmu_05_03_modern_dance_cc.bvh")
+    refined = definition(*clip).record()
+    assert "dance" not in refined["clips"][0] and "rig" not in refined["clips"][0]
+    for other in (("--dance", "paper"), ("--dance", "standing"), ("--rig", "auto")):
+        assert not same_definition(refined, definition(*clip, *other).record()), other
+    assert same_definition(refined, definition(*clip, "--dance", "refined").record())
+    from dancebench.schemas import validate
+    from dancebench.sweep.run import sweep_record
+
+    for other in ((), ("--dance", "paper", "--rig", "auto")):  # sweep.json stays valid
+        sweep = definition(*clip, *other)
+        validate(sweep_record(sweep, sweep.cases()), "sweep_results")
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / "sweep.json").write_text(json.dumps({"definition": refined}))  # a finished sweep
+    from dancebench.sweep.run import check_same_sweep
+
+    check_same_sweep(out, definition(*clip))  # the same sweep: resumed
+    with pytest.raises(DanceBenchError, match="holds a different sweep"):
+        check_same_sweep(out, definition(*clip, "--dance", "paper"))

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dancebench.common.errors import DanceBenchError
+from dancebench.run.choices import DANCES
 from dancebench.run.pipeline import DanceInputs
 from dancebench.run.provenance import sha256
 
@@ -83,6 +84,11 @@ class SweepDefinition:
                     # (only when given: a sweep folder written before them still resumes)
                     **({"bpm_range": list(c.meter.bpm_range)} if c.meter.bpm_range else {}),
                     **({"meter_from": c.meter.meter_from} if c.meter.meter_from else {}),
+                    # another dance or rig is another sweep: without them here a --dance
+                    # paper sweep took a refined sweep's folder for its own and replaced its
+                    # complete cases one by one, without --overwrite
+                    **({"dance": c.dance} if c.dance != DANCES[0] else {}),
+                    **({"rig": c.rig} if c.rig is not None else {}),
                 }
                 for c in self.clips
             ],  # fmt: skip
