@@ -186,6 +186,7 @@ def test_a_mount_point_is_refused(run_dir, capsys):
     refused(capsys, [*writers(run_dir)["run"], mounts[0], "--overwrite"], "a mount point")
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_a_real_result_is_still_replaced_with_overwrite(run_dir, tmp_path, capsys):
     out = tmp_path / "again"
     shutil.copytree(run_dir, out)
@@ -199,6 +200,7 @@ def test_a_real_result_is_still_replaced_with_overwrite(run_dir, tmp_path, capsy
     capsys.readouterr()
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_a_result_reached_through_a_symlink_is_written_through_it(run_dir, tmp_path, capsys):
     real = tmp_path / "real"
     shutil.copytree(run_dir, real)
@@ -226,6 +228,7 @@ def test_a_file_of_dancebench_is_replaced_only_with_overwrite(command, run_dir, 
     capsys.readouterr()
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_a_video_rendered_into_a_run_stays_part_of_the_result(run_dir, tmp_path, capsys):
     out = tmp_path / "run"
     shutil.copytree(run_dir, out)

@@ -72,6 +72,7 @@ def test_a_failed_overwrite_keeps_the_old_result(finished, monkeypatch, failure,
     capsys.readouterr()
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 def test_overwrite_replaces_the_whole_folder(finished, tmp_path, capsys):
     import shutil
 

@@ -72,6 +72,7 @@ def test_balance_measures_of_a_robot_that_falls_at_once():
     assert 0.0 < balance["fall_time_s"] <= 0.02
 
 
+@pytest.mark.slow  # a long run: in the slow set CI runs once
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_robot_that_falls_at_once_keeps_both_modes(monkeypatch, jobs):
     monkeypatch.setitem(backends._classes, "toppled", _ToppledMuJoCo)
