@@ -151,6 +151,31 @@ def test_the_dance_check_holds_the_zmp_to_the_margin_where_the_com_is_inside(ins
     assert check.ok == ok, check
 
 
+@pytest.mark.parametrize(("com_mm", "ok"), [(0.02, False), (10.0, False), (19.5, False),
+                                            (21.0, True), (40.0, True)])  # fmt: skip
+def test_the_dance_check_holds_the_com_to_the_margin_on_its_own(monkeypatch, com_mm, ok):
+    """The CoM condition by itself: a sine-blended key-pose trajectory has its CoM extremes at
+    key-poses, where the ZMP is always further out, so no real trajectory lets the CoM fail
+    alone. Here the kinematic balance of a stance 40 mm inside is kept, ZMP included, and
+    only its CoM margin is set to ``com_mm``: a CoM compared in mm against MARGIN in metres
+    (or left out) passes 0.02 mm."""
+    from dancebench.retarget import kinematic_balance as kb
+
+    real = kb.kinematic_balance
+
+    def com_at(times, q):
+        out = dict(real(times, q))
+        out["com_margin_min_mm"] = com_mm
+        return out
+
+    monkeypatch.setattr(kb, "kinematic_balance", com_at)
+    x, margin = stance_with_margin(0.040)
+    check = refine.check_dance(np.tile(x, (8, 1)), meter_from_bpm(120.0, 0.0, 2.0), 2.0)
+    assert check.zmp_margin_m == pytest.approx(margin, abs=1e-6)
+    assert check.com_margin_m == pytest.approx(com_mm / 1e3, abs=1e-9)
+    assert check.ok == ok, check
+
+
 def test_refined_salsa_checked_independently(salsa):
     """Every constraint on the whole played trajectory, with the checks of other modules."""
     r, trajectory = salsa.refinement, salsa.trajectory
