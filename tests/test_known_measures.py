@@ -277,6 +277,21 @@ def test_dynamic_balance_of_a_hand_made_stand():
     assert out["torso_tilt_max_rad"] == 0.0
 
 
+def test_the_cop_margin_minimum_is_timed_at_its_frame_before_the_fall():
+    """The hand-made stand with the CoP pushed 20 mm toward the heel (its nearest edge) at
+    frame 60 (0.60 s; a triangle over 0.55-0.65 s, so smoothed it still peaks there), and
+    1 m out after the fall at 1.5 s: the minimum is timed at 0.60 s, not at a fallen frame."""
+    recording = standing_recording()
+    bump = 1.0 - np.abs(np.arange(55, 66) - 60) / 6.0  # a triangle peaking at frame 60
+    recording.cop[55:66, 0] -= 0.020 * bump
+    recording.cop[170:, 0] += 1.0
+    recording.base_rotation[150:] = rotation_y(np.radians(60.0))
+    out = dynamic_balance(recording)
+    assert out["cop_margin_min_s"] == pytest.approx(0.60)
+    recording.cop[:, 0] = np.nan  # no CoP at all (never loaded): no time either
+    assert dynamic_balance(recording)["cop_margin_min_s"] is None
+
+
 def test_dynamic_balance_stops_at_the_fall_and_counts_outside_frames():
     recording = standing_recording()
     n = len(recording.times)

@@ -92,6 +92,25 @@ def test_a_cop_short_of_its_margin_blames_the_engine_only_when_the_command_had_m
     assert "commanded motion itself" in missed(step_targets(m))[0].why
 
 
+def test_a_cop_short_of_its_margin_names_when_and_the_plan_event_before_it():
+    """The minimum's time against the plan worked out by hand: the last event at or before
+    it (a touchdown at 1.0 s, not the lift at 1.2 s after it; the lift exactly at 0.9 s when
+    it is 0.9 s), in ms."""
+    m = metrics()
+    m["trajectory"]["steps"]["list"] = [
+        {"foot": "left", "lift_s": 0.5, "land_s": 1.0},
+        {"foot": "right", "lift_s": 1.2, "land_s": 1.5}]  # fmt: skip
+    balance = m["backends"]["mujoco"]["dynamic"]["balance"]
+    balance.update(cop_margin_min_mm=2.0, cop_margin_min_s=1.07)
+    why = missed(step_targets(m))[0].why
+    assert why.endswith("at 1.07 s, 70 ms after the left foot's touchdown (planned at 1.00 s)")
+    balance["cop_margin_min_s"] = 1.2
+    assert missed(step_targets(m))[0].why.endswith("0 ms after the right foot's lift-off "
+                                                   "(planned at 1.20 s)")  # fmt: skip
+    balance["cop_margin_min_s"] = 0.3  # before any step: the time alone
+    assert missed(step_targets(m))[0].why.endswith("at 0.30 s")
+
+
 def test_no_targets_for_a_dance_without_steps_and_the_section_lists_the_misses():
     m = metrics()
     m["trajectory"]["steps"] = None

@@ -266,6 +266,7 @@ def dynamic_balance(recording, schedule=None) -> dict:
         "com_margin_min_mm": finite_min_mm(com_margin),
         "com_outside_fraction": fraction(com_margin < 0),
         "cop_margin_min_mm": finite_min_mm(cop_margin[np.isfinite(cop[:, 0])]),
+        "cop_margin_min_s": _time_of_min(times[upright], cop_margin, np.isfinite(cop[:, 0])),
         "cop_outside_fraction": fraction(~(cop_margin >= 0)),
         "foot_slip_max_mm": {
             side: mm(slip[k]) if upright.stop else None
@@ -277,6 +278,16 @@ def dynamic_balance(recording, schedule=None) -> dict:
         "torso_tilt_max_rad": round(float(balance.torso_tilt(recording.base_rotation).max()), 9),
         "yaw_drift_deg": yaw_drift_deg(recording, schedule, upright.stop),
     }
+
+
+def _time_of_min(times: np.ndarray, margin: np.ndarray, valid: np.ndarray) -> float | None:
+    """[s] the frame of the smallest finite ``margin`` among ``valid`` frames (the one
+    ``finite_min_mm`` reports), None without one: where a report looks for the cause."""
+    candidates = valid & np.isfinite(margin)
+    if not candidates.any():
+        return None
+    k = np.flatnonzero(candidates)[int(np.argmin(margin[candidates]))]
+    return round(float(times[k]), 6)
 
 
 def timing(recording) -> dict:

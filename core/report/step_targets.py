@@ -43,6 +43,18 @@ def _num(value) -> float | None:
     return None if value is None else float(value)
 
 
+def _after_event(t: float, steps: list) -> str:
+    """", 70 ms after the right foot's lift-off": the plan's last lift or touchdown at or
+    before ``t`` [s] (``trajectory.steps.list``), "" when there is none."""
+    events = [(float(s[key]), s["foot"], what) for s in steps
+              for key, what in (("lift_s", "lift-off"), ("land_s", "touchdown"))
+              if s.get(key) is not None and float(s[key]) <= t + 1e-9]  # fmt: skip
+    if not events:
+        return ""
+    at, foot, what = max(events)
+    return f", {1e3 * (t - at):.0f} ms after the {foot} foot's {what} (planned at {at:.2f} s)"
+
+
 def _engine_targets(name: str, result: dict, metrics: dict) -> list[Target]:
     dynamic = result.get("dynamic")
     if result.get("status") != "ok" or not isinstance(dynamic, dict):
@@ -69,6 +81,9 @@ def _engine_targets(name: str, result: dict, metrics: dict) -> list[Target]:
                "the engine's own contact and servo dynamics take the CoP closer"
                if commanded is not None and commanded >= COP_MARGIN_MM else
                "the commanded motion itself comes this close")  # fmt: skip
+        when = _num(balance.get("cop_margin_min_s"))
+        if when is not None:
+            why += f", at {when:.2f} s{_after_event(when, plan.get('list') or [])}"
     out.append(Target(name, "CoP margin min [mm]", f">= {COP_MARGIN_MM:g}", cop,
                       None if cop is None else cop >= COP_MARGIN_MM, why))  # fmt: skip
     slips = [v for v in (balance.get("foot_slip_max_mm") or {}).values() if v is not None]
