@@ -5,6 +5,11 @@
 (:mod:`.check`). Where the check fails, the dance is made again with less asked of it, in
 this order, until one passes:
 
+0. *arms clear*: where the check finds an arm link too close to the body, the arms solved
+   again aiming for :data:`WIDER_CLEARANCE` (the arm solve measures its clearance against the
+   retargeting's legs, and its penalty may end a few millimetres short of its aim; the legs
+   danced are the whole-body solve's, rolled with the torso's lean: measured on CMU 05_20 in
+   another rig, a wrist 2.6 mm from its thigh at the 12 mm aim, 12 mm at 20 mm);
 1. *narrower steps*: every step's turn halved and its sideways distance kept at least
    :data:`SAFE_WIDTH` (a swing foot turned in near the other reaches an ankle's roll limit);
 2. *fewer steps*: up to :data:`FIRST_DROPS` of the plan's steps dropped one by one where the
@@ -33,7 +38,7 @@ from dancebench.stepping.check import SteppingCheck, check_stepping
 from dancebench.stepping.dance import SteppingDance, stepping_dance
 from dancebench.stepping.footsteps import clip_step, compose
 from dancebench.stepping.plan import StepPlan, plan_steps, pose_tuple
-from dancebench.stepping.upper_body import dance_arms
+from dancebench.stepping.upper_body import ARM_LINKS, dance_arms
 
 if TYPE_CHECKING:
     from dancebench.refine.dance import DanceRefinement
@@ -43,6 +48,8 @@ CALMER = (0.7, 0.4)  #: factors the arms keep of their motion from the rest arms
 FIRST_DROPS = 3  #: steps dropped one by one before the arms are calmed
 MAX_DROPS = 6  #: steps dropped in all before the dance stands
 REACH = 1e-3  #: [m or rad] a whole-body residual beyond this is a target not reached
+#: [m] the arm solve's clearance aims, in turn, when the check finds an arm too close
+WIDER_CLEARANCE = (0.020, 0.030)
 _REST_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
               "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
               "RElbowYaw": 1.2, "RElbowRoll": 0.45}  # fmt: skip
@@ -131,6 +138,11 @@ def _trouble_step(plan: StepPlan, dance: SteppingDance, check: SteppingCheck) ->
     return min(int(np.searchsorted(ends, min(times))), len(plan.steps) - 1)
 
 
+def arm_too_close(check: SteppingCheck) -> bool:
+    """A pair the check finds under its clearance has an arm link."""
+    return any(set(pair.split("|")) & ARM_LINKS for pair in check.pairs_left)
+
+
 def passes(dance: SteppingDance, check: SteppingCheck) -> bool:
     """The check passes and every sample's whole-body targets were reached (within
     :data:`REACH`)."""
@@ -148,12 +160,20 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
         meter, duration_s: The beat grid and the dance's length [s].
     """
     begin = time.perf_counter()
-    arms = dance_arms(retargeted, keyposes.points, keypose_spacing(meter, duration_s))
+    spacing = keypose_spacing(meter, duration_s)
+    arms = dance_arms(retargeted, keyposes.points, spacing)
     fallbacks: list[str] = []
     plan = plan_steps(meter, duration_s, tga.support)
-    trial_arms = arms
     dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
     check = first = _check(dance)
+    for clearance in WIDER_CLEARANCE:
+        if passes(dance, check) or not arm_too_close(check):
+            break
+        fallbacks.append(f"arms clear {1e3 * clearance:.0f} mm")
+        arms = dance_arms(retargeted, keyposes.points, spacing, clearance)
+        dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
+        check = _check(dance)
+    trial_arms = arms
     drops = 0
 
     def drop_steps(limit: int):
@@ -239,6 +259,6 @@ def stepping_trajectory(dance: SteppingDance, keypose_angles: dict):
                            rate_hz=DEFAULT_RATE_HZ)  # fmt: skip
 
 
-__all__ = ["CALMER", "SAFE_WIDTH", "SteppingRefinement", "calmer", "danced_keyposes",
-           "narrower", "passes", "refine_stepping", "stepping_trajectory",
-           "without_step"]  # fmt: skip
+__all__ = ["CALMER", "SAFE_WIDTH", "WIDER_CLEARANCE", "SteppingRefinement", "arm_too_close",
+           "calmer", "danced_keyposes", "narrower", "passes", "refine_stepping",
+           "stepping_trajectory", "without_step"]  # fmt: skip

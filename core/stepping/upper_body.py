@@ -59,14 +59,16 @@ PATH_SAMPLES = 9  #: points inside each transition watched for clearance
 #: its yaw limit put the CoP on a single sole's edge for 20 ms in every engine)
 _ARM = np.array([VARIABLES.index(v) for v in ARM_VARIABLES])
 _TORQUE = np.array([ARM_JOINTS.index(v) for v in ARM_VARIABLES])
-_ARM_LINKS = {"LBicep", "LForeArm", "l_wrist", "RBicep", "RForeArm", "r_wrist"}
+#: the arms' links in the shared self-collision pairs
+ARM_LINKS = frozenset({"LBicep", "LForeArm", "l_wrist", "RBicep", "RForeArm", "r_wrist"})
 
 
 class _Problem:
     """Residuals and sparse Jacobian of the arm solve at one weight."""
 
-    def __init__(self, base, target, spacing, pairs, weight):
+    def __init__(self, base, target, spacing, pairs, weight, clearance):
         self.base, self.target, self.pairs, self.weight = base, target, pairs, weight
+        self.clearance = clearance
         self.n = len(base)
         self.next = (np.arange(self.n) + 1) % self.n
         self.limit = step_limits(spacing)[:, _ARM]
@@ -110,7 +112,7 @@ class _Problem:
                                                 VARIABLES)  # fmt: skip
             k, p = full.shape[1], len(self.pairs)
             d, dj = d.reshape(n, k, p), dj.reshape(n, k, p, len(VARIABLES))[..., _ARM]
-            short = CLEARANCE - d
+            short = self.clearance - d
             blocks.append(w * np.maximum(short, 0.0).reshape(n, -1))
             active = -w * dj * (short > 0)[..., None]
             frac = np.concatenate([[0.0], self.s])[None, :, None, None]
@@ -143,27 +145,30 @@ class _Problem:
 
 
 def dance_arms(keypose_angles: Mapping[str, np.ndarray], target: Mapping[str, np.ndarray],
-               spacing_s: np.ndarray) -> dict[str, np.ndarray]:  # fmt: skip
+               spacing_s: np.ndarray, clearance: float = CLEARANCE) -> dict[str, np.ndarray]:
     """The key-poses with their arms solved (module docstring); every other joint kept.
 
     Args:
         keypose_angles: NAOqi joint -> (n,) [rad], the eq. 16-optimal retargeting.
         target: The adapted key-poses, label -> (n, 3) [m].
         spacing_s: Shortest time [s] from key-pose k to k+1 (n,).
+        clearance: [m] the arm clearance the solve aims for (a penalty, so it may end a few
+            millimetres short; pairs are watched from ``max(WATCH, clearance + 0.02)``).
     """
     base = np.clip(variables_of(keypose_angles), LOWER, UPPER)
     n = len(base)
     distances = pairwise_distances({k: np.asarray(target[k]) for k in TOTAL_LABELS},
                                    TOTAL_LABELS)  # fmt: skip
-    arm_pairs = [p for p in collision_pairs() if set(p) & _ARM_LINKS]
+    arm_pairs = [p for p in collision_pairs() if set(p) & ARM_LINKS]
     at, along = path_clearance(base, PATH_SAMPLES, arm_pairs)
     nearest = np.minimum(at.min(axis=0), along.min(axis=(0, 1)))
-    pairs = [p for p, d in zip(arm_pairs, nearest, strict=True) if d < WATCH]
+    watch = max(WATCH, clearance + 0.02)
+    pairs = [p for p, d in zip(arm_pairs, nearest, strict=True) if d < watch]
     lower = np.tile(LOWER[_ARM] + LIMIT_MARGIN, n)
     upper = np.tile(UPPER[_ARM] - LIMIT_MARGIN, n)
     z = np.clip(base[:, _ARM].ravel(), lower, upper)
     for weight in WEIGHTS:
-        problem = _Problem(base, distances, spacing_s, pairs, weight)
+        problem = _Problem(base, distances, spacing_s, pairs, weight, clearance)
         z = least_squares(problem.fun, z, jac=problem.jac, bounds=(lower, upper), method="trf",
                           tr_solver="lsmr", max_nfev=MAX_NFEV, ftol=1e-5, xtol=1e-8).x
     x = base.copy()
@@ -173,4 +178,4 @@ def dance_arms(keypose_angles: Mapping[str, np.ndarray], target: Mapping[str, np
     return out
 
 
-__all__ = ["CLEARANCE", "EFFORT_SHARE", "WEIGHTS", "dance_arms"]
+__all__ = ["ARM_LINKS", "CLEARANCE", "EFFORT_SHARE", "WEIGHTS", "dance_arms"]
