@@ -144,11 +144,10 @@ def test_ci_installs_the_pinned_versions_and_runs_readmes_test_command():
                  "pytest", "pytest-benchmark", "mypy", "ruff"):
         assert name in pins, f"constraints.txt does not pin {name}"
     # the static checks (issue 27), after the tests in the same venv: ruff on every Python
-    # file, mypy on the whole package (the built wheel: mypy cannot follow package_dir)
+    # file, mypy on the whole package through that venv's editable install (a path entry)
     static = ci[ci.index(test_command):ci.index("for setting in")]
     assert "ruff check core backends robots tests bench setup.py" in static
-    assert "pip wheel -q --no-deps" in static and "mypy --config-file" in static
-    assert "-p dancebench" in static
+    assert "\nmypy -p dancebench\n" in static
     import tomllib
 
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
