@@ -4,6 +4,7 @@ regular (non-editable) install: the wheel is built, installed into a fresh venv 
 from __future__ import annotations
 
 import os
+import stat
 import subprocess
 import sys
 import sysconfig
@@ -62,6 +63,22 @@ def test_the_wheel_holds_only_the_dancebench_package_and_its_data(wheel):
                    "dancebench/schemas/sweep_error.schema.json"):  # fmt: skip
         assert needed in names
     assert not any(n.startswith(("core/", "backends/", "robots/")) for n in names)
+
+
+def test_the_wheel_holds_each_source_file_once_as_a_regular_file(wheel):
+    """The layout's symlinks (src/dancebench -> core, core/backends -> backends, ...) are
+    followed by the build, not stored: each module of the card's folders is in the wheel once."""
+    infos = [i for i in zipfile.ZipFile(wheel).infolist() if i.filename.startswith("dancebench/")]
+    names = [i.filename for i in infos]
+    assert len(names) == len(set(names))
+    assert not [i.filename for i in infos if stat.S_ISLNK(i.external_attr >> 16)]
+    sources = set()
+    for package, folder in (("dancebench", "core"), ("dancebench/backends", "backends"),
+                            ("dancebench/robots", "robots")):  # fmt: skip
+        for here, _, files in os.walk(ROOT / folder):  # through no symlink
+            inside = Path(package, Path(here).relative_to(ROOT / folder))
+            sources |= {(inside / f).as_posix() for f in files if f.endswith(".py")}
+    assert {n for n in names if n.endswith(".py")} == sources
 
 
 def test_the_wheel_carries_the_licence_the_types_marker_and_its_metadata(wheel):
