@@ -96,11 +96,14 @@ class SteppingDance:
         return dict(zip(JOINT_NAMES, self.q.T, strict=True))
 
 
-def torso_heights(points: dict, meter, duration_s: float, times: np.ndarray) -> np.ndarray:
+def torso_heights(points: dict, meter, duration_s: float, times: np.ndarray,
+                  lift_m: float = 0.0, bounce: float = 1.0) -> np.ndarray:  # fmt: skip
     """The torso's height (T,) [m] over the floor at ``times``: the bounce of the module
     docstring (step 3), from the adapted key-poses ``points`` (label -> (n, 3) [m], NAO's
     segment lengths, body frame z up): each one's waist over its lower ankle, plus NAO's hip
-    offset under the torso and its ankle over the sole."""
+    offset under the torso and its ankle over the sole. A *taller stance* (the refinement's
+    fallback) raises the mean by ``lift_m`` and keeps ``bounce`` of the motion around it,
+    still within :data:`TORSO_RANGE`: straighter knees carry the body with less torque."""
     waist = np.asarray(points["CHIP"])[:, 2] - np.minimum(np.asarray(points["LANK"])[:, 2],
                                                          np.asarray(points["RANK"])[:, 2])
     per_class = waist + _HIP_BELOW_TORSO + _ANKLE_OVER_SOLE
@@ -109,13 +112,14 @@ def torso_heights(points: dict, meter, duration_s: float, times: np.ndarray) -> 
         wanted = np.interp(times, np.arange(len(wanted)) / DEFAULT_RATE_HZ, wanted)
     wanted = np.clip(wanted, *TORSO_RANGE)
     middle = float(np.mean(wanted))
-    deviation = wanted - middle
+    deviation = bounce * (wanted - middle)
+    middle = min(middle + lift_m, TORSO_RANGE[1])
     if len(times) > 2:
         acceleration = np.gradient(np.gradient(deviation, times), times)
         peak = float(np.max(np.abs(acceleration)))
         if peak > VERTICAL_ACCELERATION:
             deviation = deviation * (VERTICAL_ACCELERATION / peak)
-    return middle + deviation
+    return np.clip(middle + deviation, *TORSO_RANGE)
 
 
 def _soles(tracks: dict) -> dict:
@@ -213,7 +217,8 @@ def executed_zmp(times, solution):
 
 
 def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
-                   plan: StepPlan | None = None) -> SteppingDance:  # fmt: skip
+                   plan: StepPlan | None = None,
+                   stance: tuple[float, float] = (0.0, 1.0)) -> SteppingDance:  # fmt: skip
     """The stepping dance (module docstring).
 
     Args:
@@ -224,6 +229,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
             (:class:`dancebench.keyposes.support.MetricalSupport`).
         meter, duration_s: The beat grid and the dance's length [s].
         plan: The step plan (default :func:`dancebench.stepping.plan.plan_steps`'s).
+        stance: ``(lift_m, bounce)`` of :func:`torso_heights` (default: the dancer's).
     """
     begin = time.perf_counter()
     plan = plan_steps(meter, duration_s, tga.support) if plan is None else plan
@@ -231,7 +237,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     upper = np.stack([upper_angles[name] for name in JOINT_NAMES], axis=1)
     tracks = swing.foot_tracks(plan, times)
     reference = swing.zmp_reference(plan, times, tracks)
-    torso_z = torso_heights(points, meter, duration_s, times)
+    torso_z = torso_heights(points, meter, duration_s, times, *stance)
     soles = _soles(tracks)
     # the CoM's height over the floor for the cart-table model: standing at the mean height
     stance = whole_body.solve(upper[:1], {k: v[:1] for k, v in soles.items()}, reference[:1],

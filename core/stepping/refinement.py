@@ -19,10 +19,16 @@ this order, until one passes:
 3. *calmer arms*: the arms moved toward NAO's rest arms by the factors of :data:`CALMER`
    (less momentum for one sole to carry, more room to the body), then more steps dropped,
    :data:`MAX_DROPS` in all;
-4. *standing*: the both-feet-planted refined dance (:func:`dancebench.refine.dance.refine_dance`),
+4. *taller stance*: steps 1-3 again from the plan, the torso raised and its bounce scaled
+   down by each of :data:`TALLER` (straighter knees: a stance knee or hip pitch over its
+   torque in single support was the check's most common failure on clips outside the bundle,
+   and dropping steps does not cure one that every step has; measured on CMU 05_20 ×0.8 faster
+   in two rigs: standing before, 11 and 14 steps with it);
+5. *standing*: the both-feet-planted refined dance (:func:`dancebench.refine.dance.refine_dance`),
    feasible by construction.
 
-``fallbacks`` records what was needed. Times in seconds, angles in radians.
+``fallbacks`` records what the dance danced gave up, in order (for a dance that stands:
+everything tried, then ``standing``). Times in seconds, angles in radians.
 """
 
 from __future__ import annotations
@@ -50,6 +56,9 @@ MAX_DROPS = 6  #: steps dropped in all before the dance stands
 REACH = 1e-3  #: [m or rad] a whole-body residual beyond this is a target not reached
 #: [m] the arm solve's clearance aims, in turn, when the check finds an arm too close
 WIDER_CLEARANCE = (0.020, 0.030)
+#: the taller stances tried, in turn, before standing: (the torso's mean raised [m], share of
+#: the dancer's bounce kept) (:func:`dancebench.stepping.dance.torso_heights`)
+TALLER = ((0.008, 0.5), (0.015, 0.3))
 _REST_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
               "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
               "RElbowYaw": 1.2, "RElbowRoll": 0.45}  # fmt: skip
@@ -149,6 +158,52 @@ def passes(dance: SteppingDance, check: SteppingCheck) -> bool:
     return check.ok and float(dance.ik_residual.max()) <= REACH
 
 
+@dataclass
+class _Attempt:
+    """A stepping dance, its check, the arms it plays and what it gave up."""
+
+    dance: SteppingDance
+    check: SteppingCheck
+    arms: dict
+    fallbacks: list[str]
+
+
+def _less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
+                check: SteppingCheck) -> _Attempt:  # fmt: skip
+    """Steps 1-3 of the module docstring, from a ``dance`` of ``plan`` that fails its
+    ``check``: narrower steps, steps held, calmer arms, more steps held, until one passes or
+    none is left (``make(arms, plan)`` dances one)."""
+    fallbacks = ["narrower steps"]
+    trial_arms, drops = arms, 0
+
+    def drop_steps(limit: int) -> None:
+        nonlocal dance, check, drops
+        while not passes(dance, check) and drops < limit:
+            index = _trouble_step(dance.plan, dance, check)
+            if index is None:
+                return
+            dance = make(trial_arms, without_step(dance.plan, index))
+            check = _check(dance)
+            drops += 1
+
+    dance = make(arms, narrower(plan))
+    check = _check(dance)
+    # a trouble local to a few steps (a stance knee or hip over its torque at one step) costs
+    # those steps, not every key-pose's arms
+    drop_steps(FIRST_DROPS)
+    for factor in CALMER:
+        if passes(dance, check):
+            break
+        fallbacks.append(f"calmer arms {factor:g}")
+        trial_arms = calmer(arms, factor)
+        dance = make(trial_arms, dance.plan)
+        check = _check(dance)
+    drop_steps(MAX_DROPS)
+    if drops:
+        fallbacks.append(f"{drops} steps held")
+    return _Attempt(dance, check, trial_arms, fallbacks)
+
+
 def refine_stepping(retargeted: dict, keyposes, tga, meter,
                     duration_s: float) -> SteppingRefinement:  # fmt: skip
     """The refined dance with feet (module docstring).
@@ -162,58 +217,48 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     begin = time.perf_counter()
     spacing = keypose_spacing(meter, duration_s)
     arms = dance_arms(retargeted, keyposes.points, spacing)
-    fallbacks: list[str] = []
+    cleared: list[str] = []
     plan = plan_steps(meter, duration_s, tga.support)
-    dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
+
+    def make(arms_: dict, plan_: StepPlan, stance=(0.0, 1.0)) -> SteppingDance:
+        return stepping_dance(arms_, keyposes.points, tga, meter, duration_s, plan=plan_,
+                              stance=stance)  # fmt: skip
+
+    dance = make(arms, plan)
     check = first = _check(dance)
     for clearance in WIDER_CLEARANCE:
         if passes(dance, check) or not arm_too_close(check):
             break
-        fallbacks.append(f"arms clear {1e3 * clearance:.0f} mm")
+        cleared.append(f"arms clear {1e3 * clearance:.0f} mm")
         arms = dance_arms(retargeted, keyposes.points, spacing, clearance)
-        dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
+        dance = make(arms, plan)
         check = _check(dance)
-    trial_arms = arms
-    drops = 0
-
-    def drop_steps(limit: int):
-        nonlocal dance, check, drops
-        while not passes(dance, check) and drops < limit:
-            index = _trouble_step(dance.plan, dance, check)
-            if index is None:
-                return
-            dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
-                                   plan=without_step(dance.plan, index))  # fmt: skip
-            check = _check(dance)
-            drops += 1
-
+    attempt = _Attempt(dance, check, arms, [])
     if not passes(dance, check):
-        fallbacks.append("narrower steps")
-        plan = narrower(plan)
-        dance = stepping_dance(arms, keyposes.points, tga, meter, duration_s, plan=plan)
-        check = _check(dance)
-        # a trouble local to a few steps (a stance knee or hip over its torque at one step)
-        # costs those steps, not every key-pose's arms
-        drop_steps(FIRST_DROPS)
-        for factor in CALMER:
-            if passes(dance, check):
-                break
-            fallbacks.append(f"calmer arms {factor:g}")
-            trial_arms = calmer(arms, factor)
-            dance = stepping_dance(trial_arms, keyposes.points, tga, meter, duration_s,
-                                   plan=dance.plan)  # fmt: skip
-            check = _check(dance)
-        drop_steps(MAX_DROPS)
-    if drops:
-        fallbacks.append(f"{drops} steps held")
-    if not passes(dance, check):
+        attempt = _less_asked(make, arms, plan, dance, check)
+    tried = list(attempt.fallbacks)
+    for lift, bounce in TALLER:
+        if passes(attempt.dance, attempt.check):
+            break
+        name = f"taller stance +{1e3 * lift:.0f} mm, bounce {bounce:g}"
+        tried.append(name)
+
+        def tall(arms_, plan_, stance=(lift, bounce)):
+            return make(arms_, plan_, stance)
+
+        dance = tall(arms, plan)
+        attempt = _Attempt(dance, _check(dance), arms, [name])
+        if not passes(attempt.dance, attempt.check):
+            more = _less_asked(tall, arms, plan, attempt.dance, attempt.check)
+            attempt = _Attempt(more.dance, more.check, more.arms, [name, *more.fallbacks])
+    if not passes(attempt.dance, attempt.check):
         from dancebench.refine.dance import refine_dance
 
         standing = refine_dance(retargeted, keyposes.points, meter, duration_s)
-        fallbacks.append("standing")
-        return SteppingRefinement(None, None, first, arms, tuple(fallbacks), standing,
-                                  time.perf_counter() - begin)  # fmt: skip
-    return SteppingRefinement(dance, check, first, trial_arms, tuple(fallbacks), None,
+        return SteppingRefinement(None, None, first, arms, (*cleared, *tried, "standing"),
+                                  standing, time.perf_counter() - begin)  # fmt: skip
+    return SteppingRefinement(attempt.dance, attempt.check, first, attempt.arms,
+                              (*cleared, *attempt.fallbacks), None,
                               time.perf_counter() - begin)  # fmt: skip
 
 
@@ -259,6 +304,6 @@ def stepping_trajectory(dance: SteppingDance, keypose_angles: dict):
                            rate_hz=DEFAULT_RATE_HZ)  # fmt: skip
 
 
-__all__ = ["CALMER", "SAFE_WIDTH", "WIDER_CLEARANCE", "SteppingRefinement", "arm_too_close",
-           "calmer", "danced_keyposes", "narrower", "passes", "refine_stepping",
-           "stepping_trajectory", "without_step"]  # fmt: skip
+__all__ = ["CALMER", "SAFE_WIDTH", "TALLER", "WIDER_CLEARANCE", "SteppingRefinement",
+           "arm_too_close", "calmer", "danced_keyposes", "narrower", "passes",
+           "refine_stepping", "stepping_trajectory", "without_step"]  # fmt: skip
