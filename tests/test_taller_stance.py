@@ -52,9 +52,9 @@ def test_a_taller_stance_stays_within_the_torso_range():
     assert taller.mean() == pytest.approx(TORSO_RANGE[1], abs=0.002)
 
 
-@pytest.mark.slow  # three refinements of a faster clip outside the bundle: the slow set
+@pytest.mark.slow  # three refinements of a slower clip outside the bundle: the slow set
 def test_a_clip_whose_every_step_overloads_a_knee_steps_taller_instead_of_standing(tmp_path):
-    """CMU 05_20 (Daz skeleton) played 1.25x faster: every single support puts a stance knee
+    """CMU 05_20 (Daz skeleton) played at 0.8 of its speed: every single support puts a stance knee
     over its torque at the dancer's depth, so holding steps cannot cure it and the dance
     used to stand; it now steps, taller."""
     from dancebench.mocap.variants import time_warped

@@ -19,11 +19,12 @@ this order, until one passes:
 3. *calmer arms*: the arms moved toward NAO's rest arms by the factors of :data:`CALMER`
    (less momentum for one sole to carry, more room to the body), then more steps dropped,
    :data:`MAX_DROPS` in all;
-4. *taller stance*: steps 1-3 again from the plan, the torso raised and its bounce scaled
-   down by each of :data:`TALLER` (straighter knees: a stance knee or hip pitch over its
+4. *taller stance*: where steps 1-3 held a step or found no dance, steps 1-3 again from the
+   plan, the torso raised and its bounce scaled down by each of :data:`TALLER`, kept only
+   if it holds fewer steps (straighter knees: a stance knee or hip pitch over its
    torque in single support was the check's most common failure on clips outside the bundle,
-   and dropping steps does not cure one that every step has; measured on CMU 05_20 ×0.8 faster
-   in two rigs: standing before, 11 and 14 steps with it);
+   and dropping steps does not cure one that every step has; measured on CMU 05_20 played at 0.8
+   of its speed, in two rigs: standing before, 14 steps with it);
 5. *standing*: the both-feet-planted refined dance (:func:`dancebench.refine.dance.refine_dance`),
    feasible by construction.
 
@@ -237,9 +238,10 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     if not passes(dance, check):
         attempt = _less_asked(make, arms, plan, dance, check)
     tried = list(attempt.fallbacks)
+    best = attempt if passes(attempt.dance, attempt.check) else None
     for lift, bounce in TALLER:
-        if passes(attempt.dance, attempt.check):
-            break
+        if best is not None and len(best.dance.plan.steps) == len(plan.steps):
+            break  # no step held: nothing for a taller stance to win back
         name = f"taller stance +{1e3 * lift:.0f} mm, bounce {bounce:g}"
         tried.append(name)
 
@@ -251,14 +253,17 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
         if not passes(attempt.dance, attempt.check):
             more = _less_asked(tall, arms, plan, attempt.dance, attempt.check)
             attempt = _Attempt(more.dance, more.check, more.arms, [name, *more.fallbacks])
-    if not passes(attempt.dance, attempt.check):
+        if passes(attempt.dance, attempt.check) and (
+                best is None or len(attempt.dance.plan.steps) > len(best.dance.plan.steps)):
+            best = attempt
+    if best is None:
         from dancebench.refine.dance import refine_dance
 
         standing = refine_dance(retargeted, keyposes.points, meter, duration_s)
         return SteppingRefinement(None, None, first, arms, (*cleared, *tried, "standing"),
                                   standing, time.perf_counter() - begin)  # fmt: skip
-    return SteppingRefinement(attempt.dance, attempt.check, first, attempt.arms,
-                              (*cleared, *attempt.fallbacks), None,
+    return SteppingRefinement(best.dance, best.check, first, best.arms,
+                              (*cleared, *best.fallbacks), None,
                               time.perf_counter() - begin)  # fmt: skip
 
 
