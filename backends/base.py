@@ -70,6 +70,7 @@ FOOT_LINKS = ("l_ankle", "r_ankle")  # the links whose floor contacts are the fe
 #: steps' contacts in one cell are one point (a sole corner, give or take the solver), kept
 #: apart from other corners so that the replay can still assign each to a foot by the pose
 CONTACT_MERGE = 0.005
+_FRACTIONS: dict[int, np.ndarray] = {}  # n -> (n, 1) fractions i / n of a tick's steps
 
 
 def mean_contacts(steps) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -81,14 +82,27 @@ def mean_contacts(steps) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     pose). The result carries each part's mean normal force and the centre of pressure of the
     mean floor wrench exactly: the impulse of the interval, not one step's solution of a rigid
     contact, which hops between a sole's corners from step to step (DART, PyBullet)."""
-    points = np.concatenate([s[0] for s in steps]).reshape(-1, 3)
-    forces = np.concatenate([s[1] for s in steps]) / len(steps)
     # a step without contacts says nothing of the parts (MuJoCo then gives None)
-    known = all(s[2] is not None for s in steps if len(s[1]))
+    parts = [s[2] for s in steps if len(s[1])]
+    known = all(p is not None for p in parts)
+    return merged_contacts(
+        np.concatenate([s[0] for s in steps]).reshape(-1, 3),
+        np.concatenate([s[1] for s in steps]),
+        (np.concatenate(parts) if parts else np.zeros(0, dtype=int)) if known else None,
+        len(steps),
+    )
+
+
+def merged_contacts(points: np.ndarray, forces: np.ndarray, parts: np.ndarray | None,
+                    n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """:func:`mean_contacts` of ``n`` steps whose contacts are given all together: points
+    (K, 3) [m], normal forces (K,) [N], parts (K,) or None (not known)."""
+    forces = forces / n
+    known = parts is not None
     if len(points) == 0:
         return points, forces, (np.zeros(0, dtype=int) if known else None)
     if known:
-        group, size = np.concatenate([s[2] for s in steps if len(s[1])]), 3
+        group, size = parts, 3
     else:
         cells = np.floor(points[:, :2] / CONTACT_MERGE).astype(np.int64)
         cells -= cells.min(axis=0)
@@ -281,33 +295,63 @@ class Backend(ABC):
         the ``n`` steps (the fairness protocol's ``CONTACTS``: :func:`mean_contacts`), and
         the wall time [s] spent in the engine's step. Same errors as :meth:`step`."""
         if start is None or n <= 1:
-            self._set_targets(targets)
             rows = None
         else:  # every step's targets at once: numpy per step is a share of MuJoCo's step
-            rows = start + np.outer(np.arange(1, n + 1) / n, targets - start)
-        seconds = 0.0
-        steps = []
+            fractions = _FRACTIONS.get(n)
+            if fractions is None:
+                fractions = _FRACTIONS[n] = (np.arange(1, n + 1) / n)[:, None]
+            rows = start + fractions * (targets - start)
+        if n <= 1:  # nothing to average: the contacts of the one step (or of the start)
+            self._set_targets(targets)
+            seconds = self._timed_steps(n) if n else 0.0
+            contacts = self._floor_contacts()
+        else:
+            seconds, contacts = self._tick_steps(targets, rows, n)
+        sample = Sample(*self._pose(), *contacts)
+        self._check_speed(self._tick_speeds(sample))
+        return sample, seconds
+
+    def _timed_steps(self, n: int) -> float:
+        begin = time.perf_counter()
+        self._guarded_step(n)
+        return time.perf_counter() - begin
+
+    def _tick_steps(self, targets: np.ndarray, rows: np.ndarray | None, n: int
+                    ) -> tuple[float, tuple]:
+        """The ``n`` (> 1) steps of a tick, step i servoing to ``rows[i]`` (None: to
+        ``targets`` throughout): the wall time [s] in the engine's step and the mean floor
+        contact of the steps (as :func:`mean_contacts` returns it). Each step's readout is
+        kept raw (:meth:`_step_contacts`) and turned into arrays once a tick
+        (:meth:`_mean_step_contacts`): numpy calls per step are a share of a fast engine's
+        step. Engines may override it with a cheaper way to the same quantities."""
+        if rows is None:
+            self._set_targets(targets)
+        seconds, steps = 0.0, []
         for i in range(n):
             if rows is not None:
                 self._set_targets(rows[i])
-            begin = time.perf_counter()
-            self._guarded_step(1)
-            seconds += time.perf_counter() - begin
-            if i < n - 1:
-                steps.append(self._floor_contacts())
-        sample = self._sample()
-        if steps:
-            steps.append(sample[4:])
-            points, forces, parts = mean_contacts(steps)
-            sample = sample._replace(contact_points=points, contact_forces=forces,
-                                     contact_parts=parts)  # fmt: skip
-        self._check_speed(self._tick_speeds(sample))
-        return sample, seconds
+            seconds += self._timed_steps(1)
+            steps.append(self._step_contacts())
+        return seconds, self._mean_step_contacts(steps)
+
+    def _step_contacts(self):
+        """This step's floor contacts, in the raw form :meth:`_mean_step_contacts` takes
+        (default: :meth:`_floor_contacts`)."""
+        return self._floor_contacts()
+
+    def _mean_step_contacts(self, steps: list) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The mean floor contact of the steps' :meth:`_step_contacts`."""
+        return mean_contacts(steps)
 
     def _floor_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The floor contacts now: points (K, 3) [m], normal forces (K,) [N], parts (K,) or
         None (as :class:`Sample`'s)."""
         return self._sample()[4:]
+
+    def _pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The :class:`Sample` fields but the contacts: q, dq, base position, base
+        quaternion (w, x, y, z)."""
+        return self._sample()[:4]
 
     def _tick_speeds(self, sample: Sample) -> np.ndarray:
         """The speeds the replay's divergence check looks at: the joints' by default; an

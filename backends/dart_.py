@@ -16,7 +16,7 @@ from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
 from dancebench.robots.nao.urdf import urdf_file
 
-from .base import Backend, Sample, State
+from .base import Backend, Sample, State, merged_contacts
 from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 _CHILD_OF = {j.name: j.child for j in JOINTS}
@@ -212,24 +212,37 @@ class DartBackend(Backend):
             robot.setCommands(commands)
             world.step()
 
-    def _sample(self) -> Sample:
+    def _pose(self):
         robot = self._robot
         transform = self._torso.getWorldTransform()
         rotation = transform.quaternion()
-        return Sample(
+        return (
             robot.getPositions()[self._dof_index],
             robot.getVelocities()[self._dof_index],
             np.asarray(transform.translation()),
             np.array([rotation.w(), rotation.x(), rotation.y(), rotation.z()]),
-            *self._floor_contacts(),
         )
 
+    def _sample(self) -> Sample:
+        return Sample(*self._pose(), *self._floor_contacts())
+
     def _floor_contacts(self):
+        return self._contact_arrays(self._step_contacts())
+
+    def _step_contacts(self):
+        # DART's own copies of the step's contacts (the next step does not overwrite them),
+        # made arrays once a tick (_mean_step_contacts)
+        return self._world.getLastCollisionResult().getContacts()
+
+    def _mean_step_contacts(self, steps):
+        return merged_contacts(*self._contact_arrays([c for step in steps for c in step]),
+                               len(steps))  # fmt: skip
+
+    def _contact_arrays(self, contacts):
         # Asking DART which body each contact is on costs ~6 us a contact through the
         # bindings, so the parts are left to the replay, which assigns contacts to the feet
         # from the reached pose after the run. Every contact in this world is robot-floor
         # (self-collision is off).
-        contacts = self._world.getLastCollisionResult().getContacts()
         return (
             np.array([c.point for c in contacts]).reshape(-1, 3),
             np.abs(np.array([c.force[2] for c in contacts], dtype=float)),

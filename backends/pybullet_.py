@@ -13,7 +13,7 @@ from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
 from dancebench.robots.nao.urdf import urdf_file
 
-from .base import FOOT_LINKS, Backend, Sample, State
+from .base import FOOT_LINKS, Backend, Sample, State, merged_contacts
 from .fairness import DIVERGENCE_SPEED, ENGINE_SETTINGS, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
@@ -186,7 +186,8 @@ class PyBulletBackend(Backend):
             self._p.resetJointState(self._robot, index, float(value), 0.0)
 
     def _set_targets(self, q: np.ndarray) -> None:
-        self._p.setJointMotorControlArray(
+        # pybullet itself, not through _Client: this runs at every step
+        pybullet.setJointMotorControlArray(
             self._robot,
             self._indices,
             pybullet.POSITION_CONTROL,
@@ -195,6 +196,7 @@ class PyBulletBackend(Backend):
             positionGains=self._position_gains,
             velocityGains=self._velocity_gains,
             forces=self._efforts,
+            physicsClientId=self._client,
         )
 
     def _step(self, n: int) -> None:
@@ -230,21 +232,33 @@ class PyBulletBackend(Backend):
             contact_forces=np.array([max(c[9], 0.0) for c in contacts]),
         )
 
-    def _sample(self) -> Sample:
-        # The per-tick readout: three calls; the CoM is derived afterwards from the pose.
+    def _pose(self):
+        # The per-tick readout: two calls; the CoM is derived afterwards from the pose.
         states = self._p.getJointStates(self._robot, self._indices)
         position, orientation = self._torso_pose()
         x, y, z, w = orientation
-        return Sample(
+        return (
             np.array([s[0] for s in states]),
             np.array([s[1] for s in states]),
             np.array(position),
             np.array([w, x, y, z]),
-            *self._floor_contacts(),
         )
 
+    def _sample(self) -> Sample:
+        return Sample(*self._pose(), *self._floor_contacts())
+
     def _floor_contacts(self):
-        contacts = self._p.getContactPoints(self._robot, self._plane)
+        return self._contact_arrays(self._step_contacts())
+
+    def _step_contacts(self):
+        # the engine's tuples as they are, made arrays once a tick (_mean_step_contacts)
+        return pybullet.getContactPoints(self._robot, self._plane, physicsClientId=self._client)
+
+    def _mean_step_contacts(self, steps):
+        return merged_contacts(*self._contact_arrays([c for step in steps for c in step]),
+                               len(steps))  # fmt: skip
+
+    def _contact_arrays(self, contacts):
         return (
             np.array([c[6] for c in contacts]).reshape(-1, 3),
             np.array([max(c[9], 0.0) for c in contacts]),
