@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 from dancebench.common.errors import SimulationDiverged
@@ -26,7 +28,7 @@ from dancebench.robots.nao.description import (
     ROOT_LINK,
 )
 
-from .base import FOOT_LINKS, Backend, Sample, State
+from .base import FOOT_LINKS, Backend, Sample, State, merged_contacts
 from .fairness import (
     ENGINE_SETTINGS,
     FRICTION,
@@ -162,6 +164,32 @@ def _pair_spec(timestep: float) -> mujoco.MjSpec:
     return spec
 
 
+# Contact sensors of the replay's per-step floor readout: per robot body, one slot (found,
+# force in the contact frame, position) for each contact its geoms can make with a plane
+# (MuJoCo: a box at most 4, a capsule 2, a sphere 1).
+_CONTACT_SLOTS = {"box": 4, "cylinder": 4, "capsule": 2, "sphere": 1}
+_SLOT = 7  # found (1), force (3: normal first), pos (3)
+_SLOT_DATA = sum(1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND,
+                                       mujoco.mjtConDataField.mjCONDATA_FORCE,
+                                       mujoco.mjtConDataField.mjCONDATA_POS))  # fmt: skip
+
+
+def _add_floor_sensors(spec: mujoco.MjSpec) -> list[tuple[str, int]]:
+    """One contact sensor per robot body with geometry against the floor (every contact
+    in the model is one of these): MuJoCo then copies each step's floor contacts out in C,
+    the same numbers as ``d.contact`` and ``mj_contactForce``. Returns (body, slots) in
+    sensor order."""
+    bodies = []
+    for link, shapes in GEOMETRY.items():
+        slots = sum(_CONTACT_SLOTS[shape.kind] for shape in shapes)
+        spec.add_sensor(name=f"floor_{link}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=link,
+                        reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor",
+                        intprm=[_SLOT_DATA, 0, slots])  # reduce 0: every contact, in order
+        bodies.append((link, slots))
+    return bodies
+
+
 def mjcf_string() -> str:
     """The MuJoCo model as MJCF XML text (for ``dancebench export-robot --format mjcf``)."""
     spec = build_spec()
@@ -178,7 +206,9 @@ class MuJoCoBackend(Backend):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self._model = build_spec(self.timestep, **self.options).compile()
+        spec = build_spec(self.timestep, **self.options)
+        sensors = _add_floor_sensors(spec)
+        self._model = spec.compile()
         self._check_settings()
         self._data = mujoco.MjData(self._model)
         m = self._model
@@ -212,6 +242,25 @@ class MuJoCoBackend(Backend):
         self._geom_part = np.array(
             [FOOT_LINKS.index(n) if n in FOOT_LINKS else 2 for n in self._geom_link]
         )
+        # each floor sensor slot's part (0 left foot, 1 right foot, 2 other) and its
+        # sensor's number of slots
+        assert m.nsensordata == _SLOT * sum(n for _, n in sensors)
+        # (every slot is 7 numbers and the sensors are the model's only ones: sensordata
+        # is (slots, 7) as it is)
+        part = np.repeat([FOOT_LINKS.index(b) if b in FOOT_LINKS else 2 for b, _ in sensors],
+                         [n for _, n in sensors])  # fmt: skip
+        self._slot_member = (part == np.arange(3)[:, None]).astype(float)  # (parts, slots)
+        self._slot_part = part
+        self._sums: dict[int, np.ndarray] = {}  # n -> _sensor_contacts' weights
+        self._sensordata: dict[int, np.ndarray] = {}  # n -> the rollout's sensordata
+        self._state0 = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+        self._warmstart0 = np.zeros(m.nv)
+        self._rollout = mujoco.rollout.Rollout(nthread=0)  # on this thread
+        self._warnings = self._data.warning.number  # a view: MuJoCo's warning counts
+        self._control = np.empty(m.nu, dtype=int)  # actuator k servos JOINT_NAMES[_control[k]]
+        self._control[self._ctrl_index] = self._target_index
+        # A subclass that changes _step (the tests' injected faults) keeps the step loop.
+        self._roll_ticks = type(self)._step is MuJoCoBackend._step
         self.reset()
 
     @staticmethod
@@ -318,14 +367,76 @@ class MuJoCoBackend(Backend):
     def _tick_speeds(self, sample: Sample) -> np.ndarray:
         return self._data.qvel  # a view: joints and free base
 
-    def _sample(self) -> Sample:
+    def _pose(self):
         # The replay's per-tick readout, in as few numpy calls as possible: MuJoCo steps so
         # fast that a few microseconds here are percent of its speed. The free joint's qpos
         # is the torso pose.
         d = self._data
         qpos = d.qpos
         q, dq, base = qpos[self._qpos_index], d.qvel[self._dof_index], qpos[:7].copy()
-        return Sample(q, dq, base[:3], base[3:], *self._floor_contacts())
+        return q, dq, base[:3], base[3:]
+
+    def _sample(self) -> Sample:
+        return Sample(*self._pose(), *self._floor_contacts())
+
+    def _tick_steps(self, targets, rows, n):
+        # MuJoCo's rollout steps the tick in C, one call, with each step's controls and its
+        # floor sensors copied out (Python per step costs a share of a 20 us step). The
+        # steps are mj_step's own from the same full state and warm start: the same numbers
+        # as the step loop.
+        if not self._roll_ticks:
+            return super()._tick_steps(targets, rows, n)
+        m, d = self._model, self._data
+        control = (targets[None].repeat(n, axis=0) if rows is None else rows)[:, self._control]
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        mujoco.mj_getState(m, d, self._state0, full)
+        self._warmstart0[:] = d.qacc_warmstart
+        sensordata = self._sensordata.get(n)
+        if sensordata is None:
+            sensordata = self._sensordata[n] = np.empty((n, m.nsensordata))
+        begin = time.perf_counter()
+        self._rollout.rollout_.rollout([m], [d], n, mujoco.mjtState.mjSTATE_CTRL.value,
+                                       self._state0[None], self._warmstart0[None], control,
+                                       None, sensordata, None)  # fmt: skip
+        seconds = time.perf_counter() - begin
+        if self._warnings.any():
+            # A warning stops a rollout where it occurs (the step loop raises on MuJoCo's
+            # state reset and runs on through the others): this tick again, step by step.
+            mujoco.mj_setState(m, d, self._state0, full)
+            d.qacc_warmstart[:] = self._warmstart0
+            return super()._tick_steps(targets, rows, n)
+        for _ in range(n):  # as many additions as the step loop makes
+            self._time += self.timestep
+        return seconds, self._sensor_contacts(sensordata.reshape(-1, _SLOT), n)
+
+    def _sensor_contacts(self, slots, n):
+        """:func:`~dancebench.backends.base.mean_contacts` of the floor sensors' ``slots``
+        (steps x slots, 7: found, force in the contact frame, position; all 0 in a slot
+        without a contact). This runs once a tick: one matrix product gives each part's
+        sums of found, force and position and of force x position."""
+        sums = self._sums.get(n)
+        if sums is None:  # each part's indicator over n steps' slots, then the same x force
+            member = np.tile(self._slot_member, n)
+            sums = self._sums[n] = np.concatenate([member, member])
+        forces = slots[:, 1]
+        np.multiply(sums[:3], forces, out=sums[3:])
+        total = (sums @ slots).tolist()
+        out = []
+        for part in range(3):
+            found, force, _, _, *plain = total[part]
+            if found > 0.0:
+                if force <= 0.0:
+                    break  # a part that carried nothing: below
+                out.append([x / force for x in total[3 + part][4:]] + [force / n, part])
+        else:
+            if forces.min() >= 0.0:  # (MuJoCo's normal forces are; mean_contacts clips)
+                out = np.array(out).reshape(-1, 5)
+                return out[:, :3], out[:, 3], out[:, 4].astype(int)
+        # the general case, as mean_contacts: a part on the floor without force has no
+        # force-weighted place (0/0) but the plain mean of its points
+        filled = slots[:, 0] > 0.0
+        return merged_contacts(slots[filled, 4:], forces[filled],
+                               np.tile(self._slot_part, n)[filled], n)  # fmt: skip
 
     def _floor_contacts(self):
         # every floor contact is the robot's (robot-robot is off)
@@ -389,4 +500,7 @@ class MuJoCoBackend(Backend):
         return float(self._model.body_mass.sum())
 
     def _close(self) -> None:
+        if getattr(self, "_rollout", None) is not None:
+            self._rollout.close()
+            self._rollout = None
         self._model = self._data = None

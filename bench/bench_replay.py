@@ -40,8 +40,21 @@ def _bare_loop(backend) -> tuple[int, float]:
     if name == "mujoco":
         import mujoco
 
-        m, d = backend._model, backend._data
+        from dancebench.backends.mujoco_ import build_spec
+
+        # the model without the harness's floor contact sensors (their cost is the
+        # harness's), from the backend's state after the reset
+        m = build_spec(backend.timestep, **backend.options).compile()
+        d = mujoco.MjData(m)
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.empty(mujoco.mj_stateSize(m, full))
+        mujoco.mj_getState(backend._model, backend._data, state, full)
+        mujoco.mj_setState(m, d, state, full)
+        d.ctrl[:] = backend._data.ctrl
+        d.qacc_warmstart[:] = backend._data.qacc_warmstart
+        mujoco.mj_forward(m, d)
         ctrl, target = backend._ctrl_index, backend._target_index
+        start = time.perf_counter()
         for rows in steps:
             for row in rows:
                 d.ctrl[ctrl] = row[target]
