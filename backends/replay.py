@@ -15,6 +15,7 @@ engine's collision detector; that time is reported apart from the stepping.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -255,12 +256,13 @@ def standing_height(q0: np.ndarray) -> float:
 
 def _fallen(sample, standing: float) -> bool:
     """Fallen at this tick: :func:`dancebench.common.balance.fall_index` on one sample."""
-    w, x, y, z = sample.base_quaternion
+    # Python floats: numpy's scalars cost microseconds a tick, a share of MuJoCo's steps
+    w, x, y, z = sample.base_quaternion.tolist()
     norm = w * w + x * x + y * y + z * z
     cos_tilt = 1.0 - 2.0 * (x * x + y * y) / norm if norm > 0 else 1.0  # R[2, 2]
-    tilt = np.arccos(np.clip(cos_tilt, -1.0, 1.0))
+    tilt = math.acos(min(max(cos_tilt, -1.0), 1.0))
     return bool(tilt > balance.FALL_TILT or
-                sample.base_position[2] < balance.FALL_HEIGHT_RATIO * standing)  # fmt: skip
+                float(sample.base_position[2]) < balance.FALL_HEIGHT_RATIO * standing)  # fmt: skip
 
 
 def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Recording:
