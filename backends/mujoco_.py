@@ -405,8 +405,10 @@ class MuJoCoBackend(Backend):
             mujoco.mj_setState(m, d, self._state0, full)
             d.qacc_warmstart[:] = self._warmstart0
             return super()._tick_steps(targets, rows, n)
+        t, dt = self._time, self.timestep
         for _ in range(n):  # as many additions as the step loop makes
-            self._time += self.timestep
+            t += dt
+        self._time = t
         return seconds, self._sensor_contacts(sensordata.reshape(-1, _SLOT), n)
 
     def _sensor_contacts(self, slots, n):

@@ -77,6 +77,7 @@ class PyBulletBackend(Backend):
         self._pair_keys = [(a, b, (min(ia, ib), max(ia, ib))) for a, b, ia, ib in self._pairs]
         local = self._p.getDynamicsInfo(self._robot, -1)
         self._com_in_torso = (local[3], local[4])
+        self._torso_in_com = self._p.invertTransform(*self._com_in_torso)
         self._link_name = {i: name for name, i in self._link_index.items()}
         self._link_part = {self._link_index[link]: k for k, link in enumerate(FOOT_LINKS)}
         self._indices = [self._joint_index[name] for name in JOINT_NAMES]
@@ -133,9 +134,12 @@ class PyBulletBackend(Backend):
 
     def _torso_pose(self):
         """World pose of the torso link frame (PyBullet reports the base's inertial frame)."""
-        com_pos, com_orn = self._p.getBasePositionAndOrientation(self._robot)
-        inv_pos, inv_orn = self._p.invertTransform(*self._com_in_torso)
-        return self._p.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+        # pybullet itself, not through _Client: this runs at every tick
+        client = self._client
+        com_pos, com_orn = pybullet.getBasePositionAndOrientation(self._robot,
+                                                                  physicsClientId=client)
+        return pybullet.multiplyTransforms(com_pos, com_orn, *self._torso_in_com,
+                                           physicsClientId=client)  # fmt: skip
 
     def _frame_positions(self) -> dict[str, np.ndarray]:
         torso_position, torso_orientation = self._torso_pose()
@@ -233,8 +237,8 @@ class PyBulletBackend(Backend):
         )
 
     def _pose(self):
-        # The per-tick readout: two calls; the CoM is derived afterwards from the pose.
-        states = self._p.getJointStates(self._robot, self._indices)
+        # The per-tick readout: three calls; the CoM is derived afterwards from the pose.
+        states = pybullet.getJointStates(self._robot, self._indices, physicsClientId=self._client)
         position, orientation = self._torso_pose()
         x, y, z, w = orientation
         return (

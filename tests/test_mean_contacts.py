@@ -67,3 +67,60 @@ def test_points_further_apart_than_the_merge_cell_stay_apart_and_unloaded_ones_k
     assert forces.sum() == pytest.approx(2.0)
     empty = mean_contacts([(np.zeros((0, 3)), np.zeros(0), None)] * 3)
     assert empty[0].shape == (0, 3) and empty[1].shape == (0,)
+
+
+def test_mujoco_rollout_ticks_are_the_step_loops():
+    """MuJoCo steps a replay tick in one rollout call and reads the floor from contact
+    sensors: against a twin on the step loop (each step's d.contact and efc_force, merged by
+    mean_contacts) through a swing and a squat, the state is the same bit for bit and the
+    tick's contacts the same to round-off; parts on the floor without force keep their place
+    as mean_contacts gives it."""
+    from engines import require
+
+    require("mujoco")
+    from dancebench import backends
+    from dancebench.backends.base import validated_targets
+    from dancebench.robots.nao import JOINT_NAMES
+
+    times = np.arange(0.0, 1.0, 0.01)
+    q = np.zeros((len(times), len(JOINT_NAMES)))
+    for side, sign in (("L", 1.0), ("R", -1.0)):  # sway, squat, a foot unloaded and lifted
+        q[:, JOINT_NAMES.index(f"{side}HipRoll")] = 0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}AnkleRoll")] = -0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}KneePitch")] = 0.6 + 0.3 * sign * np.sin(np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}HipPitch")] = -0.3
+        q[:, JOINT_NAMES.index(f"{side}AnklePitch")] = -0.3
+    q = validated_targets(q)
+    with backends.make("mujoco") as rolled, backends.make("mujoco") as stepped:
+        assert rolled._roll_ticks
+        stepped._roll_ticks = False  # the step loop, as a subclass changing _step gets
+        for engine in (rolled, stepped):
+            engine.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+        for k in range(1, len(q)):
+            a, _ = rolled.tick(q[k], 10, q[k - 1])
+            b, _ = stepped.tick(q[k], 10, q[k - 1])
+            np.testing.assert_array_equal(rolled._data.qpos, stepped._data.qpos)
+            np.testing.assert_array_equal(rolled._data.qvel, stepped._data.qvel)
+            assert rolled.time == stepped.time
+            np.testing.assert_array_equal(a.contact_parts, b.contact_parts)
+            np.testing.assert_allclose(a.contact_forces, b.contact_forces, rtol=1e-12)
+            np.testing.assert_allclose(a.contact_points, b.contact_points, rtol=1e-12,
+                                       atol=1e-15)  # fmt: skip
+        # a MuJoCo warning (here its reset of a state with absurd speeds) stops a rollout:
+        # the tick is then stepped again through the loop, with the loop's outcome
+        for engine in (rolled, stepped):
+            engine._data.qvel[6:] = 1e12
+        a, _ = rolled.tick(q[-1], 10, q[-2])
+        b, _ = stepped.tick(q[-1], 10, q[-2])
+        assert rolled._data.warning.number.any()
+        np.testing.assert_array_equal(rolled._data.qpos, stepped._data.qpos)
+        np.testing.assert_array_equal(a.q, b.q)
+        # the general path (a part touching without force), against mean_contacts itself
+        slots = np.zeros((2, len(rolled._slot_part), 7))
+        left = np.flatnonzero(rolled._slot_part == 0)[:2]
+        slots[:, left, 0] = 2.0  # the left foot: two contacts in both steps, no force
+        slots[:, left, 4:] = [[0.01, 0.02, 0.0], [0.03, 0.04, 0.0]]
+        points, forces, parts = rolled._sensor_contacts(slots.reshape(-1, 7), 2)
+        np.testing.assert_array_equal(parts, [0])
+        np.testing.assert_array_equal(forces, [0.0])
+        np.testing.assert_allclose(points, [[0.02, 0.03, 0.0]])
