@@ -311,6 +311,14 @@ class Backend(ABC):
         self._check_speed(self._tick_speeds(sample))
         return sample, seconds
 
+    def ticks(self, targets: np.ndarray, counts: list[int]):
+        """The replay's ticks in order: yields :meth:`tick`'s (Sample, seconds) of
+        ``tick(targets[k], counts[k], targets[k - 1])`` for k = 0, 1, ... (tick 0 from no
+        start). The caller may stop early. An engine may step several ticks in one go (the
+        same samples; the engine's own state may then be a few ticks further on)."""
+        for k, n in enumerate(counts):
+            yield self.tick(targets[k], n, targets[k - 1] if k else None)
+
     def _timed_steps(self, n: int) -> float:
         begin = time.perf_counter()
         self._guarded_step(n)

@@ -30,6 +30,7 @@ from dancebench.robots.nao.description import (
 
 from .base import FOOT_LINKS, Backend, Sample, State, merged_contacts
 from .fairness import (
+    DIVERGENCE_SPEED,
     ENGINE_SETTINGS,
     FRICTION,
     GRAVITY,
@@ -169,6 +170,7 @@ def _pair_spec(timestep: float) -> mujoco.MjSpec:
 # (MuJoCo: a box at most 4, a capsule 2, a sphere 1).
 _CONTACT_SLOTS = {"box": 4, "cylinder": 4, "capsule": 2, "sphere": 1}
 _SLOT = 7  # found (1), force (3: normal first), pos (3)
+_BLOCK = 20  # replay ticks in one rollout (the replay stops at most that much after a fall)
 _SLOT_DATA = sum(1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND,
                                        mujoco.mjtConDataField.mjCONDATA_FORCE,
                                        mujoco.mjtConDataField.mjCONDATA_POS))  # fmt: skip
@@ -251,8 +253,13 @@ class MuJoCoBackend(Backend):
                          [n for _, n in sensors])  # fmt: skip
         self._slot_member = (part == np.arange(3)[:, None]).astype(float)  # (parts, slots)
         self._slot_part = part
-        self._sums: dict[int, np.ndarray] = {}  # n -> _sensor_contacts' weights
-        self._sensordata: dict[int, np.ndarray] = {}  # n -> the rollout's sensordata
+        self._members: dict[int, np.ndarray] = {}  # n -> the same over n steps' slots
+        self._part_arrays: dict[tuple, np.ndarray] = {}
+        # columns of a full state (time, qpos, qvel, ...) read per tick
+        qpos = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+        self._state_q, self._state_dq = qpos + self._qpos_index, qpos + m.nq + self._dof_index
+        self._state_base = slice(qpos, qpos + 7)  # the free joint: the torso pose
+        self._state_qvel = slice(qpos + m.nq, qpos + m.nq + m.nv)
         self._state0 = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         self._warmstart0 = np.zeros(m.nv)
         self._rollout = mujoco.rollout.Rollout(nthread=0)  # on this thread
@@ -379,6 +386,55 @@ class MuJoCoBackend(Backend):
     def _sample(self) -> Sample:
         return Sample(*self._pose(), *self._floor_contacts())
 
+    def ticks(self, targets, counts):
+        # Up to _BLOCK ticks of as many steps in one rollout call: with the steps in C, the
+        # Python of a tick (a few microseconds per numpy call) is the harness's cost, and most
+        # of it is per call, not per tick. Same steps and samples as tick by tick.
+        if not self._roll_ticks:
+            yield from super().ticks(targets, counts)
+            return
+        k = 0
+        while k < len(counts):
+            n, end = counts[k], k + 1
+            while end < min(len(counts), k + _BLOCK) and counts[end] == n:
+                end += 1
+            if k == 0 or n <= 1:  # tick 0 (no start) and ticks of one step: one by one
+                yield self.tick(targets[k], n, targets[k - 1] if k else None)
+                k += 1
+                continue
+            yield from self._rolled_ticks(targets[k - 1 : end - 1], targets[k:end], n)
+            k = end
+
+    def _rolled_ticks(self, starts, ends, n):
+        """Ticks from ``starts`` to ``ends`` (b, 26) of ``n`` steps each, in one rollout."""
+        fractions = (np.arange(1, n + 1) / n)[:, None]  # as Backend.tick's, tick by tick
+        rows = starts[:, None, :] + fractions * (ends - starts)[:, None, :]
+        rolled = self._roll(rows.reshape(-1, rows.shape[-1]), states=True)
+        if rolled is None:  # MuJoCo warned: these ticks one by one, as the step loop does
+            for start, end in zip(starts, ends, strict=True):
+                yield self.tick(end, n, start)
+            return
+        seconds, sensordata, states = rolled
+        ends_at = states[n - 1 :: n]  # each tick's last step
+        q = ends_at[:, self._state_q]
+        dq = ends_at[:, self._state_dq]
+        base = ends_at[:, self._state_base]
+        speeds = ends_at[:, self._state_qvel]
+        fine = (np.abs(speeds).max(axis=1) <= DIVERGENCE_SPEED).tolist()  # NaN: not fine
+        slots = sensordata.reshape(len(ends), -1, _SLOT)
+        sums, negative = self._contact_sums(slots, n)
+        t, dt = self._time, self.timestep
+        for i in range(len(ends)):
+            for _ in range(n):  # as many additions as the step loop makes
+                t += dt
+            self._time = t
+            if not fine[i]:  # the tick's divergence check, on its own state
+                mujoco.mj_setState(self._model, self._data, states[(i + 1) * n - 1],
+                                   mujoco.mjtState.mjSTATE_FULLPHYSICS)  # fmt: skip
+                self._check_speed(speeds[i])
+            contacts = self._tick_contacts(sums[i], negative[i], slots[i], n)
+            yield Sample(q[i], dq[i], base[i, :3], base[i, 3:], *contacts), seconds / len(ends)
+
     def _tick_steps(self, targets, rows, n):
         # MuJoCo's rollout steps the tick in C, one call, with each step's controls and its
         # floor sensors copied out (Python per step costs a share of a 20 us step). The
@@ -386,58 +442,79 @@ class MuJoCoBackend(Backend):
         # as the step loop.
         if not self._roll_ticks:
             return super()._tick_steps(targets, rows, n)
-        m, d = self._model, self._data
-        control = (targets[None].repeat(n, axis=0) if rows is None else rows)[:, self._control]
-        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        mujoco.mj_getState(m, d, self._state0, full)
-        self._warmstart0[:] = d.qacc_warmstart
-        sensordata = self._sensordata.get(n)
-        if sensordata is None:
-            sensordata = self._sensordata[n] = np.empty((n, m.nsensordata))
-        begin = time.perf_counter()
-        self._rollout.rollout_.rollout([m], [d], n, mujoco.mjtState.mjSTATE_CTRL.value,
-                                       self._state0[None], self._warmstart0[None], control,
-                                       None, sensordata, None)  # fmt: skip
-        seconds = time.perf_counter() - begin
-        if self._warnings.any():
-            # A warning stops a rollout where it occurs (the step loop raises on MuJoCo's
-            # state reset and runs on through the others): this tick again, step by step.
-            mujoco.mj_setState(m, d, self._state0, full)
-            d.qacc_warmstart[:] = self._warmstart0
+        rolled = self._roll(targets[None].repeat(n, axis=0) if rows is None else rows)
+        if rolled is None:  # MuJoCo warned: this tick again, step by step
             return super()._tick_steps(targets, rows, n)
+        seconds, sensordata, _ = rolled
         t, dt = self._time, self.timestep
         for _ in range(n):  # as many additions as the step loop makes
             t += dt
         self._time = t
-        return seconds, self._sensor_contacts(sensordata.reshape(-1, _SLOT), n)
+        slots = sensordata.reshape(1, -1, _SLOT)
+        sums, negative = self._contact_sums(slots, n)
+        return seconds, self._tick_contacts(sums[0], negative[0], slots[0], n)
 
-    def _sensor_contacts(self, slots, n):
-        """:func:`~dancebench.backends.base.mean_contacts` of the floor sensors' ``slots``
-        (steps x slots, 7: found, force in the contact frame, position; all 0 in a slot
-        without a contact). This runs once a tick: one matrix product gives each part's
-        sums of found, force and position and of force x position."""
-        sums = self._sums.get(n)
-        if sums is None:  # each part's indicator over n steps' slots, then the same x force
-            member = np.tile(self._slot_member, n)
-            sums = self._sums[n] = np.concatenate([member, member])
-        forces = slots[:, 1]
-        np.multiply(sums[:3], forces, out=sums[3:])
-        total = (sums @ slots).tolist()
-        out = []
+    def _roll(self, rows, states=False):
+        """Steps servoing to ``rows`` (steps, 26), one rollout call from the current full
+        state and warm start: (wall seconds, sensordata (steps, nsensordata), full states
+        (steps, nstate) or None); None, the state restored, if MuJoCo warned (a warning
+        stops a rollout where it occurs, the step loop raises on MuJoCo's state reset and
+        runs on through the others)."""
+        m, d = self._model, self._data
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        control = rows[:, self._control]
+        mujoco.mj_getState(m, d, self._state0, full)
+        self._warmstart0[:] = d.qacc_warmstart
+        sensordata = np.empty((len(rows), m.nsensordata))
+        out = np.empty((len(rows), len(self._state0))) if states else None
+        begin = time.perf_counter()
+        self._rollout.rollout_.rollout([m], [d], len(rows), mujoco.mjtState.mjSTATE_CTRL.value,
+                                       self._state0[None], self._warmstart0[None], control,
+                                       out, sensordata, None)  # fmt: skip
+        seconds = time.perf_counter() - begin
+        if self._warnings.any():
+            mujoco.mj_setState(m, d, self._state0, full)
+            d.qacc_warmstart[:] = self._warmstart0
+            return None
+        return seconds, sensordata, out
+
+    def _contact_sums(self, slots, n):
+        """Per tick of the floor sensors' ``slots`` (ticks, n steps x slots, 7: found, force in
+        the contact frame, position; all 0 in a slot without a contact): each part's sums of
+        found, force and position and of force x position, (ticks, 6, 7) as lists, in one
+        matrix product; and whether the tick has a negative force (MuJoCo's are >= 0)."""
+        member = self._members.get(n)
+        if member is None:  # each part's indicator over n steps' slots
+            member = self._members[n] = np.tile(self._slot_member, n)
+        forces = slots[:, :, 1]
+        weights = np.empty((len(slots), 6, member.shape[1]))
+        weights[:, :3] = member
+        np.multiply(member, forces[:, None, :], out=weights[:, 3:])
+        return np.matmul(weights, slots).tolist(), (forces < 0.0).any(axis=1).tolist()
+
+    def _tick_contacts(self, total, negative, slots, n):
+        """:func:`~dancebench.backends.base.mean_contacts` of one tick from its
+        :meth:`_contact_sums` ``total`` (and its ``slots``, for the general case)."""
+        out, parts = [], []
         for part in range(3):
-            found, force, _, _, *plain = total[part]
+            found, force = total[part][:2]
             if found > 0.0:
                 if force <= 0.0:
                     break  # a part that carried nothing: below
-                out.append([x / force for x in total[3 + part][4:]] + [force / n, part])
+                out.append([x / force for x in total[3 + part][4:]] + [force / n])
+                parts.append(part)
         else:
-            if forces.min() >= 0.0:  # (MuJoCo's normal forces are; mean_contacts clips)
-                out = np.array(out).reshape(-1, 5)
-                return out[:, :3], out[:, 3], out[:, 4].astype(int)
-        # the general case, as mean_contacts: a part on the floor without force has no
-        # force-weighted place (0/0) but the plain mean of its points
+            if not negative:
+                out = np.array(out).reshape(-1, 4)
+                known = self._part_arrays.get(tuple(parts))
+                if known is None:  # read-only: shared by the samples with these parts
+                    known = self._part_arrays[tuple(parts)] = np.array(parts, dtype=int)
+                    known.setflags(write=False)
+                return out[:, :3], out[:, 3], known
+        # the general case, as mean_contacts: weights >= 0, and a part on the floor without
+        # force has no force-weighted place (0/0) but the plain mean of its points
         filled = slots[:, 0] > 0.0
-        return merged_contacts(slots[filled, 4:], forces[filled],
+        return merged_contacts(slots[filled, 4:], slots[filled, 1],
                                np.tile(self._slot_part, n)[filled], n)  # fmt: skip
 
     def _floor_contacts(self):

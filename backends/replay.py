@@ -285,9 +285,10 @@ def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Record
         every = _every(len(q))
         targets = validated_targets(q)  # once, so the loop below can take the fast path
         loop_start = time.perf_counter()
-        for k, count in enumerate(substeps.tolist()):
-            # from the last sample's targets to this one's, step by step (fairness: TARGETS)
-            sample, seconds = backend.tick(targets[k], count, targets[k - 1] if k else None)
+        counts = substeps.tolist()
+        # from the last sample's targets to this one's, step by step (fairness: TARGETS)
+        for k, (sample, seconds) in enumerate(backend.ticks(targets, counts)):
+            count = counts[k]
             step_seconds += seconds
             n_steps += count
             log.record(k, sample)

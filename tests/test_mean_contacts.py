@@ -120,7 +120,35 @@ def test_mujoco_rollout_ticks_are_the_step_loops():
         left = np.flatnonzero(rolled._slot_part == 0)[:2]
         slots[:, left, 0] = 2.0  # the left foot: two contacts in both steps, no force
         slots[:, left, 4:] = [[0.01, 0.02, 0.0], [0.03, 0.04, 0.0]]
-        points, forces, parts = rolled._sensor_contacts(slots.reshape(-1, 7), 2)
+        slots = slots.reshape(1, -1, 7)
+        sums, negative = rolled._contact_sums(slots, 2)
+        points, forces, parts = rolled._tick_contacts(sums[0], negative[0], slots[0], 2)
         np.testing.assert_array_equal(parts, [0])
         np.testing.assert_array_equal(forces, [0.0])
         np.testing.assert_allclose(points, [[0.02, 0.03, 0.0]])
+
+
+def test_mujoco_replays_blocks_of_ticks_as_tick_by_tick():
+    """The replay gives MuJoCo its ticks together (Backend.ticks), which it rolls out 20 at
+    a time: the recording is the tick-by-tick one, number for number, up to the fall stop."""
+    from engines import require
+
+    require("mujoco")
+    from dancebench import backends
+    from dancebench.backends.replay import play
+    from dancebench.robots.nao import JOINT_NAMES
+
+    times = np.arange(0.0, 2.0, 0.01)
+    q = np.zeros((len(times), len(JOINT_NAMES)))
+    q[:, JOINT_NAMES.index("LHipPitch")] = -1.2 * times  # a forward bend that topples NAO
+    q[:, JOINT_NAMES.index("RHipPitch")] = -1.2 * times
+    with backends.make("mujoco") as rolled, backends.make("mujoco") as stepped:
+        stepped._roll_ticks = False
+        a, b = (play(engine, times, q, "dynamic") for engine in (rolled, stepped))
+    assert a.error is None and b.error is None
+    assert a.stopped_after_fall_s == b.stopped_after_fall_s
+    for name in ("q", "dq", "base_position", "base_rotation", "com", "foot_force",
+                 "other_force", "cop"):  # fmt: skip
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12,
+                                   atol=1e-12, err_msg=name)  # fmt: skip
+    np.testing.assert_array_equal(a.q, b.q)  # the steps themselves: bit for bit
