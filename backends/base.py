@@ -311,11 +311,13 @@ class Backend(ABC):
         self._check_speed(self._tick_speeds(sample))
         return sample, seconds
 
-    def ticks(self, targets: np.ndarray, counts: list[int]):
+    def ticks(self, targets: np.ndarray, counts: list[int], sync_every: int | None = None):
         """The replay's ticks in order: yields :meth:`tick`'s (Sample, seconds) of
         ``tick(targets[k], counts[k], targets[k - 1])`` for k = 0, 1, ... (tick 0 from no
-        start). The caller may stop early. An engine may step several ticks in one go (the
-        same samples; the engine's own state may then be a few ticks further on)."""
+        start). An engine may step several ticks in one go (the same samples, its own state
+        then a few ticks ahead of the last one yielded), but not past a multiple of
+        ``sync_every`` ticks: there the caller may act on the engine (the replay's progress
+        callback). The caller may stop early."""
         for k, n in enumerate(counts):
             yield self.tick(targets[k], n, targets[k - 1] if k else None)
 

@@ -386,17 +386,20 @@ class MuJoCoBackend(Backend):
     def _sample(self) -> Sample:
         return Sample(*self._pose(), *self._floor_contacts())
 
-    def ticks(self, targets, counts):
+    def ticks(self, targets, counts, sync_every=None):
         # Up to _BLOCK ticks of as many steps in one rollout call: with the steps in C, the
         # Python of a tick (a few microseconds per numpy call) is the harness's cost, and most
         # of it is per call, not per tick. Same steps and samples as tick by tick.
         if not self._roll_ticks:
-            yield from super().ticks(targets, counts)
+            yield from super().ticks(targets, counts, sync_every)
             return
         k = 0
         while k < len(counts):
             n, end = counts[k], k + 1
-            while end < min(len(counts), k + _BLOCK) and counts[end] == n:
+            last = min(len(counts), k + _BLOCK)
+            if sync_every:  # the engine is where the caller expects it at a sync point
+                last = min(last, (k // sync_every + 1) * sync_every)
+            while end < last and counts[end] == n:
                 end += 1
             if k == 0 or n <= 1:  # tick 0 (no start) and ticks of one step: one by one
                 yield self.tick(targets[k], n, targets[k - 1] if k else None)
@@ -475,6 +478,9 @@ class MuJoCoBackend(Backend):
         if self._warnings.any():
             mujoco.mj_setState(m, d, self._state0, full)
             d.qacc_warmstart[:] = self._warmstart0
+            # and the counts the step loop's check starts from: MuJoCo's reset on a bad
+            # acceleration zeroes them before counting it, so a 1 left here would hide it
+            self._warnings[:] = 0
             return None
         return seconds, sensordata, out
 

@@ -287,7 +287,8 @@ def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Record
         loop_start = time.perf_counter()
         counts = substeps.tolist()
         # from the last sample's targets to this one's, step by step (fairness: TARGETS)
-        for k, (sample, seconds) in enumerate(backend.ticks(targets, counts)):
+        ticks = backend.ticks(targets, counts, every if progress else None)
+        for k, (sample, seconds) in enumerate(ticks):
             count = counts[k]
             step_seconds += seconds
             n_steps += count

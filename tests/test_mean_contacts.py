@@ -130,7 +130,8 @@ def test_mujoco_rollout_ticks_are_the_step_loops():
 
 def test_mujoco_replays_blocks_of_ticks_as_tick_by_tick():
     """The replay gives MuJoCo its ticks together (Backend.ticks), which it rolls out 20 at
-    a time: the recording is the tick-by-tick one, number for number, up to the fall stop."""
+    a time: the recording is the tick-by-tick one, number for number, up to the fall stop,
+    with a progress callback that acts on the engine (a kick) where it is called."""
     from engines import require
 
     require("mujoco")
@@ -142,9 +143,16 @@ def test_mujoco_replays_blocks_of_ticks_as_tick_by_tick():
     q = np.zeros((len(times), len(JOINT_NAMES)))
     q[:, JOINT_NAMES.index("LHipPitch")] = -1.2 * times  # a forward bend that topples NAO
     q[:, JOINT_NAMES.index("RHipPitch")] = -1.2 * times
+    def kick(engine):
+        def progress(done, total):
+            if done == 30:  # 0.3 s into the dance: a shake of the head
+                engine.set_joint_velocities({"HeadYaw": 5.0})
+        return progress
+
     with backends.make("mujoco") as rolled, backends.make("mujoco") as stepped:
         stepped._roll_ticks = False
-        a, b = (play(engine, times, q, "dynamic") for engine in (rolled, stepped))
+        a, b = (play(engine, times, q, "dynamic", progress=kick(engine))
+                for engine in (rolled, stepped))  # fmt: skip
     assert a.error is None and b.error is None
     assert a.stopped_after_fall_s == b.stopped_after_fall_s
     for name in ("q", "dq", "base_position", "base_rotation", "com", "foot_force",
