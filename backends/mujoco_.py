@@ -4,6 +4,16 @@ The model is built with ``MjSpec`` straight from :mod:`dancebench.robots.nao.des
 than through MuJoCo's URDF importer, which welds the root to the world, fuses fixed links (the
 torso's mass vanishes into the world body) and has no mimic joints. Building it here keeps
 every body, gives a free joint, and turns the shared hip motor into a joint equality.
+
+The replay's dynamic ticks run in C: ``mujoco.rollout`` steps up to 20 ticks in one call
+with every step's interpolated controls, and per-body contact sensors against the floor copy
+each step's contacts out (found, force in the contact frame, position: what ``d.contact``
+and ``mj_contactForce`` give), reduced per tick by one batched matrix product to each part's
+summed normal force and force-weighted position (``fairness.CONTACTS``). The state is the
+step loop's bit for bit. Measured on the 2-core machine: mj_step about 19.5 us, 20.8 us with
+the sensors; the Python step loop 21.5 us a step (2 us of it the loop's own), the old
+per-step readout of ``d.contact`` 10.7 us and the warning check 1.3 us on top; now about
+2.6 us a step of Python is left per tick, most of it the replay's recording.
 """
 
 from __future__ import annotations
@@ -471,9 +481,9 @@ class MuJoCoBackend(Backend):
         sensordata = np.empty((len(rows), m.nsensordata))
         out = np.empty((len(rows), len(self._state0))) if states else None
         begin = time.perf_counter()
-        self._rollout.rollout_.rollout([m], [d], len(rows), mujoco.mjtState.mjSTATE_CTRL.value,
-                                       self._state0[None], self._warmstart0[None], control,
-                                       out, sensordata, None)  # fmt: skip
+        self._rollout.rollout([m], [d], self._state0[None], control, skip_checks=True,
+                              nstep=len(rows), initial_warmstart=self._warmstart0[None],
+                              state=out, sensordata=sensordata)  # fmt: skip
         seconds = time.perf_counter() - begin
         if self._warnings.any():
             mujoco.mj_setState(m, d, self._state0, full)
