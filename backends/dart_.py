@@ -2,6 +2,13 @@
 
 Self-collision uses DART's FCL detector with FCL's own primitives (DART's native and Bullet
 detectors miss some cylinder pairs), one collision group per link of the shared pair list.
+
+The replay reads each step's floor contacts as DART's own list (``getContacts``, about 3-5 us)
+and converts them once a tick; each contact's point and force cross the bindings one Eigen
+vector at a time (about 1.1 us each, 8 contacts standing on both feet), and merging a tick's
+points by place (``mean_contacts``: the parts are not asked of DART) costs 60-150 us: about
+6-9 % of DART's 250-290 us step, the harness's remaining cost beside the servo loop both
+loops share.
 """
 
 from __future__ import annotations

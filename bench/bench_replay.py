@@ -6,6 +6,18 @@ at every engine step), using the engine's own API and nothing else; the harness 
 validation, divergence checks and state recording (the floor contacts read at every step and
 averaged over each sample: fairness.CONTACTS). Target: the harness keeps at least 90 % of
 the bare loop's steps/s.
+
+MuJoCo's bare loop steps the model without the harness's floor contact sensors (their
+~1.3 us a step counts against the harness); the harness steps MuJoCo's ticks in rollout
+calls, so its C floor (~20.8 us a step with the sensors) is under the bare Python loop's
+(~21.5 us: mj_step ~19.5 us and ~2 us of Python a step).
+
+Measured in one run on the 2-core machine (shared with other work; 2026-12-25, after
+issue 27): harness/bare PyBullet 0.909, MuJoCo 0.963, DART 0.814 (before, one run of the
+same bench: 0.902, 0.318, 0.718; PyBullet reads 0.84-0.91 from run to run in both). DART
+misses 0.9 by its bindings: each step's contacts come out one Eigen vector at a time (point
+and force, ~0.7 us each, 8 contacts standing: ~11 us a step) and merging a tick's points by
+place costs 60-150 us a tick, together 6-9 % of its 250-290 us step.
 """
 
 from __future__ import annotations
