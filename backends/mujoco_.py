@@ -176,8 +176,9 @@ def _pair_spec(timestep: float) -> mujoco.MjSpec:
 
 
 # Contact sensors of the replay's per-step floor readout: per robot body, one slot (found,
-# force in the contact frame, position) for each contact its geoms can make with a plane
-# (MuJoCo: a box at most 4, a capsule 2, a sphere 1).
+# force in the contact frame, position) for each contact its geoms can make with a plane, so
+# none is left out (MuJoCo's plane collisions: a box's bottom 4 corners at most, a cylinder
+# 4, a capsule 2, a sphere 1).
 _CONTACT_SLOTS = {"box": 4, "cylinder": 4, "capsule": 2, "sphere": 1}
 _SLOT = 7  # found (1), force (3: normal first), pos (3)
 _BLOCK = 20  # replay ticks in one rollout (the replay stops at most that much after a fall)
@@ -254,11 +255,10 @@ class MuJoCoBackend(Backend):
         self._geom_part = np.array(
             [FOOT_LINKS.index(n) if n in FOOT_LINKS else 2 for n in self._geom_link]
         )
-        # each floor sensor slot's part (0 left foot, 1 right foot, 2 other) and its
-        # sensor's number of slots
+        # every slot is 7 numbers and the sensors are the model's only ones: a step's
+        # sensordata is (slots, 7) as it is
         assert m.nsensordata == _SLOT * sum(n for _, n in sensors)
-        # (every slot is 7 numbers and the sensors are the model's only ones: sensordata
-        # is (slots, 7) as it is)
+        # each slot's part: 0 left foot, 1 right foot, 2 other
         part = np.repeat([FOOT_LINKS.index(b) if b in FOOT_LINKS else 2 for b, _ in sensors],
                          [n for _, n in sensors])  # fmt: skip
         self._slot_member = (part == np.arange(3)[:, None]).astype(float)  # (parts, slots)
