@@ -43,7 +43,8 @@ def test_an_arm_too_close_is_cleared_before_any_step_is_given_up(daz):
     stepping = daz.stepping
     assert arm_too_close(stepping.first_check), stepping.first_check.failures()
     assert stepping.dance is not None, stepping.fallbacks
-    assert stepping.fallbacks == ("arms clear 20 mm",)
+    # (within reach the wrist comes closer still; at the dancer's height its arms clear)
+    assert stepping.fallbacks == ("the dancer's height", "arms clear 20 mm")
     assert stepping.check.ok and stepping.check.clearance_m >= 0.005
     # no step narrowed or held (the fallbacks say so): the arms paid, not the feet
     assert len(stepping.dance.plan.steps) >= 2

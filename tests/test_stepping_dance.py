@@ -75,6 +75,33 @@ def test_each_swing_lifts_the_foot_by_the_plans_height_and_no_more(salsa):
         assert base.on_floor[before, j] and base.on_floor[after, j]
 
 
+def _torso_over_its_ceiling(q: np.ndarray) -> float:
+    """[m] how far the torso, on the floating base the commanded angles make with the floor,
+    comes over the within-reach ceiling: TORSO_RANGE's top less LEAN_REACH_MARGIN less the
+    far hip's raise by the torso's roll (its 50 mm half spacing x |sin roll|)."""
+    from dancebench.stepping.dance import LEAN_REACH_MARGIN, TORSO_RANGE
+
+    base = floating_base(q)
+    roll = np.arctan2(base.rotation[:, 2, 1], base.rotation[:, 2, 2])
+    ceiling = TORSO_RANGE[1] - LEAN_REACH_MARGIN - 0.05 * np.abs(np.sin(roll))
+    return float(np.max(base.position[:, 2] - ceiling))
+
+
+def test_the_first_dance_keeps_the_torso_within_the_leans_reach(salsa):
+    """Read from the commanded angles: the default dance (no fallback) keeps its torso under
+    the within-reach ceiling at every sample, where the same plan at the dancer's height goes
+    over it (so the bound binds on this clip; a ceiling with the raise's sign flipped, or
+    left off, fails)."""
+    from dancebench.stepping.dance import stepping_dance
+
+    stepping = salsa.stepping
+    assert stepping.fallbacks == ()
+    assert _torso_over_its_ceiling(stepping.dance.q) <= 2e-4  # the reconstruction's rounding
+    tall = stepping_dance(stepping.arms, salsa.keyposes.points, salsa.tga, salsa.meter,
+                          float(salsa.motion.times[-1]), plan=stepping.dance.plan)  # fmt: skip
+    assert _torso_over_its_ceiling(tall.q) > 0.002
+
+
 def test_the_soles_never_overlap_and_the_swing_stays_on_its_side(salsa):
     made = salsa.stepping.dance
     tracks = foot_tracks(made.plan, made.times)

@@ -68,5 +68,5 @@ def test_a_clip_whose_every_step_overloads_a_knee_steps_taller_instead_of_standi
     assert stepping.dance is not None, stepping.fallbacks
     assert stepping.check.ok
     names = [f"taller stance +{1e3 * lift:.0f} mm, bounce {b:g}" for lift, b in TALLER]
-    assert stepping.fallbacks[0] in names
+    assert stepping.fallbacks[0] == "the dancer's height" and stepping.fallbacks[1] in names
     assert len(stepping.dance.plan.steps) >= 10

@@ -53,6 +53,15 @@ VERTICAL_ACCELERATION = 0.15 * GRAVITY  #: [m/s^2] largest vertical acceleration
 FILTER_ROUNDS = 2  #: dynamics-filter corrections after the first solve
 UPDATE_ITERATIONS = 3  #: Newton steps of each re-solve (warm-started from the last one)
 TORSO_LEAN = 0.2  #: [rad] the torso's roll toward a lone support foot (:func:`torso_lean`)
+#: [m] *within reach* (the refinement's first attempt), the torso stays this far under
+#: TORSO_RANGE's top less the lean's raise of the far hip, in every support: a dancer
+#: standing tall leans the swing leg near straight at its lift and touchdown, which the
+#: engines feel. Measured on the bundled salsa lead: PyBullet's CoP 0.5 mm from a sole's
+#: edge 70 ms after a lift-off at the dancer's height, 5.0 / 8.2 / 9.0 mm with the ceiling
+#: 0 / 3 / 5 mm under (MuJoCo 11-13, DART 16-21 mm throughout). A lower torso bends the
+#: stance knees further, over their torque on some clips: there the refinement dances at the
+#: dancer's height.
+LEAN_REACH_MARGIN = 0.005
 LEAN_SMOOTH_S = 0.3  #: [s] the lean's smoothing window (:func:`torso_lean`)
 ERROR_SMOOTH_S = 0.05  #: [s] the dynamics filter's ZMP error smoothed over this first
 SERVO_TAU_S = 0.005  #: [s] the engines' servo time constant (backends.fairness SERVO_TIME_CONSTANT)
@@ -217,8 +226,8 @@ def executed_zmp(times, solution):
 
 
 def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
-                   plan: StepPlan | None = None,
-                   stance: tuple[float, float] = (0.0, 1.0)) -> SteppingDance:  # fmt: skip
+                   plan: StepPlan | None = None, stance: tuple[float, float] = (0.0, 1.0),
+                   within_reach: bool = False) -> SteppingDance:  # fmt: skip
     """The stepping dance (module docstring).
 
     Args:
@@ -230,6 +239,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
         meter, duration_s: The beat grid and the dance's length [s].
         plan: The step plan (default :func:`dancebench.stepping.plan.plan_steps`'s).
         stance: ``(lift_m, bounce)`` of :func:`torso_heights` (default: the dancer's).
+        within_reach: The torso under the lean's reach (:data:`LEAN_REACH_MARGIN`).
     """
     begin = time.perf_counter()
     plan = plan_steps(meter, duration_s, tga.support) if plan is None else plan
@@ -255,6 +265,9 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     # swings and a lower torso would bend the stance knee further under the body's weight
     both = _smoothed((support == 3).astype(float), LEAN_SMOOTH_S)
     torso_z = torso_z - _HIP_HALF_SPACING * np.abs(np.sin(roll)) * both
+    if within_reach:
+        torso_z = np.minimum(torso_z, TORSO_RANGE[1] - LEAN_REACH_MARGIN
+                             - _HIP_HALF_SPACING * np.abs(np.sin(roll)))  # fmt: skip
     solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air, torso_roll=roll)
     com, zmp = executed_zmp(times, solution)
     for _ in range(FILTER_ROUNDS):
@@ -287,6 +300,7 @@ def _shifted(plan: StepPlan, shift: np.ndarray) -> StepPlan:
                                for s in plan.steps))  # fmt: skip
 
 
-__all__ = ["FILTER_ROUNDS", "LEAN_SMOOTH_S", "TORSO_HEIGHT", "TORSO_LEAN", "TORSO_RANGE",
+__all__ = ["FILTER_ROUNDS", "LEAN_REACH_MARGIN", "LEAN_SMOOTH_S", "TORSO_HEIGHT", "TORSO_LEAN",
+           "TORSO_RANGE",
            "SteppingDance", "stepping_dance", "torso_lean",
            "torso_heights", "whole_body_zmp"]  # fmt: skip

@@ -5,7 +5,10 @@
 (:mod:`.check`). Where the check fails, the dance is made again with less asked of it, in
 this order, until one passes:
 
-0. *arms clear*: where the check finds an arm link too close to the body, the arms solved
+0. *the dancer's height*: the first dance keeps its torso within the lean's reach
+   (:data:`dancebench.stepping.dance.LEAN_REACH_MARGIN`); where it fails its check, the
+   dance is made at the dancer's own height, and everything below follows from there.
+   *Arms clear*: where the check finds an arm link too close to the body, the arms solved
    again aiming for :data:`WIDER_CLEARANCE` (the arm solve measures its clearance against the
    retargeting's legs, and its penalty may end a few millimetres short of its aim; the legs
    danced are the whole-body solve's, rolled with the torso's lean: measured on CMU 05_20 in
@@ -217,23 +220,31 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     """
     begin = time.perf_counter()
     spacing = keypose_spacing(meter, duration_s)
-    arms = dance_arms(retargeted, keyposes.points, spacing)
-    cleared: list[str] = []
     plan = plan_steps(meter, duration_s, tga.support)
 
-    def make(arms_: dict, plan_: StepPlan, stance=(0.0, 1.0)) -> SteppingDance:
+    def make(arms_: dict, plan_: StepPlan, stance=(0.0, 1.0), reach=False) -> SteppingDance:
         return stepping_dance(arms_, keyposes.points, tga, meter, duration_s, plan=plan_,
-                              stance=stance)  # fmt: skip
+                              stance=stance, within_reach=reach)  # fmt: skip
 
-    dance = make(arms, plan)
-    check = first = _check(dance)
-    for clearance in WIDER_CLEARANCE:
-        if passes(dance, check) or not arm_too_close(check):
-            break
-        cleared.append(f"arms clear {1e3 * clearance:.0f} mm")
-        arms = dance_arms(retargeted, keyposes.points, spacing, clearance)
-        dance = make(arms, plan)
-        check = _check(dance)
+    def cleared_dance(reach: bool):
+        """The plan danced (0. in the module docstring), its arms cleared where needed."""
+        arms = dance_arms(retargeted, keyposes.points, spacing)
+        dance = make(arms, plan, reach=reach)
+        check = first = _check(dance)
+        cleared: list[str] = []
+        for clearance in WIDER_CLEARANCE:
+            if passes(dance, check) or not arm_too_close(check):
+                break
+            cleared.append(f"arms clear {1e3 * clearance:.0f} mm")
+            arms = dance_arms(retargeted, keyposes.points, spacing, clearance)
+            dance = make(arms, plan, reach=reach)
+            check = _check(dance)
+        return dance, check, first, arms, cleared
+
+    dance, check, first, arms, cleared = cleared_dance(reach=True)
+    if not passes(dance, check):  # the dancer's own height, and all that follows from there
+        dance, check, _, arms, cleared = cleared_dance(reach=False)
+        cleared.insert(0, "the dancer's height")
     attempt = _Attempt(dance, check, arms, [])
     if not passes(dance, check):
         attempt = _less_asked(make, arms, plan, dance, check)
