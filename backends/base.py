@@ -102,26 +102,32 @@ def merged_contacts(points: np.ndarray, forces: np.ndarray, parts: np.ndarray | 
     if len(points) == 0:
         return points, forces, (np.zeros(0, dtype=int) if known else None)
     if known:
-        group, size = parts, 3
-    else:
-        cells = np.floor(points[:, :2] / CONTACT_MERGE).astype(np.int64)
-        cells -= cells.min(axis=0)
-        _, group = np.unique(cells[:, 0] * (int(cells[:, 1].max()) + 1) + cells[:, 1],
-                             return_inverse=True)  # fmt: skip
-        size = int(group.max()) + 1
-    # sums per group as products with its indicator (fewer numpy calls than bincounts: this
-    # runs once a sample in the replay)
-    member = (group == np.arange(size)[:, None]).astype(float)  # (groups, K)
-    present = member.any(axis=1)
+        key = parts
+    else:  # the cell (x, y) as one complex number: exact integers, sorted x first, then y
+        cells = np.floor(points[:, :2] / CONTACT_MERGE)
+        key = cells[:, 0] + 1j * cells[:, 1]
+    # one sort and one reduceat of every per-group sum (this runs once a sample in the
+    # replay: numpy calls, not arithmetic, are its cost): force-weighted points, weight,
+    # points, count, force
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    starts = np.flatnonzero(np.concatenate(([True], key[1:] != key[:-1])))
     weight = np.maximum(forces, 0.0)
-    mass = member @ weight
+    columns = np.empty((len(points), 9))
+    columns[:, :3] = weight[:, None] * points
+    columns[:, 3] = weight
+    columns[:, 4:7] = points
+    columns[:, 7] = 1.0
+    columns[:, 8] = forces
+    sums = np.add.reduceat(columns[order], starts, axis=0)
+    mass = sums[:, 3]
     loaded = mass > 0.0
-    weighted = (member @ (weight[:, None] * points)) / np.where(loaded, mass, 1.0)[:, None]
-    plain = (member @ points) / np.maximum(member.sum(axis=1), 1.0)[:, None]
-    # a point that carried nothing has no force-weighted place (0/0): its plain mean
-    merged = np.where(loaded[:, None], weighted, plain)
-    parts = np.arange(size)[present] if known else None
-    return merged[present], (member @ forces)[present], parts
+    if loaded.all():
+        merged = sums[:, :3] / mass[:, None]
+    else:  # a point that carried nothing has no force-weighted place (0/0): its plain mean
+        merged = np.where(loaded[:, None], sums[:, :3] / np.where(loaded, mass, 1.0)[:, None],
+                          sums[:, 4:7] / sums[:, 7:8])  # fmt: skip
+    return merged, sums[:, 8], (key[starts].astype(int) if known else None)
 
 
 class Backend(ABC):
