@@ -13,11 +13,13 @@ loops share.
 
 from __future__ import annotations
 
+import time
 from itertools import combinations
 
 import dartpy as dart
 import numpy as np
 
+from dancebench.common.errors import EngineError
 from dancebench.robots.nao import JOINT_NAMES, limits
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
@@ -219,6 +221,35 @@ class DartBackend(Backend):
             robot.setCommands(commands)
             world.step()
 
+    def _tick_steps(self, targets, rows, n):
+        # Backend._tick_steps with its per-step calls inlined (_set_targets, _timed_steps,
+        # _guarded_step, _step of one step, _step_contacts): the same servo command as _step
+        # from the same numbers, the same time and errors, the same contacts, merged as
+        # mean_contacts merges them, with a few Python calls less per step (the harness's
+        # cost beside DART's step is per-step Python and the bindings: ~40 us a step).
+        goals = (rows if rows is not None else targets[None])[:, self._servo_target]
+        robot, world, index = self._robot, self._world, self._servo_index
+        commands, timestep, clock = self._commands, self.timestep, time.perf_counter
+        self._stepped = True
+        seconds, contacts = 0.0, []
+        for i in range(n):
+            goal = goals[i if rows is not None else 0]
+            begin = clock()
+            try:
+                commands[index] = (goal - robot.getPositions()[index]) / SERVO_TIME_CONSTANT
+                robot.setCommands(commands)
+                world.step()
+            except Exception as error:
+                raise EngineError(
+                    f"{self.name}: engine step failed at t={self._time:.3f} s: {error}"
+                ) from error
+            seconds += clock() - begin
+            self._time += timestep
+            # DART's own copies (the next step does not overwrite them), one list a tick
+            contacts += world.getLastCollisionResult().getContacts()
+        self._targets = goals[-1]
+        return seconds, merged_contacts(*self._contact_arrays(contacts), n)
+
     def _pose(self):
         robot = self._robot
         transform = self._torso.getWorldTransform()
@@ -237,22 +268,21 @@ class DartBackend(Backend):
         return self._contact_arrays(self._step_contacts())
 
     def _step_contacts(self):
-        # DART's own copies of the step's contacts (the next step does not overwrite them),
-        # made arrays once a tick (_mean_step_contacts)
+        # DART's own copies of the step's contacts (the next step does not overwrite them)
         return self._world.getLastCollisionResult().getContacts()
-
-    def _mean_step_contacts(self, steps):
-        return merged_contacts(*self._contact_arrays([c for step in steps for c in step]),
-                               len(steps))  # fmt: skip
 
     def _contact_arrays(self, contacts):
         # Asking DART which body each contact is on costs ~6 us a contact through the
         # bindings, so the parts are left to the replay, which assigns contacts to the feet
         # from the reached pose after the run. Every contact in this world is robot-floor
         # (self-collision is off).
+        # One concatenate of each kind of vector: cheaper than np.array stacking them or
+        # indexing each force in Python (~25 % of this function's time).
+        if not contacts:
+            return np.zeros((0, 3)), np.zeros(0), None
         return (
-            np.array([c.point for c in contacts]).reshape(-1, 3),
-            np.abs(np.array([c.force[2] for c in contacts], dtype=float)),
+            np.concatenate([c.point for c in contacts]).reshape(-1, 3),
+            np.abs(np.concatenate([c.force for c in contacts])[2::3]),
             None,
         )
 

@@ -160,3 +160,46 @@ def test_mujoco_replays_blocks_of_ticks_as_tick_by_tick():
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12,
                                    atol=1e-12, err_msg=name)  # fmt: skip
     np.testing.assert_array_equal(a.q, b.q)  # the steps themselves: bit for bit
+
+
+def test_dart_inlined_tick_is_the_generic_step_loop():
+    """DART's tick inlines the generic loop (Backend._tick_steps: set targets, one guarded
+    step, the step's contacts, mean_contacts of the steps): against a twin on that loop
+    through a sway and a squat, the state is the same bit for bit and the tick's contacts
+    the same to round-off."""
+    from engines import require
+
+    require("dart")
+    from dancebench import backends
+    from dancebench.backends.base import Backend, validated_targets
+    from dancebench.robots.nao import JOINT_NAMES
+
+    times = np.arange(0.0, 0.6, 0.01)
+    q = np.zeros((len(times), len(JOINT_NAMES)))
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        q[:, JOINT_NAMES.index(f"{side}HipRoll")] = 0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}AnkleRoll")] = -0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}KneePitch")] = 0.6 + 0.3 * sign * np.sin(np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}HipPitch")] = -0.3
+        q[:, JOINT_NAMES.index(f"{side}AnklePitch")] = -0.3
+    q = validated_targets(q)
+    with backends.make("dart") as inlined, backends.make("dart") as generic:
+        generic._tick_steps = Backend._tick_steps.__get__(generic)
+        generic._mean_step_contacts = lambda steps: mean_contacts(
+            [generic._contact_arrays(step) for step in steps])
+        for engine in (inlined, generic):
+            engine.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+        for k in range(1, len(q)):
+            start = None if k % 7 == 0 else q[k - 1]  # and a tick held at its targets
+            a, _ = inlined.tick(q[k], 10, start)
+            b, _ = generic.tick(q[k], 10, start)
+            np.testing.assert_array_equal(inlined._robot.getPositions(),
+                                          generic._robot.getPositions())  # fmt: skip
+            np.testing.assert_array_equal(inlined._robot.getVelocities(),
+                                          generic._robot.getVelocities())  # fmt: skip
+            np.testing.assert_array_equal(inlined._targets, generic._targets)
+            assert inlined.time == generic.time
+            assert a.contact_parts is None and b.contact_parts is None
+            np.testing.assert_allclose(a.contact_forces, b.contact_forces, rtol=1e-12)
+            np.testing.assert_allclose(a.contact_points, b.contact_points, rtol=1e-12,
+                                       atol=1e-15)  # fmt: skip
