@@ -3,12 +3,14 @@
 Self-collision uses DART's FCL detector with FCL's own primitives (DART's native and Bullet
 detectors miss some cylinder pairs), one collision group per link of the shared pair list.
 
-The replay reads each step's floor contacts as DART's own list (``getContacts``, about 3-5 us)
-and converts them once a tick; each contact's point and force cross the bindings one Eigen
-vector at a time (about 1.1 us each, 8 contacts standing on both feet), and merging a tick's
-points by place (``mean_contacts``: the parts are not asked of DART) costs 60-150 us: about
-6-9 % of DART's 250-290 us step, the harness's remaining cost beside the servo loop both
-loops share.
+The replay reads each step's floor contacts as DART's own list (``getContacts``) in one
+inlined loop over the tick's steps and converts them once a tick. The harness's cost beside
+the servo loop both loops share, per step (best of 6 in the loop, on the 2-core machine):
+copying the contacts out ~9 us, their points and forces ~10-13 us (each crosses the bindings
+one Eigen vector at a time, ~0.5 us, ~7 contacts), merging a tick's points by place
+(``merged_contacts``: the parts are not asked of DART) ~6-9 us, the pose ~4 us: together
+about 10-12 % of DART's 250-290 us step. dartpy exposes no per-body contact wrench (a body's
+constraint impulse can be set, not read) and no bulk contact readout.
 """
 
 from __future__ import annotations
