@@ -186,7 +186,8 @@ def test_dart_inlined_tick_is_the_generic_step_loop():
     with backends.make("dart") as inlined, backends.make("dart") as generic:
         generic._tick_steps = Backend._tick_steps.__get__(generic)
         generic._mean_step_contacts = lambda steps: mean_contacts(
-            [generic._contact_arrays(step) for step in steps])
+            [generic._contact_arrays(step) for step in steps]
+        )
         for engine in (inlined, generic):
             engine.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
         for k in range(1, len(q)):
