@@ -12,18 +12,18 @@ MuJoCo's bare loop steps the model without the harness's floor contact sensors (
 calls, so its C floor (~20.8 us a step with the sensors) is under the bare Python loop's
 (~21.5 us: mj_step ~19.5 us and ~2 us of Python a step).
 
-Measured in one run on the 2-core machine (shared with other work, load average 2-4;
-2026-12-25, after DART's tick was inlined and the contact merge made one reduceat):
-harness/bare PyBullet 0.941, MuJoCo 0.922, DART 0.764 (the run after issue 27's first
-round: 0.909, 0.963, 0.814). DART's ratio is noise-bound on a loaded machine: 0.76-0.94 over
-7 runs after the change, 0.82-0.87 over 3 before it, alternated; in thread CPU time (best of
-7) the harness takes 320-329 us a step against 330-334 before, the bare loop 250-283. What
-the harness adds to DART's step, per step (best of 6, in the loop): reading the step's
-contacts ~9 us (getLastCollisionResult + getContacts, binding copies), their points and
-forces ~10-13 us (each an Eigen vector crossing the bindings, ~0.5 us, ~7 contacts), the
-merge by place ~6-9 us (60-95 us a tick), the pose ~4 us, and world.step itself ~3 % slower
-between that Python work than in the bare loop. dartpy has no per-body contact wrench and no
-bulk contact readout, so the contacts' binding cost stays: DART reaches 0.9 only in quiet runs.
+Measured in one run on the 2-core machine, otherwise idle (load average 1.0; 2026-12-25, after
+DART's tick was inlined and the contact merge made one reduceat): harness/bare PyBullet 0.970,
+MuJoCo 0.944, DART 0.824 (under load 2-4: 0.941, 0.922, 0.764; the run after issue 27's first
+round: 0.909, 0.963, 0.814). DART's ratio is noise-bound on a loaded machine: 0.76-0.94 over 7
+runs after the change, 0.82-0.87 over 3 before it, alternated; in thread CPU time (best of 7)
+the harness takes 320-329 us a step against 330-334 before, the bare loop 250-283. What the
+harness adds to DART's step, per step (best of 6, in the loop): reading the step's contacts ~9
+us (getLastCollisionResult + getContacts, binding copies), their points and forces ~10-13 us
+(each an Eigen vector crossing the bindings, ~0.5 us, ~7 contacts), the merge by place ~6-9 us
+(60-95 us a tick), the pose ~4 us, and world.step itself ~3 % slower between that Python work
+than in the bare loop. dartpy has no per-body contact wrench and no bulk contact readout, so
+the contacts' binding cost stays: DART reaches 0.9 only in quiet runs.
 """
 
 from __future__ import annotations
