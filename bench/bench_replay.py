@@ -23,7 +23,7 @@ us (getLastCollisionResult + getContacts, binding copies), their points and forc
 (each an Eigen vector crossing the bindings, ~0.5 us, ~7 contacts), the merge by place ~6-9 us
 (60-95 us a tick), the pose ~4 us, and world.step itself ~3 % slower between that Python work
 than in the bare loop. dartpy has no per-body contact wrench and no bulk contact readout, so
-the contacts' binding cost stays: DART reaches 0.9 only in quiet runs.
+the contacts' binding cost stays: DART stays under 0.9 (0.82 in a quiet run).
 """
 
 from __future__ import annotations
