@@ -101,7 +101,8 @@ def merged_contacts(points: np.ndarray, forces: np.ndarray, parts: np.ndarray | 
     known = parts is not None
     if len(points) == 0:
         return points, forces, (np.zeros(0, dtype=int) if known else None)
-    if known:
+    key: np.ndarray
+    if parts is not None:
         key = parts
     else:  # the cell (x, y) as one complex number: exact integers, sorted x first, then y
         cells = np.floor(points[:, :2] / CONTACT_MERGE)

@@ -250,10 +250,10 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     torso_z = torso_heights(points, meter, duration_s, times, *stance)
     soles = _soles(tracks)
     # the CoM's height over the floor for the cart-table model: standing at the mean height
-    stance = whole_body.solve(upper[:1], {k: v[:1] for k, v in soles.items()}, reference[:1],
-                              np.full(1, TORSO_HEIGHT))  # fmt: skip
-    com_height = float(whole_body.world_state(stance.q, stance.base_position,
-                                              stance.base_yaw)["com"][0, 2])  # fmt: skip
+    standing = whole_body.solve(upper[:1], {k: v[:1] for k, v in soles.items()},
+                                reference[:1], np.full(1, TORSO_HEIGHT))  # fmt: skip
+    com_height = float(whole_body.world_state(standing.q, standing.base_position,
+                                              standing.base_yaw)["com"][0, 2])  # fmt: skip
     dt = 1.0 / DEFAULT_RATE_HZ
     target = preview.track(reference, dt, com_height).position
     support = plan.support_at(times)
