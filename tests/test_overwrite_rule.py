@@ -212,7 +212,9 @@ def test_a_result_reached_through_a_symlink_is_written_through_it(run_dir, tmp_p
     capsys.readouterr()
 
 
-@pytest.mark.parametrize("command", ("baseline", "export-robot", "keyposes"))
+# keyposes: a whole key-pose run (10 s): in the slow set, which CI runs once
+@pytest.mark.parametrize("command", ("baseline", "export-robot",
+                                     pytest.param("keyposes", marks=pytest.mark.slow)))
 def test_a_file_of_dancebench_is_replaced_only_with_overwrite(command, run_dir, tmp_path,
                                                               capsys):  # fmt: skip
     out = tmp_path / "out.json"

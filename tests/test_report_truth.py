@@ -101,6 +101,7 @@ def test_warnings_thresholds():
     assert "longer clip" in thin[0]["fix"]
 
 
+@pytest.mark.slow  # a whole run (7 s): in the slow set, which CI runs once
 def test_a_short_clip_warns_in_the_terminal_and_the_json(tmp_path, capsys):
     out = tmp_path / "table.json"
     assert main(["keyposes", "--mocap", str(SHORT), "--json", str(out)]) == 0

@@ -55,8 +55,10 @@ def test_a_users_files_are_refused_without_overwrite(tmp_path, capsys):
     assert (mine / "trajectory.csv").read_text() == "my own\n"
 
 
+# the interrupt: a second whole overwrite (5 s), in the slow set, which CI runs once
 @pytest.mark.parametrize("failure", [OSError(errno.ENOSPC, "No space left on device"),
-                                     KeyboardInterrupt()])  # fmt: skip
+                                     pytest.param(KeyboardInterrupt(),
+                                                  marks=pytest.mark.slow)])  # fmt: skip
 def test_a_failed_overwrite_keeps_the_old_result(finished, monkeypatch, failure, capsys):
     before = {p.name: p.read_bytes() for p in finished.iterdir() if p.is_file()}
 

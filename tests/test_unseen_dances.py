@@ -141,6 +141,7 @@ def test_mujoco_kinematic_replay_of_a_time_warped_dance():
     assert per["status"] == "ok", per["reason"]
 
 
+@pytest.mark.slow  # a whole run (7 s): in the slow set, which CI runs once
 def test_run_exits_1_when_a_backend_failed(tmp_path, monkeypatch, capsys):
     from engine_faults import CrashingMuJoCo
 
