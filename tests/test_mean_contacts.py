@@ -69,6 +69,23 @@ def test_points_further_apart_than_the_merge_cell_stay_apart_and_unloaded_ones_k
     assert empty[0].shape == (0, 3) and empty[1].shape == (0,)
 
 
+def sway_and_lift(seconds: float):
+    """Sample times (T,) [s] at 100 Hz and validated servo targets (T, 26) [rad]: NAO sways
+    side to side, squats, and unloads and lifts one foot."""
+    from dancebench.backends.base import validated_targets
+    from dancebench.robots.nao import JOINT_NAMES
+
+    times = np.arange(0.0, seconds, 0.01)
+    q = np.zeros((len(times), len(JOINT_NAMES)))
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        q[:, JOINT_NAMES.index(f"{side}HipRoll")] = 0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}AnkleRoll")] = -0.12 * np.sin(2 * np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}KneePitch")] = 0.6 + 0.3 * sign * np.sin(np.pi * times)
+        q[:, JOINT_NAMES.index(f"{side}HipPitch")] = -0.3
+        q[:, JOINT_NAMES.index(f"{side}AnklePitch")] = -0.3
+    return times, validated_targets(q)
+
+
 def test_mujoco_rollout_ticks_are_the_step_loops():
     """MuJoCo steps a replay tick in one rollout call and reads the floor from contact
     sensors: against a twin on the step loop (each step's d.contact and efc_force, merged by
@@ -79,18 +96,9 @@ def test_mujoco_rollout_ticks_are_the_step_loops():
 
     require("mujoco")
     from dancebench import backends
-    from dancebench.backends.base import validated_targets
     from dancebench.robots.nao import JOINT_NAMES
 
-    times = np.arange(0.0, 1.0, 0.01)
-    q = np.zeros((len(times), len(JOINT_NAMES)))
-    for side, sign in (("L", 1.0), ("R", -1.0)):  # sway, squat, a foot unloaded and lifted
-        q[:, JOINT_NAMES.index(f"{side}HipRoll")] = 0.12 * np.sin(2 * np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}AnkleRoll")] = -0.12 * np.sin(2 * np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}KneePitch")] = 0.6 + 0.3 * sign * np.sin(np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}HipPitch")] = -0.3
-        q[:, JOINT_NAMES.index(f"{side}AnklePitch")] = -0.3
-    q = validated_targets(q)
+    times, q = sway_and_lift(1.0)
     with backends.make("mujoco") as rolled, backends.make("mujoco") as stepped:
         assert rolled._roll_ticks
         stepped._roll_ticks = False  # the step loop, as a subclass changing _step gets
@@ -171,18 +179,10 @@ def test_dart_inlined_tick_is_the_generic_step_loop():
 
     require("dart")
     from dancebench import backends
-    from dancebench.backends.base import Backend, validated_targets
+    from dancebench.backends.base import Backend
     from dancebench.robots.nao import JOINT_NAMES
 
-    times = np.arange(0.0, 0.6, 0.01)
-    q = np.zeros((len(times), len(JOINT_NAMES)))
-    for side, sign in (("L", 1.0), ("R", -1.0)):
-        q[:, JOINT_NAMES.index(f"{side}HipRoll")] = 0.12 * np.sin(2 * np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}AnkleRoll")] = -0.12 * np.sin(2 * np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}KneePitch")] = 0.6 + 0.3 * sign * np.sin(np.pi * times)
-        q[:, JOINT_NAMES.index(f"{side}HipPitch")] = -0.3
-        q[:, JOINT_NAMES.index(f"{side}AnklePitch")] = -0.3
-    q = validated_targets(q)
+    times, q = sway_and_lift(0.6)
     with backends.make("dart") as inlined, backends.make("dart") as generic:
         generic._tick_steps = Backend._tick_steps.__get__(generic)
         generic._mean_step_contacts = lambda steps: mean_contacts(
