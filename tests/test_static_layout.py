@@ -61,7 +61,8 @@ def editable() -> metadata.Distribution:
         direct = json.loads(dist.read_text("direct_url.json") or "{}")
         if direct.get("dir_info", {}).get("editable") and direct.get("url") == ROOT.as_uri():
             return dist
-    pytest.skip("dancebench is not installed editable from this checkout")
+    pytest.fail("dancebench is not installed editable from this checkout: the suite runs on\n"
+                "README's install, `pip install -e \".[all,test]\"` (tox: package = editable)")
 
 
 def test_the_symlinks_hold_the_design_cards_folders():
@@ -98,7 +99,6 @@ def test_the_editable_install_is_a_plain_path_entry(editable):
 def test_mypy_finds_every_module_through_the_install_alone(editable, tmp_path, monkeypatch):
     """mypy's own module finder, away from the root (it searches the current folder first),
     resolves every module of the package to its real file."""
-    pytest.importorskip("mypy")
     import sys
 
     from mypy.build import default_data_dir
@@ -121,8 +121,7 @@ def test_tools_that_walk_the_tree_see_each_file_once():
     for folder in FOLDERS.values():  # neither os.walk nor pathlib follows the links
         assert not [p for p in folder.rglob("*.py") if p.resolve() != p]
     ruff = shutil.which("ruff")
-    if ruff is None:
-        pytest.skip("no ruff")
+    assert ruff is not None, "ruff (the test extra) is not installed"
     shown = subprocess.run([ruff, "check", "--show-files", "."], cwd=ROOT, capture_output=True,
                            text=True, check=True).stdout.split()  # fmt: skip
     files = [Path(p) for p in shown if p.endswith(".py")]
