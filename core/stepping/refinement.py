@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from functools import cache, partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,6 +50,7 @@ from dancebench.stepping.dance import SteppingDance, stepping_dance
 from dancebench.stepping.footsteps import clip_step, compose
 from dancebench.stepping.plan import StepPlan, plan_steps, pose_tuple
 from dancebench.stepping.upper_body import ARM_LINKS, dance_arms
+from dancebench.stepping.upper_body import CLEARANCE as ARM_CLEARANCE
 
 if TYPE_CHECKING:
     from dancebench.refine.dance import DanceRefinement
@@ -208,6 +210,14 @@ def _less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
     return _Attempt(dance, check, trial_arms, fallbacks)
 
 
+def _passing_or_less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
+                           check: SteppingCheck) -> _Attempt:  # fmt: skip
+    """``dance`` itself where it passes its ``check``, else :func:`_less_asked` from it."""
+    if passes(dance, check):
+        return _Attempt(dance, check, arms, [])
+    return _less_asked(make, arms, plan, dance, check)
+
+
 def refine_stepping(retargeted: dict, keyposes, tga, meter,
                     duration_s: float) -> SteppingRefinement:  # fmt: skip
     """The refined dance with feet (module docstring).
@@ -226,9 +236,13 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
         return stepping_dance(arms_, keyposes.points, tga, meter, duration_s, plan=plan_,
                               stance=stance, within_reach=reach)  # fmt: skip
 
+    # the arm solve depends on its clearance aim only: each aim is solved once
+    arms_aiming = cache(lambda clearance: dance_arms(retargeted, keyposes.points, spacing,
+                                                     clearance))  # fmt: skip
+
     def cleared_dance(reach: bool):
         """The plan danced (0. in the module docstring), its arms cleared where needed."""
-        arms = dance_arms(retargeted, keyposes.points, spacing)
+        arms = arms_aiming(ARM_CLEARANCE)
         dance = make(arms, plan, reach=reach)
         check = first = _check(dance)
         cleared: list[str] = []
@@ -236,7 +250,7 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
             if passes(dance, check) or not arm_too_close(check):
                 break
             cleared.append(f"arms clear {1e3 * clearance:.0f} mm")
-            arms = dance_arms(retargeted, keyposes.points, spacing, clearance)
+            arms = arms_aiming(clearance)
             dance = make(arms, plan, reach=reach)
             check = _check(dance)
         return dance, check, first, arms, cleared
@@ -245,9 +259,7 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     if not passes(dance, check):  # the dancer's own height, and all that follows from there
         dance, check, _, arms, cleared = cleared_dance(reach=False)
         cleared.insert(0, "the dancer's height")
-    attempt = _Attempt(dance, check, arms, [])
-    if not passes(dance, check):
-        attempt = _less_asked(make, arms, plan, dance, check)
+    attempt = _passing_or_less_asked(make, arms, plan, dance, check)
     tried = list(attempt.fallbacks)
     best = attempt if passes(attempt.dance, attempt.check) else None
     for lift, bounce in TALLER:
@@ -255,15 +267,10 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
             break  # no step held: nothing for a taller stance to win back
         name = f"taller stance +{1e3 * lift:.0f} mm, bounce {bounce:g}"
         tried.append(name)
-
-        def tall(arms_, plan_, stance=(lift, bounce)):
-            return make(arms_, plan_, stance)
-
+        tall = partial(make, stance=(lift, bounce))
         dance = tall(arms, plan)
-        attempt = _Attempt(dance, _check(dance), arms, [name])
-        if not passes(attempt.dance, attempt.check):
-            more = _less_asked(tall, arms, plan, attempt.dance, attempt.check)
-            attempt = _Attempt(more.dance, more.check, more.arms, [name, *more.fallbacks])
+        attempt = _passing_or_less_asked(tall, arms, plan, dance, _check(dance))
+        attempt = replace(attempt, fallbacks=[name, *attempt.fallbacks])
         if passes(attempt.dance, attempt.check) and (
                 best is None or len(attempt.dance.plan.steps) > len(best.dance.plan.steps)):
             best = attempt
@@ -276,8 +283,6 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     return SteppingRefinement(best.dance, best.check, first, best.arms,
                               (*cleared, *best.fallbacks), None,
                               time.perf_counter() - begin)  # fmt: skip
-
-
 
 
 def danced_keyposes(dance: SteppingDance, target: dict, meter, duration_s: float):
