@@ -1,7 +1,9 @@
 """The engine-independent interface every physics backend implements.
 
 Conventions: world frame z-up with the floor at z = 0; metres, radians, seconds, newtons.
-Joint names are NAOqi names and joint arrays follow :data:`dancebench.robots.nao.JOINT_NAMES`.
+A backend loads one robot (``robot=``, a :class:`~dancebench.robots.model.RobotModel`; NAO
+by default); joint names are the robot's and joint arrays follow its ``joint_names`` (for
+NAO, the NAOqi names of :data:`dancebench.robots.nao.JOINT_NAMES`).
 ``frame_positions`` is in the torso frame (torso origin at 0, identity orientation), so it does
 not depend on where the floating base is. Values returned to callers are copies.
 
@@ -26,14 +28,12 @@ import numpy as np
 
 from dancebench.common.errors import EngineError, RobotModelError, SimulationDiverged
 from dancebench.common.rotations import matrix_to_quaternion
-from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES, limits
-from dancebench.robots.nao.kinematics import resolve_mimic, sole_corners
+from dancebench.robots import kinematics
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES
+from dancebench.robots.nao.description import MODEL as NAO
 
 from .fairness import DEFAULT_TIMESTEP, DIVERGENCE_SPEED, PROTOCOL, expected_settings, mismatches
-
-_LIMITS = limits()
-# The one hip yaw-pitch motor: index of the joint that follows and of the one it follows.
-_FOLLOWER, _LEADER = JOINT_NAMES.index("RHipYawPitch"), JOINT_NAMES.index("LHipYawPitch")
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,8 @@ class State:
     """What an engine reports at one instant (world frame unless said otherwise)."""
 
     time: float  #: [s] since the last reset
-    q: np.ndarray  #: (26,) joint angles [rad], JOINT_NAMES order
-    dq: np.ndarray  #: (26,) joint velocities [rad/s]
+    q: np.ndarray  #: (n,) joint angles [rad], the robot's joint_names order
+    dq: np.ndarray  #: (n,) joint velocities [rad/s]
     base_position: np.ndarray  #: (3,) torso origin [m]
     base_rotation: np.ndarray  #: (3, 3) torso orientation, columns = torso axes in world
     com: np.ndarray  #: (3,) whole-body centre of mass [m]
@@ -54,8 +54,8 @@ class State:
 class Sample(NamedTuple):
     """The lean per-tick readout of the replay loop (world frame)."""
 
-    q: np.ndarray  #: (26,) joint angles [rad]
-    dq: np.ndarray  #: (26,) joint velocities [rad/s]
+    q: np.ndarray  #: (n,) joint angles [rad]
+    dq: np.ndarray  #: (n,) joint velocities [rad/s]
     base_position: np.ndarray  #: (3,) torso origin [m]
     base_quaternion: np.ndarray  #: (4,) torso orientation (w, x, y, z)
     contact_points: np.ndarray  #: (K, 3) floor contact points [m]
@@ -65,7 +65,7 @@ class Sample(NamedTuple):
     contact_parts: np.ndarray | None
 
 
-FOOT_LINKS = ("l_ankle", "r_ankle")  # the links whose floor contacts are the feet's
+FOOT_LINKS = NAO.feet  # NAO's links whose floor contacts are the feet's (a model's ``feet``)
 #: [m] grid cell of :func:`mean_contacts` where the engine does not tell the parts: the
 #: steps' contacts in one cell are one point (a sole corner, give or take the solver), kept
 #: apart from other corners so that the replay can still assign each to a foot by the pose
@@ -132,7 +132,8 @@ def merged_contacts(points: np.ndarray, forces: np.ndarray, parts: np.ndarray | 
 
 
 class Backend(ABC):
-    """One NAO in one engine, on a floor, with a floating base."""
+    """One robot (NAO unless ``robot`` says another) in one engine, on a floor, with a
+    floating base."""
 
     name: ClassVar[str]
     #: the pip extra that installs this backend's engine
@@ -144,9 +145,13 @@ class Backend(ABC):
     #: name -> the type or the tuple of allowed values
     OPTIONS: ClassVar[dict[str, object]] = {}
 
-    def __init__(self, *, timestep: float = DEFAULT_TIMESTEP, **options) -> None:
+    def __init__(self, *, timestep: float = DEFAULT_TIMESTEP, robot: RobotModel | None = None,
+                 **options) -> None:
         if not (timestep > 0 and math.isfinite(timestep)):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        self.robot = NAO if robot is None else robot
+        self.joint_names = self.robot.joint_names
+        self._limits = self.robot.limits()
         self.timestep = float(timestep)
         self.options = _validated_options(self.name, self.OPTIONS, options)
         self._closed = False
@@ -193,24 +198,25 @@ class Backend(ABC):
         ``strict=False`` accepts the two slightly apart, as an engine may have reached them.
         """
         self._check_open()
-        values = {name: float(v) for name, v in resolve_mimic(_validated(q), strict=strict).items()}
+        values = {name: float(v) for name, v in kinematics.resolve_mimic(
+            self.robot, _validated(self.robot, q), strict=strict).items()}  # fmt: skip
         self._set_joint_positions(values)
 
     @abstractmethod
     def _set_joint_positions(self, q: dict[str, float]) -> None: ...
 
     def set_pose(self, q: np.ndarray) -> None:
-        """Kinematic fast path: the 26 joints to ``q`` [rad] (JOINT_NAMES order), taken as
-        given: no validation, no hip yaw-pitch coupling. The replay validates whole
+        """Kinematic fast path: the joints to ``q`` [rad] (joint_names order), taken as
+        given: no validation, no shared-motor coupling. The replay validates whole
         trajectories once (:func:`validated_targets`) and replays reached angles as they are.
         """
-        self._set_joint_positions(dict(zip(JOINT_NAMES, q.tolist(), strict=True)))
+        self._set_joint_positions(dict(zip(self.joint_names, q.tolist(), strict=True)))
 
     def set_joint_velocities(self, dq: Mapping[str, float]) -> None:
         """Set joint velocities [rad/s] (NAOqi names) without moving anything: a kick, e.g.
         to test what a disturbance does."""
         self._check_open()
-        values = {name: float(v) for name, v in _validated(dq).items()}
+        values = {name: float(v) for name, v in _validated(self.robot, dq).items()}
         self._set_joint_velocities(values)
 
     @abstractmethod
@@ -233,14 +239,14 @@ class Backend(ABC):
     def _set_base_pose(self, position: np.ndarray, rotation: np.ndarray) -> None: ...
 
     def joint_positions(self) -> dict[str, float]:
-        """Current joint angles [rad], all 26 NAOqi joints."""
+        """Current joint angles [rad], every joint of the robot."""
         self._check_open()
         q, _ = self._joint_arrays()
-        return dict(zip(JOINT_NAMES, map(float, q), strict=True))
+        return dict(zip(self.joint_names, map(float, q), strict=True))
 
     def frame_positions(self) -> dict[str, np.ndarray]:
-        """``{frame: (3,) [m]}`` for every NAOqi joint frame and ``LSole``/``RSole``, in the
-        torso frame."""
+        """``{frame: (3,) [m]}`` for every joint frame and ``LSole``/``RSole``, in the root
+        (torso) frame."""
         self._check_open()
         return {name: np.array(p, dtype=float) for name, p in self._frame_positions().items()}
 
@@ -261,28 +267,27 @@ class Backend(ABC):
         joint limits) with an upright torso and its lowest sole corner on the floor; zero
         velocities, time 0, servo targets = that pose."""
         self._check_open()
-        pose: dict[str, float | np.ndarray] = {name: 0.0 for name in JOINT_NAMES}
-        pose.update(resolve_mimic(_validated(q or {})))
-        pose = {
-            name: min(max(float(v), _LIMITS[name][0]), _LIMITS[name][1]) for name, v in pose.items()
-        }
-        corners = sole_corners(pose)
+        pose: dict[str, float | np.ndarray] = {name: 0.0 for name in self.joint_names}
+        pose.update(kinematics.resolve_mimic(self.robot, _validated(self.robot, q or {})))
+        pose = {name: min(max(float(v), self._limits[name][0]), self._limits[name][1])
+                for name, v in pose.items()}  # fmt: skip
+        corners = kinematics.sole_corners(self.robot, pose)
         lowest = min(float(c[..., 2].min()) for c in corners.values())
-        targets = np.array([float(pose[name]) for name in JOINT_NAMES])
+        targets = np.array([float(pose[name]) for name in self.joint_names])
         self._reset(targets, np.array([0.0, 0.0, -lowest]))
         self._time = 0.0
         self._set_targets(targets)
 
     def set_targets(self, q: Mapping[str, float] | np.ndarray) -> None:
-        """Servo targets [rad]: a mapping by NAOqi name, or a (26,) array in JOINT_NAMES order
-        (RHipYawPitch is then taken to equal LHipYawPitch)."""
+        """Servo targets [rad]: a mapping by joint name, or an (n,) array in joint_names order
+        (a shared motor's follower is then taken to equal its leader)."""
         self._check_open()
         if isinstance(q, Mapping):
             current, _ = self._joint_arrays()
-            values = dict(zip(JOINT_NAMES, current, strict=True))
-            values.update(resolve_mimic(_validated(q)))
-            q = np.array([float(values[name]) for name in JOINT_NAMES])
-        self._set_targets(validated_targets(q))
+            values = dict(zip(self.joint_names, current, strict=True))
+            values.update(kinematics.resolve_mimic(self.robot, _validated(self.robot, q)))
+            q = np.array([float(values[name]) for name in self.joint_names])
+        self._set_targets(validated_targets(q, self.robot))
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps; raises :class:`SimulationDiverged` on NaN/inf or joint
@@ -395,7 +400,7 @@ class Backend(ABC):
         q, joint_dq = self._joint_arrays()
         if not (np.isfinite(q).all() and np.isfinite(joint_dq).all()):
             raise SimulationDiverged(f"{self.name}: non-finite state at t={self._time:.3f} s")
-        joint = JOINT_NAMES[int(np.abs(joint_dq).argmax())]
+        joint = self.joint_names[int(np.abs(joint_dq).argmax())]
         raise SimulationDiverged(
             f"{self.name}: {joint} at {np.abs(joint_dq).max():.0f} rad/s, or the base at "
             f"{fastest:.0f} (> {DIVERGENCE_SPEED:.0f}) at t={self._time:.3f} s"
@@ -420,7 +425,7 @@ class Backend(ABC):
         s = self._state()
         links = np.asarray(s.contact_links, dtype=object)
         parts = np.full(len(links), 2)
-        for foot, link in enumerate(FOOT_LINKS):
+        for foot, link in enumerate(self.robot.feet):
             parts[links == link] = foot
         return Sample(
             s.q,
@@ -443,7 +448,7 @@ class Backend(ABC):
 
     @abstractmethod
     def _joint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q, dq), each (26,) in JOINT_NAMES order."""
+        """(q, dq), each (n,) in joint_names order."""
 
     def _raw_joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and velocities for the divergence check; may be engine views that
@@ -480,16 +485,18 @@ class Backend(ABC):
             pass
 
 
-def validated_targets(q: np.ndarray) -> np.ndarray:
-    """A copy of target angles (..., 26) [rad], checked finite, with RHipYawPitch set to
-    LHipYawPitch (one motor)."""
+def validated_targets(q: np.ndarray, robot: RobotModel = NAO) -> np.ndarray:
+    """A copy of target angles (..., n) [rad] for ``robot``'s joints, checked finite, each
+    shared motor's follower set to its leader (NAO: RHipYawPitch to LHipYawPitch)."""
     q = np.array(q, dtype=float)
-    if q.shape[-1:] != (len(JOINT_NAMES),) or not np.isfinite(q).all():
+    names = robot.joint_names
+    if q.shape[-1:] != (len(names),) or not np.isfinite(q).all():
         raise RobotModelError(
-            f"targets must be finite angles for the {len(JOINT_NAMES)} NAO joints, got shape "
-            f"{q.shape}" + ("" if np.isfinite(q).all() else " with non-finite values")
+            f"targets must be finite angles for the {len(names)} {robot.name.upper()} joints, "
+            f"got shape {q.shape}" + ("" if np.isfinite(q).all() else " with non-finite values")
         )
-    q[..., _FOLLOWER] = q[..., _LEADER]
+    for follower, leader in robot.mimic.items():
+        q[..., names.index(follower)] = q[..., names.index(leader)]
     return q
 
 
@@ -514,11 +521,12 @@ def _validated_options(name: str, allowed: dict, options: dict) -> dict:
     return out
 
 
-def _validated(q: Mapping[str, float]) -> Mapping[str, float]:
-    unknown = sorted(set(q) - set(JOINT_NAMES))
+def _validated(robot: RobotModel, q: Mapping[str, float]) -> Mapping[str, float]:
+    unknown = sorted(set(q) - set(robot.joint_names))
     if unknown:
         raise RobotModelError(
-            f"unknown NAO joint(s) {', '.join(unknown)}; known: {', '.join(JOINT_NAMES)}"
+            f"unknown {robot.name.upper()} joint(s) {', '.join(unknown)}; known: "
+            f"{', '.join(robot.joint_names)}"
         )
     bad = {k: v for k, v in q.items() if not math.isfinite(float(v))}
     if bad:

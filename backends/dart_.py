@@ -22,15 +22,11 @@ import dartpy as dart
 import numpy as np
 
 from dancebench.common.errors import EngineError
-from dancebench.robots.nao import JOINT_NAMES, limits
-from dancebench.robots.nao.collision_pairs import collision_pairs
-from dancebench.robots.nao.description import FIXED_FRAMES, GEOMETRY, JOINTS, MIMIC, ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_file
+from dancebench.robots.pairs import collision_pairs
+from dancebench.robots.urdf import urdf_file
 
 from .base import Backend, Sample, State, merged_contacts
 from .fairness import DIVERGENCE_SPEED, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
-
-_CHILD_OF = {j.name: j.child for j in JOINTS}
 
 
 def _floor():
@@ -78,17 +74,18 @@ class DartBackend(Backend):
             solver.setSecondaryBoxedLcpSolver(dantzig)
         # DART's URDF parser has no capsule, and its FCL detector no CapsuleShape: each
         # capsule comes as the same solid, a cylinder and two end spheres.
-        with urdf_file("composed") as urdf:
+        robot, names = self.robot, self.joint_names
+        with urdf_file(robot, "composed") as urdf:
             self._robot = dart.utils.DartLoader().parseSkeleton(str(urdf))
         if self._robot is None:
-            raise RuntimeError("DART could not parse the generated NAO URDF")
+            raise RuntimeError(f"DART could not parse the generated {robot.title} URDF")
         self._world.addSkeleton(self._robot)
         # DART's loader starts a joint whose range excludes 0 at mid-range (the elbow rolls);
         # every backend starts at the zero pose.
         self._robot.setPositions(np.zeros(self._robot.getNumDofs()))
-        self._dof = {name: self._robot.getDof(name) for name in JOINT_NAMES}
-        self._torso = self._robot.getBodyNode(ROOT_LINK)
-        self._frame_body = {name: self._robot.getBodyNode(_CHILD_OF[name]) for name in JOINT_NAMES}
+        self._dof = {name: self._robot.getDof(name) for name in names}
+        self._torso = self._robot.getBodyNode(robot.root_link)
+        self._frame_body = {j.name: self._robot.getBodyNode(j.child) for j in robot.joints}
         self._detector = dart.collision.FCLCollisionDetector()
         self._detector.setPrimitiveShapeType(
             dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE
@@ -96,34 +93,34 @@ class DartBackend(Backend):
         # One group of every link with geometry, and a filter that lets only the shared pairs
         # through: a single collide() call per query.
         self._group = self._detector.createCollisionGroup()
-        checked = {frozenset(pair) for pair in collision_pairs()}
+        checked = {frozenset(pair) for pair in collision_pairs(robot)}
         self._filter = dart.collision.BodyNodeCollisionFilter()
-        for link in GEOMETRY:
+        for link in robot.geometry:
             self._group.addShapeFramesOf(self._robot.getBodyNode(link))
-        for a, b in combinations(sorted(GEOMETRY), 2):
+        for a, b in combinations(sorted(robot.geometry), 2):
             if frozenset((a, b)) not in checked:
                 self._filter.addBodyNodePairToBlackList(
                     self._robot.getBodyNode(a), self._robot.getBodyNode(b)
                 )
         self._option = dart.collision.CollisionOption()
         self._option.collisionFilter = self._filter
-        self._pair_order = {pair: k for k, pair in enumerate(collision_pairs())}
+        self._pair_order = {pair: k for k, pair in enumerate(collision_pairs(robot))}
         self._world.setGravity([0.0, 0.0, -GRAVITY])
         self._world.addSkeleton(_floor())
-        self._dof_index = np.array([self._dof[n].getIndexInSkeleton() for n in JOINT_NAMES])
-        servoed = [n for n in JOINT_NAMES if n not in MIMIC]
+        self._dof_index = np.array([self._dof[n].getIndexInSkeleton() for n in names])
+        servoed = [n for n in names if n not in robot.mimic]
         self._servo_index = np.array([self._dof[n].getIndexInSkeleton() for n in servoed])
-        self._servo_target = np.array([JOINT_NAMES.index(n) for n in servoed])
-        for name in JOINT_NAMES:
+        self._servo_target = np.array([names.index(n) for n in servoed])
+        for name in names:
             joint = self._robot.getJoint(name)
             joint.setLimitEnforcement(True)  # DART ignores position limits unless asked
             # ...and then caps the servo's velocity at the joint's velocity limit, which no
             # other engine does: velocity limits are measured, not enforced (fairness.py).
             joint.setVelocityLowerLimit(0, -10 * DIVERGENCE_SPEED)
             joint.setVelocityUpperLimit(0, 10 * DIVERGENCE_SPEED)
-            if name not in MIMIC:
+            if name not in robot.mimic:
                 joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
-                effort = limits()[name][3]
+                effort = self._limits[name][3]
                 joint.setForceLowerLimit(0, -effort)
                 joint.setForceUpperLimit(0, effort)
         for k in range(self._robot.getNumBodyNodes()):
@@ -131,7 +128,7 @@ class DartBackend(Backend):
                 dynamics = node.getDynamicsAspect()
                 if dynamics is not None:
                     dynamics.setFrictionCoeff(FRICTION)
-        self._targets = np.zeros(len(JOINT_NAMES))
+        self._targets = np.zeros(len(names))
         self._robot_name = self._robot.getName()
         self._commands = np.zeros(self._robot.getNumDofs())
 
@@ -168,7 +165,8 @@ class DartBackend(Backend):
             name: np.asarray(body.getTransform(self._torso).translation())
             for name, body in self._frame_body.items()
         }
-        for f in FIXED_FRAMES:  # the soles: fixed offsets from the ankle-roll link frames
+        # the soles: fixed offsets from the foot (ankle-roll) link frames
+        for f in self.robot.fixed_frames:
             ankle = self._robot.getBodyNode(f.parent).getTransform(self._torso)
             out[f.name] = np.asarray(ankle.rotation()) @ np.asarray(f.origin) + np.asarray(
                 ankle.translation()

@@ -67,10 +67,16 @@ MUJOCO_SERVO_DAMPING = {"legs": 3.0, "upper body": 1.0}
 _LEG_PARTS = ("Hip", "Knee", "Ankle")
 
 
-def mujoco_servo_damping(joint: str) -> float:
-    """kv [N m s/rad] of MuJoCo's position actuator of ``joint`` (:data:`MUJOCO_SERVO_DAMPING`)."""
-    leg = any(part in joint for part in _LEG_PARTS)
-    return MUJOCO_SERVO_DAMPING["legs" if leg else "upper body"]
+def mujoco_servo_damping(joint: str, robot=None) -> float:
+    """kv [N m s/rad] of MuJoCo's position actuator of ``joint`` of ``robot`` (a
+    :class:`~dancebench.robots.model.RobotModel`; NAO's :data:`MUJOCO_SERVO_DAMPING` when
+    None): its ``servo_damping`` on the joints between the root and a foot, and on the
+    others."""
+    if robot is None:
+        leg = any(part in joint for part in _LEG_PARTS)
+        return MUJOCO_SERVO_DAMPING["legs" if leg else "upper body"]
+    legs, upper_body = robot.servo_damping
+    return legs if joint in robot.leg_joints else upper_body
 DIVERGENCE_SPEED = 200.0  # [rad/s] a joint faster than this means the engine has diverged
 TARGETS = "trajectory samples linearly interpolated at every engine step"
 CONTACTS = "floor contacts of each sample: the mean over its engine steps"

@@ -27,24 +27,16 @@ import mujoco.rollout
 import numpy as np
 
 from dancebench.common.errors import SimulationDiverged
-from dancebench.robots.nao import JOINT_NAMES
-from dancebench.robots.nao.collision_pairs import collision_pairs
-from dancebench.robots.nao.description import (
-    FIXED_FRAMES,
-    GEOMETRY,
-    INERTIALS,
-    JOINTS,
-    MIMIC,
-    ROOT_LINK,
-)
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
+from dancebench.robots.pairs import collision_pairs
 
-from .base import FOOT_LINKS, Backend, Sample, State, merged_contacts
+from .base import Backend, Sample, State, merged_contacts
 from .fairness import (
     DIVERGENCE_SPEED,
     ENGINE_SETTINGS,
     FRICTION,
     GRAVITY,
-    MUJOCO_SERVO_DAMPING,
     SERVO_TIME_CONSTANT,
     mujoco_servo_damping,
 )
@@ -59,7 +51,9 @@ if mujoco.get_mju_user_warning() is None:
 # pair list, not simulated (the fairness protocol). (contype & conaffinity) decides contact.
 _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 2, 1
 _FLOOR_CONTYPE, _FLOOR_CONAFFINITY = 1, 2
-_X_AXIS_QUAT = (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0)  # z -> x
+# a capsule or cylinder along x or y: MuJoCo's lie along z (x: +90 deg about y, y: -90 about x)
+_AXIS_QUAT = {"x": (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0),
+              "y": (math.cos(math.pi / 4), -math.sin(math.pi / 4), 0.0, 0.0)}  # fmt: skip
 
 
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
@@ -72,12 +66,14 @@ _INTEGRATORS = {
 def build_spec(
     timestep: float = 1e-3,
     *,
+    robot: RobotModel = NAO,
     cone: str = "pyramidal",
     impratio: float = 1.0,
     noslip_iterations: int = 0,
     integrator: str = "discrete",
 ) -> mujoco.MjSpec:
-    """The NAO on a floor plane as an ``MjSpec`` (free-floating torso, one site per frame).
+    """The robot (NAO by default) on a floor plane as an ``MjSpec`` (free-floating root link,
+    one site per frame).
 
     Every solver setting of the protocol (``fairness.ENGINE_SETTINGS["mujoco"]``) is set
     here explicitly; ``cone``, ``impratio`` and ``noslip_iterations`` are MuJoCo's documented
@@ -85,7 +81,7 @@ def build_spec(
     actuators (``dancebench sensitivity``)."""
     protocol = ENGINE_SETTINGS["mujoco"]
     spec = mujoco.MjSpec()
-    spec.modelname = "nao_h25_v5_dancebench"
+    spec.modelname = robot.robot_name
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.compiler.autolimits = True
     spec.compiler.degree = False  # ranges are radians (MJCF's default unit is degrees)
@@ -104,9 +100,10 @@ def build_spec(
     floor.contype, floor.conaffinity = _FLOOR_CONTYPE, _FLOOR_CONAFFINITY
     floor.friction = [FRICTION, 0.005, 0.0001]  # sliding as the protocol; MuJoCo's defaults
 
-    bodies = {ROOT_LINK: spec.worldbody.add_body(name=ROOT_LINK, pos=[0, 0, 0.4])}
-    bodies[ROOT_LINK].add_freejoint(name="root")
-    for j in JOINTS:
+    root = robot.root_link
+    bodies = {root: spec.worldbody.add_body(name=root, pos=[0, 0, 0.4])}
+    bodies[root].add_freejoint(name="root")
+    for j in robot.joints:
         body = bodies[j.parent].add_body(name=j.child, pos=list(j.origin))
         body.add_joint(
             name=j.name,
@@ -117,13 +114,13 @@ def build_spec(
         body.add_site(name=j.name, pos=[0, 0, 0])
         bodies[j.child] = body
     for name, body in bodies.items():
-        inertial = INERTIALS[name]
+        inertial = robot.inertials[name]
         ixx, ixy, ixz, iyy, iyz, izz = inertial.inertia
         body.explicitinertial = True
         body.mass = inertial.mass
         body.ipos = list(inertial.com)
         body.fullinertia = [ixx, iyy, izz, ixy, ixz, iyz]  # MuJoCo's order
-        for k, shape in enumerate(GEOMETRY.get(name, ())):
+        for k, shape in enumerate(robot.geometry.get(name, ())):
             geom = body.add_geom(name=f"{name}_{k}", pos=list(shape.center))
             if shape.kind == "box":
                 geom.type, geom.size = mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in shape.size]
@@ -131,16 +128,16 @@ def build_spec(
                 geom.type = (mujoco.mjtGeom.mjGEOM_CYLINDER if shape.kind == "cylinder"
                              else mujoco.mjtGeom.mjGEOM_CAPSULE)  # fmt: skip
                 geom.size = [shape.size[0], shape.size[1] / 2, 0]
-                if shape.axis == "x":
-                    geom.quat = list(_X_AXIS_QUAT)
+                if shape.axis in _AXIS_QUAT:
+                    geom.quat = list(_AXIS_QUAT[shape.axis])
             else:
                 geom.type, geom.size = mujoco.mjtGeom.mjGEOM_SPHERE, [shape.size[0], 0, 0]
             geom.contype, geom.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
             geom.friction = [FRICTION, 0.005, 0.0001]
-    for f in FIXED_FRAMES:
+    for f in robot.fixed_frames:
         bodies[f.parent].add_site(name=f.name, pos=list(f.origin))
-    for j in JOINTS:
-        if j.name in MIMIC:  # the follower of the shared motor is driven by the equality
+    for j in robot.joints:
+        if j.name in robot.mimic:  # the follower of the shared motor is driven by the equality
             continue
         actuator = spec.add_actuator(
             name=j.name,
@@ -148,9 +145,9 @@ def build_spec(
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
             forcerange=[-j.effort, j.effort],
         )
-        kv = mujoco_servo_damping(j.name)
+        kv = mujoco_servo_damping(j.name, robot)
         actuator.set_to_position(kp=kv / SERVO_TIME_CONSTANT, kv=kv)
-    for follower, leader in MIMIC.items():
+    for follower, leader in robot.mimic.items():
         spec.add_equality(
             type=mujoco.mjtEq.mjEQ_JOINT,
             name1=follower,
@@ -163,14 +160,14 @@ def build_spec(
     return spec
 
 
-def _pair_spec(timestep: float) -> mujoco.MjSpec:
+def _pair_spec(timestep: float, robot: RobotModel) -> mujoco.MjSpec:
     """The robot with no contacts but the shared self-collision pairs (for measuring)."""
-    spec = build_spec(timestep)
+    spec = build_spec(timestep, robot=robot)
     for geom in spec.geoms:
         geom.contype = geom.conaffinity = 0
-    for a, b in collision_pairs():
-        for ka in range(len(GEOMETRY[a])):
-            for kb in range(len(GEOMETRY[b])):
+    for a, b in collision_pairs(robot):
+        for ka in range(len(robot.geometry[a])):
+            for kb in range(len(robot.geometry[b])):
                 spec.add_pair(geomname1=f"{a}_{ka}", geomname2=f"{b}_{kb}", margin=0.0)
     return spec
 
@@ -187,13 +184,13 @@ _SLOT_DATA = sum(1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND,
                                        mujoco.mjtConDataField.mjCONDATA_POS))  # fmt: skip
 
 
-def _add_floor_sensors(spec: mujoco.MjSpec) -> list[tuple[str, int]]:
+def _add_floor_sensors(spec: mujoco.MjSpec, robot: RobotModel) -> list[tuple[str, int]]:
     """One contact sensor per robot body with geometry against the floor (every contact
     in the model is one of these): MuJoCo then copies each step's floor contacts out in C,
     the same numbers as ``d.contact`` and ``mj_contactForce``. Returns (body, slots) in
     sensor order."""
     bodies = []
-    for link, shapes in GEOMETRY.items():
+    for link, shapes in robot.geometry.items():
         slots = sum(_CONTACT_SLOTS[shape.kind] for shape in shapes)
         spec.add_sensor(name=f"floor_{link}", type=mujoco.mjtSensor.mjSENS_CONTACT,
                         objtype=mujoco.mjtObj.mjOBJ_BODY, objname=link,
@@ -203,9 +200,9 @@ def _add_floor_sensors(spec: mujoco.MjSpec) -> list[tuple[str, int]]:
     return bodies
 
 
-def mjcf_string() -> str:
+def mjcf_string(robot: RobotModel = NAO) -> str:
     """The MuJoCo model as MJCF XML text (for ``dancebench export-robot --format mjcf``)."""
-    spec = build_spec()
+    spec = build_spec(robot=robot)
     spec.compile()
     return spec.to_xml()
 
@@ -219,33 +216,33 @@ class MuJoCoBackend(Backend):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        spec = build_spec(self.timestep, **self.options)
-        sensors = _add_floor_sensors(spec)
+        robot, names = self.robot, self.joint_names
+        spec = build_spec(self.timestep, robot=robot, **self.options)
+        sensors = _add_floor_sensors(spec, robot)
         self._model = spec.compile()
         self._check_settings()
         self._data = mujoco.MjData(self._model)
         m = self._model
-        self._qpos = {n: m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES}
-        self._dof = {n: m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES}
-        self._site = {n: m.site(n).id for n in (*JOINT_NAMES, *(f.name for f in FIXED_FRAMES))}
-        self._torso = m.body(ROOT_LINK).id
-        geoms = {
-            link: [m.geom(f"{link}_{k}").id for k in range(len(s))] for link, s in GEOMETRY.items()
-        }
-        self._pair_model = _pair_spec(self.timestep).compile()
+        self._qpos = {n: m.jnt_qposadr[m.joint(n).id] for n in names}
+        self._dof = {n: m.jnt_dofadr[m.joint(n).id] for n in names}
+        self._site = {n: m.site(n).id for n in robot.frame_names}
+        self._torso = m.body(robot.root_link).id
+        geoms = {link: [m.geom(f"{link}_{k}").id for k in range(len(s))]
+                 for link, s in robot.geometry.items()}  # fmt: skip
+        self._pair_model = _pair_spec(self.timestep, robot).compile()
         self._pair_data = mujoco.MjData(self._pair_model)
         pm = self._pair_model
         self._pair_of = {}
-        for a, b in collision_pairs():
+        for a, b in collision_pairs(robot):
             for ga in geoms[a]:
                 for gb in geoms[b]:
                     key = (pm.geom(m.geom(ga).name).id, pm.geom(m.geom(gb).name).id)
                     self._pair_of[key] = self._pair_of[key[::-1]] = (a, b)
-        self._qpos_index = np.array([self._qpos[n] for n in JOINT_NAMES])
-        self._dof_index = np.array([self._dof[n] for n in JOINT_NAMES])
-        actuated = [n for n in JOINT_NAMES if n not in MIMIC]
+        self._qpos_index = np.array([self._qpos[n] for n in names])
+        self._dof_index = np.array([self._dof[n] for n in names])
+        actuated = [n for n in names if n not in robot.mimic]
         self._ctrl_index = np.array([m.actuator(n).id for n in actuated])
-        self._target_index = np.array([JOINT_NAMES.index(n) for n in actuated])
+        self._target_index = np.array([names.index(n) for n in actuated])
         self._geom_link = np.array([m.body(int(b)).name for b in m.geom_bodyid], dtype=object)
         self._floor = m.geom("floor").id
         self._force = np.zeros(6)
@@ -253,13 +250,13 @@ class MuJoCoBackend(Backend):
         self._four_edge_contacts = self._pyramidal and bool((m.geom_condim == 3).all())
         # geom id -> 0 left foot, 1 right foot, 2 anything else
         self._geom_part = np.array(
-            [FOOT_LINKS.index(n) if n in FOOT_LINKS else 2 for n in self._geom_link]
+            [robot.feet.index(n) if n in robot.feet else 2 for n in self._geom_link]
         )
         # every slot is 7 numbers and the sensors are the model's only ones: a step's
         # sensordata is (slots, 7) as it is
         assert m.nsensordata == _SLOT * sum(n for _, n in sensors)
         # each slot's part: 0 left foot, 1 right foot, 2 other
-        part = np.repeat([FOOT_LINKS.index(b) if b in FOOT_LINKS else 2 for b, _ in sensors],
+        part = np.repeat([robot.feet.index(b) if b in robot.feet else 2 for b, _ in sensors],
                          [n for _, n in sensors])  # fmt: skip
         self._slot_member = (part == np.arange(3)[:, None]).astype(float)  # (parts, slots)
         self._slot_part = part
@@ -274,7 +271,7 @@ class MuJoCoBackend(Backend):
         self._warmstart0 = np.zeros(m.nv)
         self._rollout = mujoco.rollout.Rollout(nthread=0)  # on this thread
         self._warnings = self._data.warning.number  # a view: MuJoCo's warning counts
-        self._control = np.empty(m.nu, dtype=int)  # actuator k servos JOINT_NAMES[_control[k]]
+        self._control = np.empty(m.nu, dtype=int)  # actuator k servos joint_names[_control[k]]
         self._control[self._ctrl_index] = self._target_index
         # A subclass that changes _step (the tests' injected faults) keeps the step loop.
         self._roll_ticks = type(self)._step is MuJoCoBackend._step
@@ -322,7 +319,8 @@ class MuJoCoBackend(Backend):
             if distance < 0.0:
                 pair = self._pair_of[(int(geom1), int(geom2))]
                 deepest[pair] = max(deepest.get(pair, 0.0), -float(distance))
-        return [(a, b, deepest[(a, b)]) for a, b in collision_pairs() if (a, b) in deepest]
+        return [(a, b, deepest[(a, b)]) for a, b in collision_pairs(self.robot)
+                if (a, b) in deepest]  # fmt: skip
 
     # -- dynamic mode -----------------------------------------------------------------------
     def _reset(self, q: np.ndarray, base_position: np.ndarray) -> None:
@@ -585,8 +583,9 @@ class MuJoCoBackend(Backend):
             "impratio": float(o.impratio),
             "noslip_iterations": int(o.noslip_iterations),
             "servo_realisation": "position actuators, kp = kv / tau, "
-            f"kv = {MUJOCO_SERVO_DAMPING} N m s/rad by joint, forcerange = effort limit; "
-            "RHipYawPitch by joint equality",
+            f"kv = {dict(zip(('legs', 'upper body'), self.robot.servo_damping, strict=True))} "
+            "N m s/rad by joint, forcerange = effort limit"
+            + "".join(f"; {a} by joint equality" for a in self.robot.mimic),
             "contact": f"soft (solref/solimp defaults), primitives on a plane, friction {FRICTION}",
         }
 

@@ -13,19 +13,14 @@ import numpy as np
 
 from dancebench.common.rotations import matrix_to_quaternion
 from dancebench.common.stdio import quiet_stderr
-from dancebench.robots.nao import JOINT_NAMES, limits
-from dancebench.robots.nao.collision_pairs import collision_pairs
-from dancebench.robots.nao.description import FIXED_FRAMES, JOINTS, ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_file
+from dancebench.robots.pairs import collision_pairs
+from dancebench.robots.urdf import urdf_file
 
-from .base import FOOT_LINKS, Backend, Sample, State, merged_contacts
+from .base import Backend, Sample, State, merged_contacts
 from .fairness import DIVERGENCE_SPEED, ENGINE_SETTINGS, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
 
 with quiet_stderr():  # pybullet prints its build time on import
     import pybullet
-
-_CHILD_OF = {j.name: j.child for j in JOINTS}
-
 
 class PyBulletBackend(Backend):
     name = "pybullet"
@@ -55,41 +50,43 @@ class PyBulletBackend(Backend):
         # self-collision flag is needed for getClosestPoints between the robot's own links;
         # the contacts themselves are filtered out below, because self-collision is measured
         # on the shared pair list, not simulated (the fairness protocol).
-        with urdf_file("native") as urdf:  # PyBullet reads URDF capsules
+        robot = self.robot
+        names = self.joint_names
+        with urdf_file(robot, "native") as urdf:  # PyBullet reads URDF capsules
             self._robot = self._p.loadURDF(
                 str(urdf),
                 useFixedBase=False,
                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
             )
         self._joint_index: dict[str, int] = {}
-        self._link_index: dict[str, int] = {ROOT_LINK: -1}
+        self._link_index: dict[str, int] = {robot.root_link: -1}
         for i in range(self._p.getNumJoints(self._robot)):
             info = self._p.getJointInfo(self._robot, i)
             self._link_index[info[12].decode()] = i
             if info[2] == pybullet.JOINT_REVOLUTE:
                 self._joint_index[info[1].decode()] = i
-        self._frame_link = {name: self._link_index[_CHILD_OF[name]] for name in JOINT_NAMES}
+        self._frame_link = {j.name: self._link_index[j.child] for j in robot.joints}
         self._pairs = [
-            (a, b, self._link_index[a], self._link_index[b]) for a, b in collision_pairs()
+            (a, b, self._link_index[a], self._link_index[b]) for a, b in collision_pairs(robot)
         ]
         for a, b in combinations(self._link_index.values(), 2):
             self._p.setCollisionFilterPair(self._robot, self._robot, a, b, 0)
         self._pairs_on = False
-        self._frame_names = [*JOINT_NAMES, *(f.name for f in FIXED_FRAMES)]
+        self._frame_names = list(robot.frame_names)
         self._frame_links = list(self._frame_link.values())
         self._sole_rows = [self._frame_links.index(self._link_index[f.parent])
-                           for f in FIXED_FRAMES]  # fmt: skip
+                           for f in robot.fixed_frames]  # fmt: skip
         self._pair_keys = [(a, b, (min(ia, ib), max(ia, ib))) for a, b, ia, ib in self._pairs]
         local = self._p.getDynamicsInfo(self._robot, -1)
         self._com_in_torso = (local[3], local[4])
         self._torso_in_com = self._p.invertTransform(*self._com_in_torso)
         self._link_name = {i: name for name, i in self._link_index.items()}
-        self._link_part = {self._link_index[link]: k for k, link in enumerate(FOOT_LINKS)}
-        self._indices = [self._joint_index[name] for name in JOINT_NAMES]
-        self._zeros = [0.0] * len(JOINT_NAMES)
-        self._position_gains = [self.timestep / SERVO_TIME_CONSTANT] * len(JOINT_NAMES)
-        self._velocity_gains = [1.0] * len(JOINT_NAMES)
-        self._efforts = [limits()[name][3] for name in JOINT_NAMES]
+        self._link_part = {self._link_index[link]: k for k, link in enumerate(robot.feet)}
+        self._indices = [self._joint_index[name] for name in names]
+        self._zeros = [0.0] * len(names)
+        self._position_gains = [self.timestep / SERVO_TIME_CONSTANT] * len(names)
+        self._velocity_gains = [1.0] * len(names)
+        self._efforts = [self._limits[name][3] for name in names]
         self._mass_links = list(range(self._p.getNumJoints(self._robot)))
         self._link_masses = np.array(
             [self._p.getDynamicsInfo(self._robot, i)[0] for i in self._mass_links]
@@ -152,7 +149,7 @@ class PyBulletBackend(Backend):
         states = self._p.getLinkStates(self._robot, self._frame_links,
                                        computeForwardKinematics=True)  # fmt: skip
         world = np.array([state[4] for state in states])
-        for f, k in zip(FIXED_FRAMES, self._sole_rows, strict=True):
+        for f, k in zip(self.robot.fixed_frames, self._sole_rows, strict=True):
             # the soles: fixed offsets from the ankle-roll link frames
             ankle = np.array(self._p.getMatrixFromQuaternion(states[k][5])).reshape(3, 3)
             world = np.vstack([world, world[k] + ankle @ np.asarray(f.origin)])

@@ -14,8 +14,9 @@ import numpy as np
 from dancebench.common.errors import BackendNotFound
 from dancebench.common.stdio import quiet_stderr
 from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.nao.description import MODEL as NAO
 from dancebench.robots.nao.description import ROOT_LINK
-from dancebench.robots.nao.urdf import urdf_file
+from dancebench.robots.urdf import urdf_file
 
 try:
     with quiet_stderr():
@@ -47,7 +48,7 @@ class Renderer:
         floor = p("createVisualShape", pybullet.GEOM_BOX, halfExtents=[3, 3, 0.005],
                   rgbaColor=FLOOR_RGBA)  # fmt: skip
         p("createMultiBody", 0, -1, floor, [0, 0, -0.005])
-        with urdf_file() as urdf:
+        with urdf_file(NAO) as urdf:
             self._robot = p("loadURDF", str(urdf), useFixedBase=False)
         self._joint: dict[str, int] = {}
         self._links: dict[str, int] = {ROOT_LINK: -1}

@@ -25,11 +25,11 @@ import numpy as np
 from dancebench.common import balance
 from dancebench.common.errors import BackendError
 from dancebench.common.rotations import quaternion_to_matrix
-from dancebench.robots.nao import FRAME_NAMES, JOINT_NAMES
-from dancebench.robots.nao.description import GEOMETRY
-from dancebench.robots.nao.kinematics import com_position, frame_positions, link_poses, sole_corners
+from dancebench.robots.kinematics import com_position, frame_positions, link_poses, sole_corners
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
-from .base import FOOT_LINKS, Backend, validated_targets
+from .base import Backend, validated_targets
 
 SETTLE_S = 0.5  # [s] dynamic mode: hold the first pose this long before the dance starts
 AFTER_FALL_S = 1.0  # [s] dynamic mode: simulated after a fall (shows it), then the replay stops
@@ -43,14 +43,15 @@ class Recording:
     backend: str
     mode: str  #: "kinematic" or "dynamic"
     times: np.ndarray  #: (T,) [s] trajectory time of each tick
-    q_commanded: np.ndarray  #: (T, 26) [rad]
-    q: np.ndarray  #: (T, 26) [rad] reached
-    dq: np.ndarray  #: (T, 26) [rad/s] reached (zeros in kinematic mode)
-    frames: np.ndarray  #: (T, 28, 3) [m] FRAME_NAMES in the torso frame (engine's own in
-    #: kinematic mode; NAO forward kinematics of the reached angles in dynamic mode)
+    q_commanded: np.ndarray  #: (T, n) [rad], the robot's joint_names order
+    q: np.ndarray  #: (T, n) [rad] reached
+    dq: np.ndarray  #: (T, n) [rad/s] reached (zeros in kinematic mode)
+    frames: np.ndarray  #: (T, F, 3) [m] the robot's frame_names in the root (torso) frame
+    #: (engine's own in kinematic mode; the model's kinematics of the reached angles in
+    #: dynamic mode)
     base_position: np.ndarray  #: (T, 3) [m] torso origin, world
     base_rotation: np.ndarray  #: (T, 3, 3) torso orientation, world
-    com: np.ndarray  #: (T, 3) [m] centre of mass, world (NAO's inertials at the reached pose)
+    com: np.ndarray  #: (T, 3) [m] centre of mass, world (the model's inertials at the reached pose)
     foot_force: np.ndarray  #: (T, 2) [N] normal floor force on the left and right foot
     other_force: np.ndarray  #: (T,) [N] normal floor force on any other link
     cop: np.ndarray  #: (T, 3) [m] centre of pressure of all floor contacts (NaN if none)
@@ -80,12 +81,12 @@ def play(
 ) -> Recording:
     """Play trajectory ``q`` sampled at ``times`` (T,) [s] in ``mode``.
 
-    ``q``: the angles [rad] as a (T, 26) array in JOINT_NAMES order, or as the pipeline gives
-    them (``DanceTrajectory.angles``): NAOqi joint name -> (T,), every joint of JOINT_NAMES
-    (RHipYawPitch may be left out: it is LHipYawPitch). Engine failures and divergence end
-    the run early and are recorded in ``error``; they are never raised. ``progress(done,
-    total)`` is called now and then. ``after_fall_s`` [s]: dynamic mode stops this long after a
-    fall (None: plays the whole trajectory).
+    ``q``: the angles [rad] as a (T, n) array in the backend robot's joint_names order, or as
+    the pipeline gives them (``DanceTrajectory.angles``): joint name -> (T,), every joint of
+    the robot (a shared motor's follower, NAO's RHipYawPitch, may be left out). Engine
+    failures and divergence end the run early and are recorded in ``error``; they are never
+    raised. ``progress(done, total)`` is called now and then. ``after_fall_s`` [s]: dynamic
+    mode stops this long after a fall (None: plays the whole trajectory).
 
     Raises:
         TrajectoryError: a trajectory of the wrong shape or joints, or an unknown ``mode``.
@@ -93,16 +94,18 @@ def play(
     from dancebench.common.errors import TrajectoryError
 
     times = np.asarray(times, dtype=float)
+    names = backend.robot.joint_names
     if isinstance(q, Mapping):
         angles: dict[str, object] = dict(q)
-        angles.setdefault("RHipYawPitch", angles.get("LHipYawPitch"))
-        missing = [name for name in JOINT_NAMES if angles.get(name) is None]
+        for follower, leader in backend.robot.mimic.items():
+            angles.setdefault(follower, angles.get(leader))
+        missing = [name for name in names if angles.get(name) is None]
         if missing:
             raise TrajectoryError(f"trajectory: no angles for {', '.join(missing)}")
-        q = np.stack([np.asarray(angles[name], dtype=float) for name in JOINT_NAMES], axis=1)
+        q = np.stack([np.asarray(angles[name], dtype=float) for name in names], axis=1)
     q = np.asarray(q, dtype=float)
-    if q.shape != (len(times), len(JOINT_NAMES)):
-        raise TrajectoryError(f"trajectory must be ({len(times)}, {len(JOINT_NAMES)}) angles "
+    if q.shape != (len(times), len(names)):
+        raise TrajectoryError(f"trajectory must be ({len(times)}, {len(names)}) angles "
                               f"for {len(times)} times, got {q.shape}")  # fmt: skip
     if mode == "kinematic":
         return _play_kinematic(backend, times, q, progress)
@@ -115,10 +118,11 @@ class _Log:
     """Preallocated per-tick arrays, filled from :class:`~dancebench.backends.base.Sample` readouts;
     contact summaries are computed once the loop is over."""
 
-    def __init__(self, n: int) -> None:
-        self.q = np.zeros((n, len(JOINT_NAMES)))
-        self.dq = np.zeros((n, len(JOINT_NAMES)))
-        self.frames = np.zeros((n, len(FRAME_NAMES), 3))
+    def __init__(self, n: int, robot: RobotModel) -> None:
+        self.robot = robot
+        self.q = np.zeros((n, len(robot.joint_names)))
+        self.dq = np.zeros((n, len(robot.joint_names)))
+        self.frames = np.zeros((n, len(robot.frame_names), 3))
         self.base_position = np.zeros((n, 3))
         self.base_quaternion = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         self.contacts: list[tuple] = []
@@ -134,15 +138,17 @@ class _Log:
 
     def recording(self, backend, mode, times, q_cmd, n, **extra) -> Recording:
         rotation = quaternion_to_matrix(self.base_quaternion[:n]).reshape(n, 3, 3)
-        q = dict(zip(JOINT_NAMES, self.q[:n].T, strict=True))
-        poses = link_poses(q) if n else {}
-        # The centre of mass from the reached angles and base pose with NAO's inertials (the
-        # same numbers every engine loaded; tests compare it with each engine's own).
+        robot = self.robot
+        q = dict(zip(robot.joint_names, self.q[:n].T, strict=True))
+        poses = link_poses(robot, q) if n else {}
+        # The centre of mass from the reached angles and base pose with the model's inertials
+        # (the same numbers every engine loaded; tests compare it with each engine's own).
         com = self.base_position[:n] + np.einsum(
-            "tij,tj->ti", rotation, com_position(q).reshape(n, 3) if n else np.zeros((0, 3))
-        )
+            "tij,tj->ti", rotation,
+            com_position(robot, q).reshape(n, 3) if n else np.zeros((0, 3)),
+        )  # fmt: skip
         foot_force, other_force, cop = _contact_summary(
-            self.contacts[:n], rotation, self.base_position[:n], poses
+            self.contacts[:n], rotation, self.base_position[:n], poses, robot
         )
         return Recording(
             backend=backend.name,
@@ -165,28 +171,28 @@ class _Log:
         )
 
 
-_FOOT_BOXES = [GEOMETRY[link][0] for link in FOOT_LINKS]  # left, right (mirrored)
 _FOOT_MARGIN = 0.002  # [m] contact points lie on the foot box, give or take the solver
 
 
-def _contact_summary(contacts, rotation, base_position, poses):
+def _contact_summary(contacts, rotation, base_position, poses, robot: RobotModel = NAO):
     """Per tick: normal force on each foot (T, 2) [N], on other links (T,) [N], and the centre
     of pressure of all floor contacts (T, 3) [m] (NaN without contact).
 
     Contacts whose part the engine did not report are assigned to a foot when they lie inside
     that foot's box (in the ankle frame of the reached pose), else to "other".
     """
+    boxes = [robot.geometry[link][0] for link in robot.feet]  # left, right
     n = len(contacts)
     foot_force, other_force, cop = np.zeros((n, 2)), np.zeros(n), np.full((n, 3), np.nan)
-    low = [np.asarray(b.center) - np.asarray(b.size) / 2 - _FOOT_MARGIN for b in _FOOT_BOXES]
-    high = [np.asarray(b.center) + np.asarray(b.size) / 2 + _FOOT_MARGIN for b in _FOOT_BOXES]
+    low = [np.asarray(b.center) - np.asarray(b.size) / 2 - _FOOT_MARGIN for b in boxes]
+    high = [np.asarray(b.center) + np.asarray(b.size) / 2 + _FOOT_MARGIN for b in boxes]
     for k, (points, forces, parts) in enumerate(contacts):
         total = float(forces.sum())
         if total <= 0.0:
             continue
         if parts is None:
             parts = np.full(len(points), 2)
-            for foot, link in enumerate(FOOT_LINKS):
+            for foot, link in enumerate(robot.feet):
                 ankle_r = rotation[k] @ poses[link][0][k]
                 ankle_p = base_position[k] + rotation[k] @ poses[link][1][k]
                 local = (points - ankle_p) @ ankle_r
@@ -203,16 +209,17 @@ def _every(total: int) -> int:
 
 
 def _play_kinematic(backend, times, q, progress) -> Recording:
-    log, n, error = _Log(len(times)), 0, None
+    robot = backend.robot
+    log, n, error = _Log(len(times), robot), 0, None
     start = time.perf_counter()
     collision_seconds = 0.0
-    backend.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
-    poses = validated_targets(q)  # once, so the loop below can take the fast path
+    backend.reset(dict(zip(robot.joint_names, q[0], strict=True)))
+    poses = validated_targets(q, robot)  # once, so the loop below can take the fast path
     try:
         for k, pose in enumerate(poses):
             backend.set_pose(pose)
             frames = backend.frame_positions()
-            log.frames[k] = [frames[name] for name in FRAME_NAMES]
+            log.frames[k] = [frames[name] for name in robot.frame_names]
             sample = backend.sample()  # no physics in this mode: no velocities, no contacts
             log.record(
                 k,
@@ -247,10 +254,11 @@ def _play_kinematic(backend, times, q, progress) -> Recording:
     )
 
 
-def standing_height(q0: np.ndarray) -> float:
-    """Torso origin height [m] over the floor when pose ``q0`` (26,) [rad] stands upright on its
-    lowest sole corner (what :meth:`Backend.reset` does)."""
-    corners = sole_corners(dict(zip(JOINT_NAMES, np.asarray(q0)[None].T, strict=True)))
+def standing_height(q0: np.ndarray, robot: RobotModel = NAO) -> float:
+    """Root (torso) origin height [m] over the floor when pose ``q0`` (n,) [rad] stands
+    upright on its lowest sole corner (what :meth:`Backend.reset` does)."""
+    corners = sole_corners(robot, dict(zip(robot.joint_names, np.asarray(q0)[None].T,
+                                           strict=True)))  # fmt: skip
     return -min(float(c[..., 2].min()) for c in corners.values())
 
 
@@ -266,9 +274,10 @@ def _fallen(sample, standing: float) -> bool:
 
 
 def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Recording:
-    log, n, error = _Log(len(times)), 0, None
+    robot = backend.robot
+    log, n, error = _Log(len(times), robot), 0, None
     stop_at, stopped = None, None
-    standing = standing_height(q[0])
+    standing = standing_height(q[0], robot)
     dt = backend.timestep
     substeps = np.diff(np.round(times / dt).astype(int), prepend=int(round(times[0] / dt)))
     step_seconds = 0.0
@@ -276,14 +285,14 @@ def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Record
     start = time.perf_counter()
     loop_start = None
     try:
-        backend.reset(dict(zip(JOINT_NAMES, q[0], strict=True)))
+        backend.reset(dict(zip(robot.joint_names, q[0], strict=True)))
         settle = int(round(settle_s / dt))
         t0 = time.perf_counter()
         backend.step(settle)
         step_seconds += time.perf_counter() - t0
         n_steps += settle
         every = _every(len(q))
-        targets = validated_targets(q)  # once, so the loop below can take the fast path
+        targets = validated_targets(q, robot)  # once, so the loop below can take the fast path
         loop_start = time.perf_counter()
         counts = substeps.tolist()
         # from the last sample's targets to this one's, step by step (fairness: TARGETS)
@@ -309,10 +318,11 @@ def _play_dynamic(backend, times, q, settle_s, after_fall_s, progress) -> Record
     end = time.perf_counter()
     loop_seconds = end - loop_start if loop_start is not None else 0.0
     harness_seconds = end - start - step_seconds
-    # Reached poses from NAO's kinematics (the engines' own FK equals it to 1e-5 mm, tested).
-    reached = frame_positions(dict(zip(JOINT_NAMES, log.q[:n].T, strict=True)))
+    # Reached poses from the model's kinematics (the engines' own FK equals it to 1e-5 mm,
+    # tested).
+    reached = frame_positions(robot, dict(zip(robot.joint_names, log.q[:n].T, strict=True)))
     if n:
-        log.frames[:n] = np.stack([reached[name] for name in FRAME_NAMES], axis=1)
+        log.frames[:n] = np.stack([reached[name] for name in robot.frame_names], axis=1)
     t0 = time.perf_counter()
     log.collisions = _collisions_at(backend, log.q[:n]) if error is None or n else []
     collision_seconds = time.perf_counter() - t0

@@ -118,12 +118,32 @@ class RobotModel:
     provenance: Provenance
     mimic: dict[str, str] = field(default_factory=dict)
     neutral: dict[str, float] = field(default_factory=dict)
+    urdf_name: str = ""  #: the robot's name in its URDF (default ``<name>_dancebench``)
+    #: kv [N m s/rad] of MuJoCo's position actuators (kp = kv / tau) on the (legs, upper
+    #: body): what the servo law needs to hold this robot's weight (``backends.fairness``)
+    servo_damping: tuple[float, float] = (3.0, 1.0)
+
+    @cached_property
+    def leg_joints(self) -> frozenset[str]:
+        """The joints between the root and a foot."""
+        of_child = {j.child: j for j in self.joints}
+        out = set()
+        for link in self.feet:
+            while link in of_child:
+                out.add(of_child[link].name)
+                link = of_child[link].parent
+        return frozenset(out)
 
     def __hash__(self) -> int:  # models are compared by name (one model per name)
         return hash(self.name)
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, RobotModel) and other.name == self.name
+
+    @property
+    def robot_name(self) -> str:
+        """The robot's name in the files generated from it (URDF, MJCF)."""
+        return self.urdf_name or f"{self.name}_dancebench"
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
@@ -145,7 +165,8 @@ class RobotModel:
             if j.name == name:
                 return j
         raise RobotModelError(
-            f"unknown {self.title} joint {name!r}; known joints: {', '.join(self.joint_names)}"
+            f"unknown {self.name.upper()} joint {name!r}; known joints: "
+            f"{', '.join(self.joint_names)}"
         )
 
     def limits(self) -> dict[str, tuple[float, float, float, float]]:
@@ -195,6 +216,7 @@ def load_model(path: Path) -> RobotModel:
             provenance=Provenance(**data["provenance"]),
             mimic=dict(data.get("mimic", {})),
             neutral={k: float(v) for k, v in data.get("neutral", {}).items()},
+            servo_damping=tuple(float(v) for v in data.get("servo_damping", (3.0, 1.0))),  # type: ignore[arg-type]
         )
     except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
         raise RobotModelError(f"{path}: malformed robot model ({type(exc).__name__}: {exc})") \

@@ -13,8 +13,9 @@ from dancebench.refine.collision_repair import pair_distances
 from dancebench.robots import nao
 from dancebench.robots.nao.collision_pairs import collision_pairs
 from dancebench.robots.nao.description import GEOMETRY
+from dancebench.robots.nao.description import MODEL as NAO
 from dancebench.robots.nao.kinematics import sole_corners
-from dancebench.robots.nao.urdf import urdf_string
+from dancebench.robots.urdf import urdf_string
 
 AVAILABLE = [name for name, reason in backends.available().items() if reason is None]
 
@@ -45,7 +46,7 @@ def inside_capsule(points, shape):
 def test_the_composed_urdf_capsule_is_the_same_solid():
     """DART's capsule: a cylinder and two spheres in the URDF; a point is in their union
     exactly when it is in the capsule."""
-    text = urdf_string(capsules="composed")
+    text = urdf_string(NAO, capsules="composed")
     assert "<capsule" not in text
     rng = np.random.default_rng(0)
     for link, (shape,) in GEOMETRY.items():
@@ -71,7 +72,7 @@ def test_the_composed_urdf_capsule_is_the_same_solid():
                 radial = np.delete(local, axis, axis=1)
                 union |= (np.abs(local[:, axis]) <= h / 2) & (np.linalg.norm(radial, axis=1) <= r)
         np.testing.assert_array_equal(union, inside_capsule(points, shape), err_msg=link)
-    assert "<capsule" in urdf_string(capsules="native")
+    assert "<capsule" in urdf_string(NAO, capsules="native")
 
 
 def test_every_engine_finds_the_same_pairs_on_random_poses():

@@ -9,5 +9,5 @@ line.
 # Order here is the order in `dancebench --help`.
 COMMAND_MODULES = (
     "run", "sweep", "keyposes", "video", "check", "sensitivity", "rig", "clips", "backends",
-    "export_robot",
+    "export_robot", "robots",
 )  # fmt: skip

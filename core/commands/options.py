@@ -144,3 +144,20 @@ def _check_creatable(option: str, folder: Path) -> None:
     except OSError as error:
         raise DanceBenchError(f"{option}: cannot write under {existing} "
                               f"({error.strerror or error})") from None  # fmt: skip
+
+
+def add_robot_option(parser) -> None:
+    """``--robot NAME``: which humanoid (``dancebench robots`` lists them); NAO by default."""
+    from dancebench.robots.registry import DEFAULT_ROBOT, ROBOT_NAMES
+
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, metavar="NAME",
+                        help=f"the humanoid: {', '.join(ROBOT_NAMES)} (default: "
+                             f"{DEFAULT_ROBOT}; `dancebench robots` lists them)")  # fmt: skip
+
+
+def chosen_robot(args):
+    """The :class:`~dancebench.robots.model.RobotModel` ``--robot`` names (a one-line error
+    naming the option and the known robots otherwise)."""
+    from dancebench.robots.registry import robot
+
+    return robot(args.robot)

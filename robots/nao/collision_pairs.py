@@ -1,33 +1,12 @@
-"""The one list of self-collision pairs that every engine checks.
-
-A pair is two links that both carry collision geometry and are not neighbours. Neighbours are
-links joined through geometry-less links only (e.g. torso and upper arm, through the massless
-shoulder link): their primitives meet at the joint by construction, so every engine would
-report a contact there that is not a collision. Every other pair is checked, in every engine,
-with the same primitives.
-"""
+"""NAO's self-collision pairs: :func:`dancebench.robots.pairs.collision_pairs` of its model."""
 
 from __future__ import annotations
 
-from functools import cache
-from itertools import combinations
+from dancebench.robots import pairs
 
-from .description import GEOMETRY, JOINTS, ROOT_LINK
-
-_PARENT = {j.child: j.parent for j in JOINTS}
+from .description import MODEL
 
 
-def _geometric_parent(link: str) -> str | None:
-    """Nearest ancestor of ``link`` that carries geometry (None for the root)."""
-    parent = _PARENT.get(link)
-    while parent is not None and parent not in GEOMETRY:
-        parent = _PARENT.get(parent)
-    return parent
-
-
-@cache
 def collision_pairs() -> tuple[tuple[str, str], ...]:
-    """Sorted pairs of link names (URDF link names) to check for self-collision."""
-    links = sorted(GEOMETRY)
-    adjacent = {frozenset((link, _geometric_parent(link))) for link in links if link != ROOT_LINK}
-    return tuple((a, b) for a, b in combinations(links, 2) if frozenset((a, b)) not in adjacent)
+    """Sorted pairs of NAO link names to check for self-collision."""
+    return pairs.collision_pairs(MODEL)

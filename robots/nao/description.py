@@ -40,60 +40,7 @@ Where the figures come from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class Joint:
-    """A revolute joint. ``origin`` [m] is the child frame's position in the parent frame
-    (all vendor rotations are identity); ``axis`` is a unit vector in the parent/child frame."""
-
-    name: str
-    parent: str
-    child: str
-    origin: tuple[float, float, float]
-    axis: tuple[float, float, float]
-    lower: float
-    upper: float
-    velocity: float
-    effort: float
-
-
-@dataclass(frozen=True)
-class Inertial:
-    """Mass [kg], centre of mass [m] in the link frame, inertia (ixx, ixy, ixz, iyy, iyz, izz)
-    [kg m^2] about the centre of mass, axes of the link frame."""
-
-    mass: float
-    com: tuple[float, float, float]
-    inertia: tuple[float, float, float, float, float, float]
-
-
-@dataclass(frozen=True)
-class Shape:
-    """A collision primitive in its link's frame.
-
-    kind: "box" (``size`` = full extents x, y, z [m]), "capsule" (``size`` = (radius, length
-    of the segment between its end spheres' centres) [m], the segment along ``axis`` "x" or
-    "z"), "cylinder" (``size`` = (radius, length) [m], axis as a capsule's), or "sphere"
-    (``size`` = (radius,)).
-    ``center`` [m] is the primitive's centre in the link frame.
-    """
-
-    kind: str
-    size: tuple[float, ...]
-    center: tuple[float, float, float]
-    axis: str = "z"
-
-
-@dataclass(frozen=True)
-class FixedFrame:
-    """A frame rigidly attached to ``parent`` at ``origin`` [m] (identity rotation)."""
-
-    name: str
-    parent: str
-    origin: tuple[float, float, float]
-
+from dancebench.robots.model import FixedFrame, Inertial, Joint, Provenance, RobotModel, Shape
 
 ROOT_LINK = "torso"
 
@@ -581,3 +528,26 @@ GEOMETRY: dict[str, tuple[Shape, ...]] = {
     "l_ankle": (_foot(1.0),),
     "r_ankle": (_foot(-1.0),),
 }
+
+
+#: NAO as one :class:`~dancebench.robots.model.RobotModel` (the tables above).
+MODEL = RobotModel(
+    name="nao",
+    title="NAO H25 V5",
+    urdf_name="nao_h25_v5_dancebench",
+    root_link=ROOT_LINK,
+    joints=JOINTS,
+    inertials=INERTIALS,
+    geometry=GEOMETRY,
+    fixed_frames=FIXED_FRAMES,
+    feet=("l_ankle", "r_ankle"),
+    sole_corners=SOLE_CORNERS_OF,
+    provenance=Provenance(
+        licence="Apache-2.0",
+        package="qibullet",
+        version="1.4.6",
+        file="qibullet/robot_data/nao.urdf",
+        sha256="c0c1c7d5463af1fdc8e32ce34bdb5d232e64b0bfd4a64f63db140f8fa8bfa3b1",
+    ),
+    mimic=MIMIC,
+)

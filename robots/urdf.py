@@ -1,7 +1,7 @@
-"""Generate the NAO URDF that PyBullet and DART load (and MuJoCo compiles through MjSpec).
+"""Generate the URDF of a robot model that PyBullet and DART load (``export-robot`` writes it).
 
-The file is produced from :mod:`dancebench.robots.nao.description`; it has no meshes, only our own
-primitive collision shapes, which double as visuals.
+The file is produced from a :class:`~dancebench.robots.model.RobotModel`; it has no meshes,
+only our own primitive collision shapes, which double as visuals.
 
 Capsules, three ways (``capsules=``): "native" writes URDF's ``<capsule>`` (PyBullet reads
 it); "composed" writes the same solid as a cylinder and a sphere at each end (plain URDF, for
@@ -23,9 +23,8 @@ from xml.sax.saxutils import quoteattr
 
 from dancebench.common.atomic import write_text
 
-from .description import FIXED_FRAMES, GEOMETRY, INERTIALS, JOINTS, MIMIC, ROOT_LINK, Shape
+from .model import RobotModel, Shape
 
-ROBOT_NAME = "nao_h25_v5_dancebench"
 SOLE_LINK_MASS = 1e-6  # [kg] token mass of the exported sole links (see urdf_string)
 
 
@@ -53,9 +52,13 @@ def _shape_xml(shape: Shape, capsules: str = "native") -> str:
         if capsules == "omitted":
             return ""
         return "".join(_shape_xml(part) for part in _capsule_parts(shape))
-    # URDF cylinders and capsules lie along z; an x-axis one is turned +90 deg about y.
-    turned = shape.kind in ("cylinder", "capsule") and shape.axis == "x"
-    rpy = (0.0, math.pi / 2, 0.0) if turned else (0, 0, 0)
+    # URDF cylinders and capsules lie along z; an x-axis one is turned +90 deg about y, a
+    # y-axis one -90 deg about x.
+    rpy: tuple[float, float, float] = (0, 0, 0)
+    if shape.kind in ("cylinder", "capsule") and shape.axis == "x":
+        rpy = (0.0, math.pi / 2, 0.0)
+    elif shape.kind in ("cylinder", "capsule") and shape.axis == "y":
+        rpy = (-math.pi / 2, 0.0, 0.0)
     if shape.kind == "box":
         geometry = f'<box size="{_vec(shape.size)}"/>'
     elif shape.kind == "cylinder":
@@ -73,9 +76,9 @@ def _shape_xml(shape: Shape, capsules: str = "native") -> str:
     )
 
 
-def _link_xml(name: str, capsules: str = "native") -> str:
+def _link_xml(model: RobotModel, name: str, capsules: str = "native") -> str:
     body = ""
-    inertial = INERTIALS.get(name)
+    inertial = model.inertials.get(name)
     if inertial is not None:
         ixx, ixy, ixz, iyy, iyz, izz = inertial.inertia
         body += (
@@ -84,14 +87,14 @@ def _link_xml(name: str, capsules: str = "native") -> str:
             f'<inertia ixx="{ixx!r}" ixy="{ixy!r}" ixz="{ixz!r}" iyy="{iyy!r}" '
             f'iyz="{iyz!r}" izz="{izz!r}"/></inertial>\n'
         )
-    for shape in GEOMETRY.get(name, ()):
+    for shape in model.geometry.get(name, ()):
         body += _shape_xml(shape, capsules)
     return f"  <link name={quoteattr(name)}>\n{body}  </link>\n"
 
 
 @cache
-def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
-    """The NAO model as URDF text (root link ``torso``); ``capsules`` one of
+def urdf_string(model: RobotModel, *, sole_links: bool = False, capsules: str = "composed") -> str:
+    """The robot as URDF text (root link ``model.root_link``); ``capsules`` one of
     :data:`CAPSULE_MODES` (module docstring).
 
     ``sole_links`` adds ``LSole``/``RSole`` links on fixed joints, for tools that want the
@@ -101,13 +104,13 @@ def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
     """
     if capsules not in CAPSULE_MODES:
         raise ValueError(f"capsules must be one of {CAPSULE_MODES}, got {capsules!r}")
-    parts = [f'<?xml version="1.0"?>\n<robot name="{ROBOT_NAME}">\n',
-             _link_xml(ROOT_LINK, capsules)]  # fmt: skip
-    for j in JOINTS:
-        parts.append(_link_xml(j.child, capsules))
+    parts = [f'<?xml version="1.0"?>\n<robot name="{model.robot_name}">\n',
+             _link_xml(model, model.root_link, capsules)]  # fmt: skip
+    for j in model.joints:
+        parts.append(_link_xml(model, j.child, capsules))
         mimic = (
-            f'    <mimic joint="{MIMIC[j.name]}" multiplier="1" offset="0"/>\n'
-            if (j.name in MIMIC)
+            f'    <mimic joint="{model.mimic[j.name]}" multiplier="1" offset="0"/>\n'
+            if (j.name in model.mimic)
             else ""
         )
         parts.append(
@@ -117,7 +120,7 @@ def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
             f'    <limit lower="{j.lower!r}" upper="{j.upper!r}" velocity="{j.velocity!r}" '
             f'effort="{j.effort!r}"/>\n{mimic}  </joint>\n'
         )
-    for f in FIXED_FRAMES if sole_links else ():
+    for f in model.fixed_frames if sole_links else ():
         parts.append(
             f'  <link name="{f.name}"><inertial><origin xyz="0 0 0" rpy="0 0 0"/>'
             f'<mass value="{SOLE_LINK_MASS!r}"/><inertia ixx="1e-12" ixy="0" ixz="0" '
@@ -133,18 +136,13 @@ def urdf_string(*, sole_links: bool = False, capsules: str = "composed") -> str:
 
 
 @contextmanager
-def urdf_file(capsules: str = "native") -> Iterator[Path]:
+def urdf_file(model: RobotModel, capsules: str = "native") -> Iterator[Path]:
     """A generated URDF file for an engine that loads from disk, removed (with its temporary
     folder) when the block ends: engines read it while loading, and a process that builds
-    many engines must not leave a ``dancebench-nao-*`` folder in the temp folder for each.
+    many engines must not leave a ``dancebench-<robot>-*`` folder in the temp folder for each.
     ``capsules`` as in :func:`urdf_string`."""
-    directory = Path(tempfile.mkdtemp(prefix="dancebench-nao-"))
+    directory = Path(tempfile.mkdtemp(prefix=f"dancebench-{model.name}-"))
     try:
-        yield write_text(directory / "nao.urdf", _cached_urdf_string(capsules))
+        yield write_text(directory / f"{model.name}.urdf", urdf_string(model, capsules=capsules))
     finally:
         shutil.rmtree(directory, ignore_errors=True)
-
-
-@cache
-def _cached_urdf_string(capsules: str) -> str:
-    return urdf_string(capsules=capsules)
