@@ -55,13 +55,16 @@ def fit_capsule(points: np.ndarray, axis: int | None = None, pct: float = 90.0,
     """A capsule along the frame axis nearest the principal one, centred on the points'
     bounding box: the radius the ``pct`` percentile of the points' distances from that axis,
     the segment the extent along the axis less the radius at each end (its end caps reach
-    the extent) and less ``shrink`` [m] at each end (to clear a neighbour at a joint)."""
+    the extent) and less ``shrink`` [m] at each end (to clear a neighbour at a joint); a
+    sphere of that radius where the segment would be shorter than 1 mm."""
     axis = nearest_axis(points) if axis is None else axis
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre = (lo + hi) / 2
     others = [i for i in range(3) if i != axis]
     radius = float(np.percentile(np.linalg.norm((points - centre)[:, others], axis=1), pct))
     half = max(0.0, (hi[axis] - lo[axis]) / 2 - radius - shrink)
+    if half < 0.5e-3:  # no segment to speak of: a sphere (a capsule must have a length)
+        return {"kind": "sphere", "size": [radius], "center": list(centre)}
     return {"kind": "capsule", "size": [radius, 2 * half], "center": list(centre),
             "axis": AXES[axis]}  # fmt: skip
 

@@ -78,6 +78,9 @@ def test_model_loads_and_checks(name):
     check_model(model, name)
     assert model.name == name
     assert (ROBOTS_DIR / name / "model.json").stat().st_size < 60_000
+    for link, shapes in model.geometry.items():
+        for s in shapes:  # every engine needs positive sizes (a capsule a length too)
+            assert s.kind in ("box", "capsule", "sphere") and min(s.size) > 0, link
 
 
 @pytest.mark.parametrize("name", ROBOTS)
