@@ -228,3 +228,31 @@ def test_neutral_centre_of_mass_is_over_the_feet(wheel, name):
     ])  # fmt: skip
     middle = (corners.min(axis=0) + corners.max(axis=0)) / 2
     assert np.abs(com[:2] - middle[:2]).max() < 5e-3
+
+
+SHOULDERS = {"op3": ("l_sho_pitch", "r_sho_pitch"),
+             "g1": ("left_shoulder_pitch_joint", "right_shoulder_pitch_joint")}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_neutral_arms_hang_clear_of_the_body(name):
+    """At the neutral pose every arm primitive is at least 15 mm from every primitive that is
+    not the arm's (MuJoCo's geom distance on the MJCF of our primitives)."""
+    import mujoco
+
+    model = our_model(name)
+    m = mujoco.MjModel.from_xml_string(primitives_mjcf(model))
+    d = mujoco.MjData(m)
+    for joint, value in model.neutral.items():
+        d.qpos[m.joint(joint).qposadr[0]] = value
+    mujoco.mj_forward(m, d)
+    for shoulder in SHOULDERS[name]:
+        arm = {model.joint(shoulder).child}
+        for j in model.joints:
+            if j.parent in arm:
+                arm.add(j.child)
+        mine = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name in arm]
+        others = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name not in arm]
+        assert mine
+        gap = min(mujoco.mj_geomDistance(m, d, a, b, 0.1, None) for a in mine for b in others)
+        assert gap >= 0.015, (shoulder, gap)
