@@ -122,6 +122,10 @@ class RobotModel:
     #: kv [N m s/rad] of MuJoCo's position actuators (kp = kv / tau) on the (legs, upper
     #: body): what the servo law needs to hold this robot's weight (``backends.fairness``)
     servo_damping: tuple[float, float] = (3.0, 1.0)
+    #: where each body-model label sits: label -> (link, offset [m] in the link frame);
+    #: CSH and CHIP are the midpoints of the shoulders and of the hips
+    #: (:func:`dancebench.robots.labels.robot_points`)
+    labels: dict[str, tuple[str, tuple[float, float, float]]] = field(default_factory=dict)
 
     @cached_property
     def leg_joints(self) -> frozenset[str]:
@@ -217,6 +221,8 @@ def load_model(path: Path) -> RobotModel:
             mimic=dict(data.get("mimic", {})),
             neutral={k: float(v) for k, v in data.get("neutral", {}).items()},
             servo_damping=tuple(float(v) for v in data.get("servo_damping", (3.0, 1.0))),  # type: ignore[arg-type]
+            labels={label: (str(link), _floats(offset))  # type: ignore[misc]
+                    for label, (link, offset) in data.get("labels", {}).items()},
         )
     except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
         raise RobotModelError(f"{path}: malformed robot model ({type(exc).__name__}: {exc})") \
@@ -249,6 +255,9 @@ def check_model(model: RobotModel, where: str) -> None:
     for foot in model.feet:
         if len(model.sole_corners.get(foot, ())) != 4:
             raise RobotModelError(f"{where}: sole_corners: {foot} needs 4 corners")
+    unknown_links = {link for link, _ in model.labels.values()} - links
+    if unknown_links:
+        raise RobotModelError(f"{where}: labels: unknown links {sorted(unknown_links)}")
     unknown = (set(model.mimic) | set(model.mimic.values()) | set(model.neutral)) - set(
         model.joint_names
     )

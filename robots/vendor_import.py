@@ -71,6 +71,18 @@ ROBOTS: dict[str, dict] = {
             "l_knee": 0.4, "r_knee": -0.4,
             "l_ank_pitch": 0.25, "r_ank_pitch": -0.25,
         },
+        # the body-model labels (robots/labels.py), as NAO's: the neck's tilt frame, the
+        # shoulder pitch and elbow frames, the hand at the end of the forearm's capsule (OP3
+        # has no wrist), the hip pitch, knee and ankle pitch frames
+        "labels": {
+            "HEAD": "head_tilt_link",
+            **{f"{S}{label}": f"{s}_{link}" for S, s in (("L", "l"), ("R", "r"))
+               for label, link in (("SH", "sho_pitch_link"), ("ELB", "el_link"),
+                                   ("HIP", "hip_pitch_link"), ("KNEE", "knee_link"),
+                                   ("ANK", "ank_pitch_link"))},
+            "LHND": ("l_el_link", "capsule end"), "RHND": ("r_el_link", "capsule end"),
+        },
+        "servo_damping": (3.0, 1.0),
     },
     "g1": {
         "title": "Unitree G1",
@@ -95,6 +107,19 @@ ROBOTS: dict[str, dict] = {
             "left_shoulder_roll_joint": 0.2, "right_shoulder_roll_joint": -0.2,
             "left_elbow_joint": 1.28, "right_elbow_joint": 1.28,
         },
+        # the labels: HEAD the neck, under the head's sphere; the shoulder pitch, elbow and
+        # wrist (roll) frames; the hip roll frame (the pitch joint sits 52 mm inside it), the
+        # knee and ankle pitch frames
+        "labels": {
+            "HEAD": ("torso_link", "sphere bottom"),
+            **{f"{S}{label}": f"{s}_{link}" for S, s in (("L", "left"), ("R", "right"))
+               for label, link in (("SH", "shoulder_pitch_link"), ("ELB", "elbow_link"),
+                                   ("HND", "wrist_roll_link"), ("HIP", "hip_roll_link"),
+                                   ("KNEE", "knee_link"), ("ANK", "ankle_pitch_link"))},
+        },
+        # MuJoCo's kv: NAO's (3, 1) let G1's stance legs sag 1.2 mm standing still (6x NAO's
+        # mass, 2.3x its size); at 10x, 0.3 mm. OP3 is NAO's size: NAO's.
+        "servo_damping": (30.0, 10.0),
     },
 }
 # fmt: on
@@ -231,6 +256,35 @@ def foot(name: str, model, data, body: int) -> tuple[dict, list[list[float]], fl
     return box, corners, float(lo[2])
 
 
+FOOT_POINT_AHEAD = 0.9  #: LFOOT/RFOOT on the sole, this share of the way to its front edge
+
+
+def labels(cfg: dict, geometry: dict, sole_corners: dict, fixed_frames: list) -> dict:
+    """label -> [link, offset [m]] (the ``labels`` of the model): a link's origin, the far
+    end of its capsule's segment, the bottom of its sphere; and each foot's point on the
+    sole, under the ankle, :data:`FOOT_POINT_AHEAD` of the way to the toe (NAO's is 100 mm
+    of its 110)."""
+    out = {}
+    for label, spec in cfg["labels"].items():
+        link, where = (spec, "origin") if isinstance(spec, str) else spec
+        offset = np.zeros(3)
+        if where == "capsule end":
+            (capsule,) = [s for s in geometry[link] if s["kind"] == "capsule"]
+            axis = "xyz".index(capsule["axis"])
+            centre = np.asarray(capsule["center"])
+            offset = centre.copy()
+            offset[axis] += np.sign(centre[axis]) * capsule["size"][1] / 2
+        elif where == "sphere bottom":
+            (sphere,) = [s for s in geometry[link] if s["kind"] == "sphere"]
+            offset = np.asarray(sphere["center"]) - [0.0, 0.0, sphere["size"][0]]
+        out[label] = [link, vec(offset)]
+    for side, frame in zip("LR", fixed_frames, strict=True):
+        front = max(c[0] for c in sole_corners[frame["parent"]])
+        out[f"{side}FOOT"] = [frame["parent"], vec([FOOT_POINT_AHEAD * front, 0.0,
+                                                    frame["origin"][2]])]  # fmt: skip
+    return out
+
+
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -291,6 +345,8 @@ def convert(name: str) -> dict:
         },
         "mimic": {},
         "neutral": dict(cfg["neutral"]),
+        "labels": labels(cfg, geometry, sole_corners, fixed_frames),
+        "servo_damping": list(cfg["servo_damping"]),
     }
 
 

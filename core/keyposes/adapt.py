@@ -205,8 +205,11 @@ def adapt_to_nao(
     seed: int = 0,
     *,
     attempts: int = DEFAULT_ATTEMPTS,
+    robot_lengths: Mapping[str, float] | None = None,
 ) -> KeyPoses:
-    """Key-poses of every metrical class, adapted to NAO's morphology.
+    """Key-poses of every metrical class, adapted to NAO's morphology (or another robot's:
+    ``robot_lengths``, its length [m] of every segment of ``PARENT``, as
+    :func:`dancebench.humanoid.adapt.segment_lengths` gives them).
 
     Eq. 2 resizes the spheres to :func:`nao_segment_lengths`; then, from the anchor, CSH by
     the MSP removal, the hip and shoulder pairs by eqs. 3-5, every other joint by eq. 1, each
@@ -228,7 +231,7 @@ def adapt_to_nao(
     if attempts < 1:
         raise RetargetError(f"attempts must be >= 1, got {attempts!r}")
     check_tree(tga.labels, human_lengths, PARENT)
-    lengths = nao_segment_lengths(human_lengths)
+    lengths = nao_segment_lengths(human_lengths) if robot_lengths is None else robot_lengths
     centres, radii = resize_segments(*spheres(tga), human_lengths, lengths)
     below = children(NAO_PARENT)
     anchor = "CHIP"

@@ -340,6 +340,12 @@ def _pair(boxes, a: str, b: str):
     return _box_box(box_a, box_b)
 
 
+def primitive_distance(box_a, box_b) -> np.ndarray:
+    """Signed distance (n,) [m] between two primitives in the form of :func:`link_boxes`
+    (negative: overlapping); any two kinds but two spheres."""
+    return _pair({"a": box_a, "b": box_b}, "a", "b")[0]
+
+
 def _bound(box) -> float:
     """Radius [m] of the primitive's bounding sphere about its centre."""
     if box[0] == "box":

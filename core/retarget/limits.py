@@ -1,8 +1,10 @@
-"""NAO's joint-position and joint-velocity limits: what a trajectory violates, and clamping.
+"""A robot's joint-position and joint-velocity limits: what a trajectory violates, and clamping.
 
-Limits are the vendor's (:func:`dancebench.robots.nao.limits`): position [rad] and velocity
-[rad/s]. The hip yaw-pitch is one motor: RHipYawPitch always equals LHipYawPitch and has the same
-limits, so its violations are reported once, under LHipYawPitch.
+Limits are the vendor's (NAO's :func:`dancebench.robots.nao.limits`; another robot's
+``robot.limits()``): position [rad] and velocity [rad/s]. Every function takes ``robot=`` (a
+:class:`~dancebench.robots.model.RobotModel`, NAO by default). A shared motor is reported once:
+NAO's RHipYawPitch always equals LHipYawPitch and has the same limits, so its violations are
+reported under LHipYawPitch.
 
 Angles are points on a circle: an angle outside a joint's range is measured to, and clamped
 to, the bound it is nearer to modulo 2 pi. A knee extracted at -3.1 rad (folded past
@@ -18,10 +20,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.common.errors import RetargetError
-from dancebench.robots import nao
-from dancebench.robots.nao import MIMIC
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
-_LIMITS = nao.limits()
+_LIMITS = NAO.limits()
+_ROBOT_LIMITS: dict[str, dict[str, tuple[float, float, float, float]]] = {"nao": _LIMITS}
+
+
+def _limits_of(robot: RobotModel) -> dict[str, tuple[float, float, float, float]]:
+    if robot.name not in _ROBOT_LIMITS:
+        _ROBOT_LIMITS[robot.name] = robot.limits()
+    return _ROBOT_LIMITS[robot.name]
 
 
 @dataclass(frozen=True)
@@ -60,24 +69,25 @@ class VelocityViolation:
     intervals: tuple[int, ...]
 
 
-def _known(angles: Mapping[str, object]) -> dict[str, np.ndarray]:
-    unknown = sorted(set(angles) - set(_LIMITS))
+def _known(angles: Mapping[str, object], robot: RobotModel) -> dict[str, np.ndarray]:
+    unknown = sorted(set(angles) - set(_limits_of(robot)))
     if unknown:
-        raise RetargetError(f"unknown NAO joint(s) {', '.join(unknown)}")
+        raise RetargetError(f"unknown {robot.name.upper()} joint(s) {', '.join(unknown)}")
     return {name: np.atleast_1d(np.asarray(v, dtype=float)) for name, v in angles.items()}
 
 
-def _reported(angles: dict[str, np.ndarray]) -> list[str]:
-    return [name for name in angles if name not in MIMIC]
+def _reported(angles: dict[str, np.ndarray], robot: RobotModel) -> list[str]:
+    return [name for name in angles if name not in robot.mimic]
 
 
-def beyond_limits(name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def beyond_limits(name: str, q: np.ndarray, *,
+                  robot: RobotModel = NAO) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """How far [rad] each angle lies below the lower and above the upper bound of ``name``.
 
     Each angle outside the range counts against the nearer bound modulo 2 pi (module
     docstring); the other entry is 0, as are both inside the range.
     """
-    lower, upper = _LIMITS[name][:2]
+    lower, upper = _limits_of(robot)[name][:2]
     below = np.mod(lower - q, 2.0 * np.pi)
     above = np.mod(q - upper, 2.0 * np.pi)
     outside = ~((q >= lower) & (q <= upper))
@@ -87,7 +97,7 @@ def beyond_limits(name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def joint_limit_violations(
-    angles: Mapping[str, object], tolerance: float = 0.0
+    angles: Mapping[str, object], tolerance: float = 0.0, *, robot: RobotModel = NAO
 ) -> list[LimitViolation]:
     """Every joint outside its range, with how far and in which frames.
 
@@ -99,10 +109,10 @@ def joint_limit_violations(
         One entry per joint and bound violated, in the order of ``angles``.
     """
     out = []
-    values = _known(angles)
-    for name in _reported(values):
-        lower, upper = _LIMITS[name][:2]
-        below, above = beyond_limits(name, values[name])
+    values = _known(angles, robot)
+    for name in _reported(values, robot):
+        lower, upper = _limits_of(robot)[name][:2]
+        below, above = beyond_limits(name, values[name], robot=robot)
         for bound, limit, beyond in (("lower", lower, below), ("upper", upper, above)):
             frames = np.flatnonzero(beyond > tolerance)
             if frames.size:
@@ -111,22 +121,24 @@ def joint_limit_violations(
     return out
 
 
-def clamp_to_limits(angles: Mapping[str, object]) -> dict[str, np.ndarray]:
+def clamp_to_limits(angles: Mapping[str, object], *,
+                    robot: RobotModel = NAO) -> dict[str, np.ndarray]:  # fmt: skip
     """The angles moved into each joint's range [rad]; same keys, shapes (frames,).
 
     An angle outside goes to the nearer bound modulo 2 pi; one inside is unchanged.
     RHipYawPitch stays equal to LHipYawPitch: both have the same range.
     """
     out = {}
-    for name, q in _known(angles).items():
-        lower, upper = _LIMITS[name][:2]
-        below, above = beyond_limits(name, q)
+    for name, q in _known(angles, robot).items():
+        lower, upper = _limits_of(robot)[name][:2]
+        below, above = beyond_limits(name, q, robot=robot)
         out[name] = np.where(below > 0, lower, np.where(above > 0, upper, q))
     return out
 
 
 def velocity_violations(
-    times: np.ndarray, angles: Mapping[str, object], margin: float = 1.0
+    times: np.ndarray, angles: Mapping[str, object], margin: float = 1.0, *,
+    robot: RobotModel = NAO,
 ) -> list[VelocityViolation]:
     """Joints whose speed between samples exceeds ``margin`` x the vendor's velocity limit.
 
@@ -147,13 +159,13 @@ def velocity_violations(
     if times.ndim != 1 or (step <= 0).any():
         raise RetargetError("trajectory times must be one strictly increasing sequence")
     out = []
-    values = _known(angles)
-    for name in _reported(values):
+    values = _known(angles, robot)
+    for name in _reported(values, robot):
         q = values[name]
         if q.shape != times.shape:
             raise RetargetError(f"{name} has shape {q.shape}, times have {times.shape}")
         speed = np.abs(np.diff(q)) / step
-        limit = _LIMITS[name][2]
+        limit = _limits_of(robot)[name][2]
         fast = np.flatnonzero(speed > margin * limit)
         if fast.size:
             out.append(VelocityViolation(name, limit, float(speed.max()),

@@ -35,7 +35,8 @@ from dancebench.retarget.limits import (
     joint_limit_violations,
     velocity_violations,
 )
-from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
 DEFAULT_RATE_HZ = 100.0
 
@@ -78,6 +79,7 @@ def build_trajectory(
     rate_hz: float = DEFAULT_RATE_HZ,
     *,
     resolution: str = "quarter",
+    robot: RobotModel = NAO,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Joint trajectories through the key-poses, beat-synchronous, sampled at ``rate_hz``.
 
@@ -93,7 +95,7 @@ def build_trajectory(
 
     Returns:
         times: ``k / rate_hz`` for k = 0 .. floor(duration_s * rate_hz) [s]. Shape (T,).
-        angles: All 26 NAOqi joints -> shape (T,) [rad].
+        angles: Every joint of ``robot`` (NAO's 26 NAOqi joints) -> shape (T,) [rad].
 
     Raises:
         RetargetError: unknown joints, a key-pose count that is not the number of classes,
@@ -101,11 +103,12 @@ def build_trajectory(
     """
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise RetargetError(f"rate must be a positive number of Hz, got {rate_hz!r}")
-    if unknown := sorted(set(keypose_angles) - set(JOINT_NAMES)):
-        raise RetargetError(f"unknown NAO joint(s) {', '.join(unknown)}")
+    names = robot.joint_names
+    if unknown := sorted(set(keypose_angles) - set(names)):
+        raise RetargetError(f"unknown {robot.name.upper()} joint(s) {', '.join(unknown)}")
     key_times, key_classes, n_classes = keypose_schedule(meter, duration_s, resolution)
-    table = np.zeros((n_classes, len(JOINT_NAMES)))
-    for j, name in enumerate(JOINT_NAMES):
+    table = np.zeros((n_classes, len(names)))
+    for j, name in enumerate(names):
         if name in keypose_angles:
             values = np.asarray(keypose_angles[name], dtype=float)
             if values.shape != (n_classes,):
@@ -127,7 +130,7 @@ def build_trajectory(
     angles = start + (end - start) * sine_blend(s)[:, None]
     # never past either key-pose, not even by a rounding error (which could cross a limit)
     angles = np.clip(angles, np.minimum(start, end), np.maximum(start, end))
-    return times, {name: angles[:, j].copy() for j, name in enumerate(JOINT_NAMES)}
+    return times, {name: angles[:, j].copy() for j, name in enumerate(names)}
 
 
 @dataclass(frozen=True)
@@ -185,16 +188,18 @@ __all__ = [
 ]  # fmt: skip
 
 
-def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float, asked=()):
-    """A :class:`DanceTrajectory` through key-pose angles that are already
-    within the joint limits (optimised or refined ones); ``asked``: the limit violations of
-    what they were made from (none for the optimiser's)."""
-    times, angles = build_trajectory(keypose_angles, meter, duration_s, DEFAULT_RATE_HZ)
+def keypose_trajectory(keypose_angles, meter: Meter, duration_s: float, asked=(), *,
+                       robot: RobotModel = NAO):  # fmt: skip
+    """A :class:`DanceTrajectory` of ``robot`` (NAO by default) through key-pose angles that
+    are already within the joint limits (optimised or refined ones); ``asked``: the limit
+    violations of what they were made from (none for the optimiser's)."""
+    times, angles = build_trajectory(keypose_angles, meter, duration_s, DEFAULT_RATE_HZ,
+                                     robot=robot)  # fmt: skip
     return DanceTrajectory(
         times=times,
         angles=angles,
         keypose_angles={k: np.array(v) for k, v in keypose_angles.items()},
         limit_violations=tuple(asked),
-        velocity_violations=tuple(velocity_violations(times, angles)),
+        velocity_violations=tuple(velocity_violations(times, angles, robot=robot)),
         rate_hz=DEFAULT_RATE_HZ,
     )

@@ -550,4 +550,16 @@ MODEL = RobotModel(
         sha256="c0c1c7d5463af1fdc8e32ce34bdb5d232e64b0bfd4a64f63db140f8fa8bfa3b1",
     ),
     mimic=MIMIC,
+    # the body-model labels (robots/nao/labels.py): joint frames, and the foot point 100 mm
+    # ahead of the ankle on the sole
+    labels={
+        "HEAD": ("Head", (0.0, 0.0, 0.0)),
+        **{f"{s}SH": (f"{s}Shoulder", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}ELB": (f"{s}Elbow", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}HND": (f"{s.lower()}_wrist", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}HIP": (f"{s}Pelvis", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}KNEE": (f"{s}Tibia", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}ANK": (f"{s}AnklePitch", (0.0, 0.0, 0.0)) for s in "LR"},
+        **{f"{s}FOOT": (f"{s.lower()}_ankle", (0.100, 0.0, -FOOT_HEIGHT)) for s in "LR"},
+    },
 )

@@ -1,0 +1,312 @@
+"""Key-poses of any robot from eq. 16, danced standing, the weight shifted at the beat.
+
+For every metrical class the robot's joint angles ``q`` minimise eq. 16 against the adapted
+key-pose, in the smoothed form NAO's optimised retargeting minimises
+(:func:`dancebench.refine.optimise.smoothed_eq16`, ``F`` = 1 mm): per label pair the residual
+``rho(e) = sign(e) sqrt(2) F sqrt(sqrt(1 + (e / F)^2) - 1)``, ``sum rho^2 / 2`` being that
+objective, ``rho(e) ~ e`` for small ``e``. Every pair of the "total" counts, as in eq. 16.
+
+The dance is danced on both feet, where they stand in the neutral pose, so every key-pose
+also holds (penalties, then the feet exactly by :func:`_plant_feet`):
+
+- both soles flat and parallel to the root (the torso upright over level feet), their
+  relative placement the neutral pose's (both on the floor, neither slides);
+- the centre of mass over the middle of the feet, shifted towards the dancer's support
+  foot of the class by :data:`SHIFT_FRACTION` of half the feet's separation (the weight
+  shift at the beat; both feet or none: the middle);
+- every self-collision pair at least :data:`CLEARANCE` apart (or, for a pair nearer than
+  that in the neutral pose, no nearer than there, less 1 mm);
+- joint limits :data:`LIMIT_INSET` inside the vendor's (the solver's bounds), and between
+  consecutive key-poses at most ``2 dt v_max / pi`` x :data:`VELOCITY_MARGIN` of change: the
+  peak speed of the sine transition (sec. 3.3) within the velocity limit, on the shortest
+  spacing of that transition in the dance.
+
+Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, bounded) on all
+key-poses at once (the speed limits couple them), warm-started at the neutral pose, the
+step penalty's weight raised over :data:`STEP_WEIGHTS`; Jacobians by forward differences
+of the vectorised kinematics (one batched evaluation per key-pose). A small pull to the
+neutral pose (:data:`W_NEUTRAL`) settles the joints no label depends on. Root frame, z-up;
+metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from dancebench.humanoid.clearance import pair_distances
+from dancebench.mocap.support import LEFT, RIGHT
+from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
+from dancebench.robots.kinematics import link_poses
+from dancebench.robots.labels import robot_points
+from dancebench.robots.model import RobotModel
+from dancebench.robots.pairs import collision_pairs
+
+F_SCALE = 1e-3  #: [m] eq. 16's rounding width, as NAO's optimiser
+LIMIT_INSET = 0.02  #: [rad] the key-poses keep this far inside each joint range
+CLEARANCE = 0.015  #: [m] every self-collision pair keeps this gap (NAO's repair: 15 mm)
+WATCH = 0.05  #: [m] pairs nearer than this in some key-pose are in the solve
+VELOCITY_MARGIN = 0.8  #: the transitions' peak speed stays under this share of the limit
+SHIFT_FRACTION = 0.35  #: CoM towards the support foot, as a share of half the separation
+W_FEET = 10.0  #: per m (or rad) of a foot off its place: 1 mm costs like 50 mm of eq. 16
+W_COM = 10.0  #: per m of the CoM off its place
+W_CLEAR = 10.0  #: per m of clearance missing
+W_NEUTRAL = 1e-3  #: per rad from the neutral pose
+STEP_WEIGHTS = (0.1, 1.0, 10.0)  #: per rad of change beyond the speed limit (continuation)
+MAX_NFEV = 60  #: residual evaluations per stage
+MAX_ROUNDS = 3  #: solve, look for newly near pairs, solve again
+_H = 1e-6  #: [rad] finite-difference step
+
+
+@dataclass(frozen=True)
+class RobotKeyposes:
+    """The solved key-poses of one robot.
+
+    Attributes:
+        angles: Joint -> (n_classes,) [rad].
+        eq16_mm: Eq. 16 [mm] per group (:data:`dancebench.retarget.similarity.GROUPS`),
+            (n_classes,), against the adapted key-poses.
+        neutral_eq16_mm: The same for the robot standing in its neutral pose.
+        com_offset_m: (n_classes, 2) [m] CoM over the feet's middle, reached.
+        com_target_m: (n_classes, 2) [m] the weight shift asked.
+        feet_error_m: Largest distance [m] of a sole corner from its place (after planting).
+        clearance_min_m: Smallest self-collision distance [m] over the key-poses.
+        step_excess_rad: Largest change beyond the speed limit between key-poses [rad].
+        seconds: Wall time of the solve [s].
+    """
+
+    angles: dict[str, np.ndarray]
+    eq16_mm: dict[str, np.ndarray]
+    neutral_eq16_mm: dict[str, np.ndarray]
+    com_offset_m: np.ndarray
+    com_target_m: np.ndarray
+    feet_error_m: float
+    clearance_min_m: float
+    step_excess_rad: float
+    seconds: float
+
+
+def _rho(e: np.ndarray) -> np.ndarray:
+    """The smoothed eq. 16 residual of a distance error ``e`` [m] (module docstring)."""
+    return np.sign(e) * np.sqrt(2.0) * F_SCALE * np.sqrt(
+        np.maximum(np.sqrt(1.0 + (e / F_SCALE) ** 2) - 1.0, 0.0))  # fmt: skip
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """The rotation-vector part (..., 3) of rotation matrices (..., 3, 3) near identity."""
+    return 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
+                           r[..., 1, 0] - r[..., 0, 1]], axis=-1)  # fmt: skip
+
+
+def com_of(model: RobotModel, poses) -> np.ndarray:
+    """Whole-body CoM (n, 3) [m] in the root frame from link poses."""
+    total = sum(i.mass * (poses[link][1] + poses[link][0] @ np.asarray(i.com))
+                for link, i in model.inertials.items())  # fmt: skip
+    return total / model.total_mass
+
+
+class _Problem:
+    """The residuals of the key-pose solve (module docstring), per pose and coupled."""
+
+    def __init__(self, model, target, shift, spacing, pairs, thresholds, step_weight):
+        self.model = model
+        self.names = [j.name for j in model.joints if j.name not in model.mimic]
+        self.m = len(self.names)
+        self.n = len(shift)
+        self.target = pairwise_distances(target, TOTAL_LABELS)  # (n, pairs)
+        self.shift = shift
+        self.pairs, self.thresholds = pairs, thresholds
+        self.step_weight = step_weight
+        neutral = {**dict.fromkeys(self.names, 0.0), **model.neutral}
+        self.neutral = np.array([neutral[k] for k in self.names])
+        limits = model.limits()
+        lower = np.array([limits[k][0] for k in self.names]) + LIMIT_INSET
+        upper = np.array([limits[k][1] for k in self.names]) - LIMIT_INSET
+        self.lower = np.minimum(lower, self.neutral)
+        self.upper = np.maximum(upper, self.neutral)
+        speed = np.array([limits[k][2] for k in self.names])
+        # class k -> k + 1 (the last to the first: the bar repeats)
+        self.max_step = 2.0 * spacing[:, None] * speed[None, :] * VELOCITY_MARGIN / np.pi
+        poses0 = link_poses(model, self.angles(self.neutral[None]))
+        left, right = model.fixed_frames
+        self.sole0 = (poses0[left.name][0][0], poses0[right.name][0][0])
+        self.separation0 = poses0[left.name][1][0] - poses0[right.name][1][0]
+
+    def angles(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        q = {name: x[:, k] for k, name in enumerate(self.names)}
+        for follower, leader in self.model.mimic.items():
+            q[follower] = q[leader]
+        return q
+
+    def pose_residuals(self, x: np.ndarray, k: int) -> np.ndarray:
+        """Residuals (F, R) of pose ``k`` at the configurations ``x`` (F, m)."""
+        model = self.model
+        angles = self.angles(x)
+        poses = link_poses(model, angles)
+        points = robot_points(model, angles, poses=poses)
+        e = pairwise_distances(points, TOTAL_LABELS) - self.target[k]
+        left, right = model.fixed_frames
+        r_left, p_left = poses[left.name]
+        r_right, p_right = poses[right.name]
+        feet = W_FEET * np.concatenate([
+            _skew(np.swapaxes(self.sole0[0], -1, -2) @ r_left),
+            _skew(np.swapaxes(self.sole0[1], -1, -2) @ r_right),
+            p_left - p_right - self.separation0], axis=1)  # fmt: skip
+        middle = 0.5 * (p_left + p_right)
+        com = W_COM * (com_of(model, poses)[:, :2] - middle[:, :2] - self.shift[k])
+        parts = [_rho(e), feet, com, W_NEUTRAL * (x - self.neutral)]
+        if self.pairs:
+            d = pair_distances(model, poses=poses, pairs=self.pairs)
+            parts.append(W_CLEAR * np.maximum(self.thresholds - d, 0.0))
+        return np.concatenate(parts, axis=1)
+
+    def _steps(self, x: np.ndarray) -> np.ndarray:
+        change = np.roll(x, -1, axis=0) - x  # (n, m): k -> k + 1
+        return np.abs(change) - self.max_step, np.sign(change)
+
+    def residuals(self, flat: np.ndarray) -> np.ndarray:
+        x = flat.reshape(self.n, self.m)
+        rows = [self.pose_residuals(x[k:k + 1], k)[0] for k in range(self.n)]
+        excess, _ = self._steps(x)
+        rows.append(self.step_weight * np.maximum(excess, 0.0).ravel())
+        return np.concatenate(rows)
+
+    def jacobian(self, flat: np.ndarray) -> np.ndarray:
+        x = flat.reshape(self.n, self.m)
+        blocks = []
+        for k in range(self.n):
+            probe = np.repeat(x[k:k + 1], self.m + 1, axis=0)
+            probe[1:] += _H * np.eye(self.m)
+            r = self.pose_residuals(probe, k)
+            blocks.append(((r[1:] - r[0]) / _H).T)  # (R, m)
+        rows = sum(b.shape[0] for b in blocks)
+        jac = np.zeros((rows + self.n * self.m, self.n * self.m))
+        row = 0
+        for k, block in enumerate(blocks):
+            jac[row:row + block.shape[0], k * self.m:(k + 1) * self.m] = block
+            row += block.shape[0]
+        excess, sign = self._steps(x)
+        active = (excess > 0) * sign * self.step_weight  # d|x_{k+1} - x_k| / dx
+        for k in range(self.n):
+            nxt = (k + 1) % self.n
+            for j in range(self.m):
+                if active[k, j]:
+                    jac[row + k * self.m + j, nxt * self.m + j] += active[k, j]
+                    jac[row + k * self.m + j, k * self.m + j] -= active[k, j]
+        return jac
+
+
+def weight_shift(model: RobotModel, support: np.ndarray | None, n: int) -> np.ndarray:
+    """(n, 2) [m] the CoM offset asked of each class: towards the dancer's support foot
+    (:data:`SHIFT_FRACTION` of half the feet's separation in the neutral pose), else 0."""
+    out = np.zeros((n, 2))
+    if support is None:
+        return out
+    poses = link_poses(model, model.neutral)
+    left, right = model.fixed_frames
+    half = 0.5 * (poses[left.name][1][0, :2] - poses[right.name][1][0, :2])
+    codes = np.asarray(support)
+    out[codes == LEFT] = SHIFT_FRACTION * half
+    out[codes == RIGHT] = -SHIFT_FRACTION * half
+    return out
+
+
+def _plant_feet(problem: _Problem, x: np.ndarray) -> np.ndarray:
+    """The leg joints moved (Gauss-Newton, least change) so that the feet hold their places
+    exactly: sole rotations and separation to 1e-10, the rest unchanged."""
+    model = problem.model
+    legs = [k for k, name in enumerate(problem.names) if name in model.leg_joints]
+    left, right = model.fixed_frames
+
+    def feet(xs: np.ndarray) -> np.ndarray:
+        poses = link_poses(model, problem.angles(xs))
+        return np.concatenate([
+            _skew(np.swapaxes(problem.sole0[0], -1, -2) @ poses[left.name][0]),
+            _skew(np.swapaxes(problem.sole0[1], -1, -2) @ poses[right.name][0]),
+            poses[left.name][1] - poses[right.name][1] - problem.separation0], axis=1)  # fmt: skip
+
+    out = x.copy()
+    for k in range(len(out)):
+        for _ in range(20):
+            probe = np.repeat(out[k:k + 1], len(legs) + 1, axis=0)
+            probe[1 + np.arange(len(legs)), legs] += _H
+            r = feet(probe)
+            if np.abs(r[0]).max() < 1e-10:
+                break
+            jac = ((r[1:] - r[0]) / _H).T
+            out[k, legs] -= np.linalg.lstsq(jac, r[0], rcond=None)[0]
+            out[k] = np.clip(out[k], problem.lower, problem.upper)
+    return out
+
+
+def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray], spacing: np.ndarray,
+                   support: np.ndarray | None = None) -> RobotKeyposes:  # fmt: skip
+    """The key-poses of ``model`` for the adapted human key-poses ``target`` (label ->
+    (n, 3) [m], body frame), ``spacing`` (n,) [s] the shortest time from class k to k + 1,
+    ``support`` (n,) the dancer's support per class (:mod:`dancebench.mocap.support`
+    codes; None: none shifted). See the module docstring."""
+    start = time.perf_counter()
+    n = len(spacing)
+    shift = weight_shift(model, support, n)
+    all_pairs = collision_pairs(model)
+    neutral_d = pair_distances(model, model.neutral)[0] if all_pairs else np.zeros(0)
+    floor = {p: min(CLEARANCE, d - 0.001) for p, d in zip(all_pairs, neutral_d, strict=True)}
+    problem = _Problem(model, target, shift, np.asarray(spacing, dtype=float), (),
+                       np.zeros(0), STEP_WEIGHTS[0])  # fmt: skip
+    x = np.repeat(problem.neutral[None], n, axis=0)
+    watched: set[tuple[str, str]] = {p for p, d in zip(all_pairs, neutral_d, strict=True)
+                                     if d < WATCH}  # fmt: skip
+    for _ in range(MAX_ROUNDS):
+        problem.pairs = tuple(p for p in all_pairs if p in watched)
+        problem.thresholds = np.array([floor[p] for p in problem.pairs])
+        for weight in STEP_WEIGHTS:
+            problem.step_weight = weight
+            result = least_squares(problem.residuals, x.ravel(), jac=problem.jacobian,
+                                   bounds=(np.tile(problem.lower, n), np.tile(problem.upper, n)),
+                                   method="trf", max_nfev=MAX_NFEV, x_scale=1.0,
+                                   ftol=1e-6, xtol=1e-9)  # fmt: skip
+            x = result.x.reshape(n, problem.m)
+        distances = pair_distances(model, problem.angles(x)) if all_pairs else np.zeros((n, 0))
+        near = {p for p, d in zip(all_pairs, distances.min(axis=0), strict=True) if d < WATCH}
+        if near <= watched:
+            break
+        watched |= near
+    x = _plant_feet(problem, x)
+    angles = problem.angles(x)
+    poses = link_poses(model, angles)
+    points = robot_points(model, angles, poses=poses)
+    neutral_points = robot_points(model, {k: np.repeat(v, n) for k, v in model.neutral.items()})
+    left, right = model.fixed_frames
+    middle = 0.5 * (poses[left.name][1] + poses[right.name][1])
+    corners = _sole_error(problem, poses)
+    excess, _ = problem._steps(x)
+    distances = pair_distances(model, poses=poses) if all_pairs else np.full((n, 1), np.inf)
+    return RobotKeyposes(
+        angles={name: np.array(v, dtype=float) for name, v in angles.items()},
+        eq16_mm=similarity(target, points),
+        neutral_eq16_mm=similarity(target, neutral_points),
+        com_offset_m=com_of(model, poses)[:, :2] - middle[:, :2],
+        com_target_m=shift,
+        feet_error_m=corners,
+        clearance_min_m=float(distances.min()),
+        step_excess_rad=float(max(excess.max(), 0.0)),
+        seconds=time.perf_counter() - start,
+    )
+
+
+def _sole_error(problem: _Problem, poses) -> float:
+    """[m] the largest distance of a right sole corner from where the left sole's placement
+    and the neutral separation put it (both feet flat and in place: 0)."""
+    model = problem.model
+    left, right = model.fixed_frames
+    corners = np.asarray(model.sole_corners[right.parent])
+    placed = (poses[left.name][1] - problem.separation0)[:, None, :]
+    r_left = poses[left.name][0] @ np.swapaxes(problem.sole0[0], -1, -2) @ problem.sole0[1]
+    frame = poses[right.parent]
+    offset = np.asarray(right.origin)
+    actual = frame[1][:, None, :] + (corners @ np.swapaxes(frame[0], 1, 2))
+    wanted = placed + ((corners - offset) @ np.swapaxes(r_left, 1, 2))
+    return float(np.linalg.norm(actual - wanted, axis=-1).max())
