@@ -3,8 +3,9 @@
 Every collision primitive of the robot's description (:mod:`dancebench.robots.model`) in the
 root frame, and the signed distance between each pair of links
 (:func:`dancebench.robots.pairs.collision_pairs`): the least over their primitives, with the
-exact kernels NAO's collision repair uses (:func:`dancebench.refine.collision_repair.primitive_distance`;
-two spheres: centre distance less the radii). Vectorised over poses. Metres, root frame.
+exact kernels NAO's collision repair uses
+(:func:`dancebench.refine.collision_repair.primitive_distance`; two spheres: centre distance
+less the radii). Vectorised over poses. Metres, root frame.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _distance(a: tuple, b: tuple) -> np.ndarray:
     return primitive_distance(a, b)
 
 
-def pair_distances(model: RobotModel, angles: Mapping[str, np.ndarray] | None = None, *,
+def pair_distances(model: RobotModel, angles: Mapping[str, object] | None = None, *,
                    poses: Mapping | None = None,
                    pairs: tuple[tuple[str, str], ...] | None = None) -> np.ndarray:  # fmt: skip
     """Signed distance (n, pairs) [m] between the links of each pair (default: the robot's

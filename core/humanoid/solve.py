@@ -32,7 +32,9 @@ metres, radians, seconds.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -105,7 +107,7 @@ def com_of(model: RobotModel, poses) -> np.ndarray:
     """Whole-body CoM (n, 3) [m] in the root frame from link poses."""
     total = sum(i.mass * (poses[link][1] + poses[link][0] @ np.asarray(i.com))
                 for link, i in model.inertials.items())  # fmt: skip
-    return total / model.total_mass
+    return cast(np.ndarray, total / model.total_mass)  # a sum of arrays
 
 
 class _Problem:
@@ -163,7 +165,7 @@ class _Problem:
             parts.append(W_CLEAR * np.maximum(self.thresholds - d, 0.0))
         return np.concatenate(parts, axis=1)
 
-    def _steps(self, x: np.ndarray) -> np.ndarray:
+    def _steps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         change = np.roll(x, -1, axis=0) - x  # (n, m): k -> k + 1
         return np.abs(change) - self.max_step, np.sign(change)
 
