@@ -13,9 +13,7 @@ import numpy as np
 
 from dancebench.common.errors import BackendNotFound
 from dancebench.common.stdio import quiet_stderr
-from dancebench.robots.nao import JOINT_NAMES
 from dancebench.robots.nao.description import MODEL as NAO
-from dancebench.robots.nao.description import ROOT_LINK
 from dancebench.robots.urdf import urdf_file
 
 try:
@@ -36,9 +34,10 @@ def _rgba(colour: str) -> tuple[float, float, float, float]:
 
 
 class Renderer:
-    """One PyBullet client in DIRECT mode holding NAO and a floor."""
+    """One PyBullet client in DIRECT mode holding a robot (NAO unless ``robot`` says another
+    :class:`~dancebench.robots.model.RobotModel`) and a floor."""
 
-    def __init__(self, width: int, height: int) -> None:
+    def __init__(self, width: int, height: int, robot=None) -> None:
         if pybullet is None:
             raise BackendNotFound(f"rendering needs PyBullet ({_MISSING}): pip install "
                                   "'dancebench[video]'")  # fmt: skip
@@ -48,10 +47,11 @@ class Renderer:
         floor = p("createVisualShape", pybullet.GEOM_BOX, halfExtents=[3, 3, 0.005],
                   rgbaColor=FLOOR_RGBA)  # fmt: skip
         p("createMultiBody", 0, -1, floor, [0, 0, -0.005])
-        with urdf_file(NAO) as urdf:
+        self.model = NAO if robot is None else robot
+        with urdf_file(self.model) as urdf:
             self._robot = p("loadURDF", str(urdf), useFixedBase=False)
         self._joint: dict[str, int] = {}
-        self._links: dict[str, int] = {ROOT_LINK: -1}
+        self._links: dict[str, int] = {self.model.root_link: -1}
         for i in range(p("getNumJoints", self._robot)):
             info = p("getJointInfo", self._robot, i)
             self._links[info[12].decode()] = i
@@ -66,8 +66,8 @@ class Renderer:
         return getattr(pybullet, name)(*args, physicsClientId=self._client, **kwargs)
 
     def pose(self, q: np.ndarray, base_position: np.ndarray, base_rotation: np.ndarray) -> None:
-        """Joint angles (26,) [rad], torso origin (3,) [m] and orientation (3, 3), world."""
-        for name, angle in zip(JOINT_NAMES, q, strict=True):
+        """Joint angles (n,) [rad], torso origin (3,) [m] and orientation (3, 3), world."""
+        for name, angle in zip(self.model.joint_names, q, strict=True):
             self._call("resetJointState", self._robot, self._joint[name], float(angle))
         r = np.asarray(base_rotation)
         position = np.asarray(base_position) + r @ self._inertial_position

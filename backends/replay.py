@@ -67,6 +67,7 @@ class Recording:
     commanded_ticks: int | None = None
     #: [s] trajectory time at which a dynamic replay stopped after a fall (None: it did not)
     stopped_after_fall_s: float | None = None
+    robot: str = "nao"  #: the robot played (dancebench.robots.registry name)
 
 
 def play(
@@ -167,6 +168,7 @@ class _Log:
             self_collisions=tuple(self.collisions[:n]),
             settings=backend.settings(),
             commanded_ticks=len(times),
+            robot=robot.name,
             **extra,
         )
 

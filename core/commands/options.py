@@ -66,6 +66,7 @@ def add_dance_options(parser: argparse.ArgumentParser, *, mocap: bool = True) ->
         "standing: the refined dance with both feet planted; paper: the seed paper's "
         "retargeting as printed (clamped, no refinement) (default refined)",
     )  # fmt: skip
+    add_robot_option(parser)
     parser.add_argument(
         "--retarget", choices=RETARGET_METHODS, default="analytic",
         help="joint angles retargeted from the key-poses: the paper's analytic extraction "
@@ -148,11 +149,10 @@ def _check_creatable(option: str, folder: Path) -> None:
 
 def add_robot_option(parser) -> None:
     """``--robot NAME``: which humanoid (``dancebench robots`` lists them); NAO by default."""
-    from dancebench.robots.registry import DEFAULT_ROBOT, ROBOT_NAMES
-
-    parser.add_argument("--robot", default=DEFAULT_ROBOT, metavar="NAME",
-                        help=f"the humanoid: {', '.join(ROBOT_NAMES)} (default: "
-                             f"{DEFAULT_ROBOT}; `dancebench robots` lists them)")  # fmt: skip
+    parser.add_argument("--robot", default="nao", metavar="NAME",
+                        help="the humanoid: nao, op3 or g1 (default nao; `dancebench robots` "
+                             "lists them). NAO's key-poses are retargeted by the paper's eqs. "
+                             "6-15; another robot's are solved from eq. 16")  # fmt: skip
 
 
 def chosen_robot(args):

@@ -1,4 +1,4 @@
-"""Key-poses of any robot from eq. 16, danced standing, the weight shifted at the beat.
+"""Key-poses of any robot from eq. 16, danced standing on both feet.
 
 For every metrical class the robot's joint angles ``q`` minimise eq. 16 against the adapted
 key-pose, in the smoothed form NAO's optimised retargeting minimises
@@ -11,15 +11,20 @@ also holds (penalties, then the feet exactly by :func:`_plant_feet`):
 
 - both soles flat and parallel to the root (the torso upright over level feet), their
   relative placement the neutral pose's (both on the floor, neither slides);
-- the centre of mass over the middle of the feet, shifted towards the dancer's support
-  foot of the class by :data:`SHIFT_FRACTION` of half the feet's separation (the weight
-  shift at the beat; both feet or none: the middle);
+- the centre of mass drawn (weakly, :data:`W_COM`) over the middle of the feet, and the
+  whole-body ZMP of every transition (:mod:`dancebench.humanoid.zmp`) at least
+  :data:`ZMP_MARGIN` inside the soles: the dance is balanced as it moves, not only at its
+  key-poses. A lateral weight shift towards the dancer's support foot at the beat was
+  tried (35 % of half the feet's separation): PyBullet then rocks OP3 and G1 onto one
+  sole's edge (CoP margin 0 mm, OP3 turning 25 deg over the salsa) where MuJoCo and DART
+  keep 17-26 mm, so the standing dance keeps the weight in the middle;
 - every self-collision pair at least :data:`CLEARANCE` apart (or, for a pair nearer than
   that in the neutral pose, no nearer than there, less 1 mm);
 - joint limits :data:`LIMIT_INSET` inside the vendor's (the solver's bounds), and between
   consecutive key-poses at most ``2 dt v_max / pi`` x :data:`VELOCITY_MARGIN` of change: the
   peak speed of the sine transition (sec. 3.3) within the velocity limit, on the shortest
-  spacing of that transition in the dance.
+  spacing of that transition in the dance; and no more than the joint's effort can
+  accelerate (:mod:`dancebench.humanoid.effort`).
 
 Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, bounded) on all
 key-poses at once (the speed limits couple them), warm-started at the neutral pose, the
@@ -32,7 +37,6 @@ metres, radians, seconds.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import cast
 
@@ -40,7 +44,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dancebench.humanoid.clearance import pair_distances
-from dancebench.mocap.support import LEFT, RIGHT
+from dancebench.humanoid.effort import max_steps
+from dancebench.humanoid.zmp import half_planes, support_in_left_sole, transition_zmp
 from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
 from dancebench.robots.kinematics import link_poses
 from dancebench.robots.labels import robot_points
@@ -52,11 +57,13 @@ LIMIT_INSET = 0.02  #: [rad] the key-poses keep this far inside each joint range
 CLEARANCE = 0.015  #: [m] every self-collision pair keeps this gap (NAO's repair: 15 mm)
 WATCH = 0.05  #: [m] pairs nearer than this in some key-pose are in the solve
 VELOCITY_MARGIN = 0.8  #: the transitions' peak speed stays under this share of the limit
-SHIFT_FRACTION = 0.35  #: CoM towards the support foot, as a share of half the separation
-W_FEET = 10.0  #: per m (or rad) of a foot off its place: 1 mm costs like 50 mm of eq. 16
-W_COM = 10.0  #: per m of the CoM off its place
+W_FEET = 1000.0  #: per m (or rad) of a foot off its place: 1 um costs like 0.5 mm of eq. 16
+W_COM = 1.0  #: per m of the CoM off its place
 W_CLEAR = 10.0  #: per m of clearance missing
 W_NEUTRAL = 1e-3  #: per rad from the neutral pose
+W_ZMP = 30.0  #: per m of the transitions' ZMP short of :data:`ZMP_MARGIN` inside the feet
+ZMP_MARGIN = 0.015  #: [m] the ZMP keeps this far inside the support polygon of both soles
+NEAR_ZMP = 0.005  #: [m] a transition this close to the margin gets its ZMP derivatives
 STEP_WEIGHTS = (0.1, 1.0, 10.0)  #: per rad of change beyond the speed limit (continuation)
 MAX_NFEV = 60  #: residual evaluations per stage
 MAX_ROUNDS = 3  #: solve, look for newly near pairs, solve again
@@ -72,10 +79,11 @@ class RobotKeyposes:
         eq16_mm: Eq. 16 [mm] per group (:data:`dancebench.retarget.similarity.GROUPS`),
             (n_classes,), against the adapted key-poses.
         neutral_eq16_mm: The same for the robot standing in its neutral pose.
-        com_offset_m: (n_classes, 2) [m] CoM over the feet's middle, reached.
-        com_target_m: (n_classes, 2) [m] the weight shift asked.
+        com_offset_m: (n_classes, 2) [m] the CoM from over the feet's middle.
         feet_error_m: Largest distance [m] of a sole corner from its place (after planting).
         clearance_min_m: Smallest self-collision distance [m] over the key-poses.
+        zmp_margin_m: Smallest whole-body ZMP margin [m] inside both soles over the
+            transitions' samples (:mod:`dancebench.humanoid.zmp`; positive inside).
         step_excess_rad: Largest change beyond the speed limit between key-poses [rad].
         seconds: Wall time of the solve [s].
     """
@@ -84,9 +92,9 @@ class RobotKeyposes:
     eq16_mm: dict[str, np.ndarray]
     neutral_eq16_mm: dict[str, np.ndarray]
     com_offset_m: np.ndarray
-    com_target_m: np.ndarray
     feet_error_m: float
     clearance_min_m: float
+    zmp_margin_m: float
     step_excess_rad: float
     seconds: float
 
@@ -113,13 +121,13 @@ def com_of(model: RobotModel, poses) -> np.ndarray:
 class _Problem:
     """The residuals of the key-pose solve (module docstring), per pose and coupled."""
 
-    def __init__(self, model, target, shift, spacing, pairs, thresholds, step_weight):
+    def __init__(self, model, target, spacing, pairs, thresholds, step_weight):
+        self.spacing = np.asarray(spacing, dtype=float)
         self.model = model
         self.names = [j.name for j in model.joints if j.name not in model.mimic]
         self.m = len(self.names)
-        self.n = len(shift)
+        self.n = len(self.spacing)
         self.target = pairwise_distances(target, TOTAL_LABELS)  # (n, pairs)
-        self.shift = shift
         self.pairs, self.thresholds = pairs, thresholds
         self.step_weight = step_weight
         neutral = {**dict.fromkeys(self.names, 0.0), **model.neutral}
@@ -130,12 +138,16 @@ class _Problem:
         self.lower = np.minimum(lower, self.neutral)
         self.upper = np.maximum(upper, self.neutral)
         speed = np.array([limits[k][2] for k in self.names])
-        # class k -> k + 1 (the last to the first: the bar repeats)
-        self.max_step = 2.0 * spacing[:, None] * speed[None, :] * VELOCITY_MARGIN / np.pi
+        # class k -> k + 1 (the last to the first: the bar repeats): within the speed limit
+        # and what the joint's effort can accelerate
+        self.max_step = np.minimum(
+            2.0 * spacing[:, None] * speed[None, :] * VELOCITY_MARGIN / np.pi,
+            max_steps(model, self.names, spacing))
         poses0 = link_poses(model, self.angles(self.neutral[None]))
         left, right = model.fixed_frames
         self.sole0 = (poses0[left.name][0][0], poses0[right.name][0][0])
         self.separation0 = poses0[left.name][1][0] - poses0[right.name][1][0]
+        self.normals, self.offsets = half_planes(support_in_left_sole(model, poses0))
 
     def angles(self, x: np.ndarray) -> dict[str, np.ndarray]:
         q = {name: x[:, k] for k, name in enumerate(self.names)}
@@ -143,27 +155,51 @@ class _Problem:
             q[follower] = q[leader]
         return q
 
-    def pose_residuals(self, x: np.ndarray, k: int) -> np.ndarray:
-        """Residuals (F, R) of pose ``k`` at the configurations ``x`` (F, m)."""
+    def pose_residuals(self, x: np.ndarray) -> np.ndarray:
+        """Residuals (n, F, R) of every pose k at the configurations ``x[k]`` (n, F, m), in
+        one batched evaluation."""
         model = self.model
-        angles = self.angles(x)
+        n, f, m = x.shape
+        flat = x.reshape(-1, m)
+        angles = self.angles(flat)
         poses = link_poses(model, angles)
         points = robot_points(model, angles, poses=poses)
-        e = pairwise_distances(points, TOTAL_LABELS) - self.target[k]
+        e = pairwise_distances(points, TOTAL_LABELS).reshape(n, f, -1) - self.target[:, None]
         left, right = model.fixed_frames
         r_left, p_left = poses[left.name]
         r_right, p_right = poses[right.name]
         feet = W_FEET * np.concatenate([
             _skew(np.swapaxes(self.sole0[0], -1, -2) @ r_left),
             _skew(np.swapaxes(self.sole0[1], -1, -2) @ r_right),
-            p_left - p_right - self.separation0], axis=1)  # fmt: skip
+            p_left - p_right - self.separation0], axis=1).reshape(n, f, -1)  # fmt: skip
         middle = 0.5 * (p_left + p_right)
-        com = W_COM * (com_of(model, poses)[:, :2] - middle[:, :2] - self.shift[k])
-        parts = [_rho(e), feet, com, W_NEUTRAL * (x - self.neutral)]
+        com = (com_of(model, poses)[:, :2] - middle[:, :2]).reshape(n, f, 2)
+        parts = [_rho(e), feet, W_COM * com,
+                 W_NEUTRAL * (x - self.neutral)]  # fmt: skip
         if self.pairs:
-            d = pair_distances(model, poses=poses, pairs=self.pairs)
+            d = pair_distances(model, poses=poses, pairs=self.pairs).reshape(n, f, -1)
             parts.append(W_CLEAR * np.maximum(self.thresholds - d, 0.0))
-        return np.concatenate(parts, axis=1)
+        return np.concatenate(parts, axis=2)
+
+    def zmp_inside(self, xa: np.ndarray, xb: np.ndarray, duration=None) -> np.ndarray:
+        """(B, S) [m] each sample's ZMP distance inside the feet's polygon (its nearest edge;
+        -0.1 where the floor would not push) of the transitions ``xa`` -> ``xb`` (B, m)."""
+        duration = self.spacing if duration is None else duration
+        zmp = transition_zmp(self.model, self.angles, xa, xb, duration)  # (B, S, 2)
+        inside = (self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)).min(axis=-1)
+        return np.where(np.isfinite(inside), inside, -0.1)
+
+    def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray) -> np.ndarray:
+        """(B, S x E) residuals of the transitions ``xa`` -> ``xb`` (B, m): each sample's
+        ZMP short of :data:`ZMP_MARGIN` inside each edge of the feet's polygon."""
+        zmp = transition_zmp(self.model, self.angles, xa, xb, duration)  # (B, S, 2)
+        inside = self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)
+        inside = np.where(np.isfinite(inside), inside, -0.1)  # the floor would not push
+        return W_ZMP * np.maximum(ZMP_MARGIN - inside, 0.0).reshape(len(xa), -1)
+
+    def zmp_margin(self, x: np.ndarray) -> float:
+        """[m] the smallest ZMP margin over every transition's samples (negative: outside)."""
+        return float(self.zmp_inside(x, np.roll(x, -1, axis=0)).min())
 
     def _steps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         change = np.roll(x, -1, axis=0) - x  # (n, m): k -> k + 1
@@ -171,21 +207,21 @@ class _Problem:
 
     def residuals(self, flat: np.ndarray) -> np.ndarray:
         x = flat.reshape(self.n, self.m)
-        rows = [self.pose_residuals(x[k:k + 1], k)[0] for k in range(self.n)]
+        rows = [self.pose_residuals(x[:, None]).ravel()]
         excess, _ = self._steps(x)
         rows.append(self.step_weight * np.maximum(excess, 0.0).ravel())
+        rows.append(self.zmp_residuals(x, np.roll(x, -1, axis=0), self.spacing).ravel())
         return np.concatenate(rows)
 
     def jacobian(self, flat: np.ndarray) -> np.ndarray:
         x = flat.reshape(self.n, self.m)
-        blocks = []
-        for k in range(self.n):
-            probe = np.repeat(x[k:k + 1], self.m + 1, axis=0)
-            probe[1:] += _H * np.eye(self.m)
-            r = self.pose_residuals(probe, k)
-            blocks.append(((r[1:] - r[0]) / _H).T)  # (R, m)
-        rows = sum(b.shape[0] for b in blocks)
-        jac = np.zeros((rows + self.n * self.m, self.n * self.m))
+        probe = np.repeat(x[:, None], self.m + 1, axis=1)  # (n, m + 1, m)
+        probe[:, 1:] += _H * np.eye(self.m)
+        r = self.pose_residuals(probe)
+        blocks = np.swapaxes((r[:, 1:] - r[:, :1]) / _H, 1, 2)  # (n, R, m)
+        rows = blocks.shape[0] * blocks.shape[1]
+        zmp = self._zmp_jacobian(x)  # (n, R_z, 2m): d/d(x_k, x_k+1)
+        jac = np.zeros((rows + self.n * self.m + zmp.shape[0] * zmp.shape[1], self.n * self.m))
         row = 0
         for k, block in enumerate(blocks):
             jac[row:row + block.shape[0], k * self.m:(k + 1) * self.m] = block
@@ -198,22 +234,36 @@ class _Problem:
                 if active[k, j]:
                     jac[row + k * self.m + j, nxt * self.m + j] += active[k, j]
                     jac[row + k * self.m + j, k * self.m + j] -= active[k, j]
+        row += self.n * self.m
+        for k in range(self.n):
+            nxt = (k + 1) % self.n
+            block = zmp[k]
+            rows_k = slice(row + k * block.shape[0], row + (k + 1) * block.shape[0])
+            jac[rows_k, k * self.m:(k + 1) * self.m] += block[:, :self.m]
+            jac[rows_k, nxt * self.m:(nxt + 1) * self.m] += block[:, self.m:]
         return jac
 
-
-def weight_shift(model: RobotModel, support: np.ndarray | None, n: int) -> np.ndarray:
-    """(n, 2) [m] the CoM offset asked of each class: towards the dancer's support foot
-    (:data:`SHIFT_FRACTION` of half the feet's separation in the neutral pose), else 0."""
-    out = np.zeros((n, 2))
-    if support is None:
+    def _zmp_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """(n, R_z, 2m): each transition's ZMP residuals by forward differences in its start
+        and end key-poses (one batched evaluation of every transition's probes)."""
+        m, n = self.m, self.n
+        xb = np.roll(x, -1, axis=0)
+        base = self.zmp_residuals(x, xb, self.spacing)
+        out = np.zeros((n, base.shape[1], 2 * m))
+        # only transitions whose ZMP comes near the margin have a derivative: the hinge is
+        # flat elsewhere (a probe moves the ZMP by micrometres)
+        near = self.zmp_inside(x, xb).min(axis=1) < ZMP_MARGIN + NEAR_ZMP
+        if not near.any():
+            return out
+        k = np.flatnonzero(near)
+        probe_a = np.repeat(x[k, None], 2 * m + 1, axis=1)  # (K, 2m+1, m)
+        probe_b = np.repeat(xb[k, None], 2 * m + 1, axis=1)
+        probe_a[:, 1:m + 1] += _H * np.eye(m)
+        probe_b[:, m + 1:] += _H * np.eye(m)
+        r = self.zmp_residuals(probe_a.reshape(-1, m), probe_b.reshape(-1, m),
+                               np.repeat(self.spacing[k], 2 * m + 1)).reshape(len(k), 2 * m + 1, -1)
+        out[k] = np.swapaxes((r[:, 1:] - r[:, :1]) / _H, 1, 2)
         return out
-    poses = link_poses(model, model.neutral)
-    left, right = model.fixed_frames
-    half = 0.5 * (poses[left.name][1][0, :2] - poses[right.name][1][0, :2])
-    codes = np.asarray(support)
-    out[codes == LEFT] = SHIFT_FRACTION * half
-    out[codes == RIGHT] = -SHIFT_FRACTION * half
-    return out
 
 
 def _plant_feet(problem: _Problem, x: np.ndarray) -> np.ndarray:
@@ -244,31 +294,29 @@ def _plant_feet(problem: _Problem, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray], spacing: np.ndarray,
-                   support: np.ndarray | None = None) -> RobotKeyposes:  # fmt: skip
+def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray],
+                   spacing: np.ndarray) -> RobotKeyposes:  # fmt: skip
     """The key-poses of ``model`` for the adapted human key-poses ``target`` (label ->
-    (n, 3) [m], body frame), ``spacing`` (n,) [s] the shortest time from class k to k + 1,
-    ``support`` (n,) the dancer's support per class (:mod:`dancebench.mocap.support`
-    codes; None: none shifted). See the module docstring."""
+    (n, 3) [m], body frame), ``spacing`` (n,) [s] the shortest time from class k to k + 1.
+    See the module docstring."""
     start = time.perf_counter()
     n = len(spacing)
-    shift = weight_shift(model, support, n)
     all_pairs = collision_pairs(model)
     neutral_d = pair_distances(model, model.neutral)[0] if all_pairs else np.zeros(0)
     floor = {p: min(CLEARANCE, d - 0.001) for p, d in zip(all_pairs, neutral_d, strict=True)}
-    problem = _Problem(model, target, shift, np.asarray(spacing, dtype=float), (),
-                       np.zeros(0), STEP_WEIGHTS[0])  # fmt: skip
+    problem = _Problem(model, target, np.asarray(spacing, dtype=float), (), np.zeros(0),
+                       STEP_WEIGHTS[0])  # fmt: skip
     x = np.repeat(problem.neutral[None], n, axis=0)
     watched: set[tuple[str, str]] = {p for p, d in zip(all_pairs, neutral_d, strict=True)
                                      if d < WATCH}  # fmt: skip
-    for _ in range(MAX_ROUNDS):
+    for round_ in range(MAX_ROUNDS):
         problem.pairs = tuple(p for p in all_pairs if p in watched)
         problem.thresholds = np.array([floor[p] for p in problem.pairs])
-        for weight in STEP_WEIGHTS:
+        for weight in STEP_WEIGHTS if round_ == 0 else STEP_WEIGHTS[-1:]:
             problem.step_weight = weight
             result = least_squares(problem.residuals, x.ravel(), jac=problem.jacobian,
                                    bounds=(np.tile(problem.lower, n), np.tile(problem.upper, n)),
-                                   method="trf", max_nfev=MAX_NFEV, x_scale=1.0,
+                                   method="trf", max_nfev=MAX_NFEV, x_scale="jac",
                                    ftol=1e-6, xtol=1e-9)  # fmt: skip
             x = result.x.reshape(n, problem.m)
         distances = pair_distances(model, problem.angles(x)) if all_pairs else np.zeros((n, 0))
@@ -291,9 +339,9 @@ def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray], spacing: np
         eq16_mm=similarity(target, points),
         neutral_eq16_mm=similarity(target, neutral_points),
         com_offset_m=com_of(model, poses)[:, :2] - middle[:, :2],
-        com_target_m=shift,
         feet_error_m=corners,
         clearance_min_m=float(distances.min()),
+        zmp_margin_m=problem.zmp_margin(x),
         step_excess_rad=float(max(excess.max(), 0.0)),
         seconds=time.perf_counter() - start,
     )

@@ -46,9 +46,10 @@ from dancebench.common.numbers import finite_min_mm, fraction, mm
 from dancebench.measures.steps import standing_schedule, step_measures, yaw_drift_deg
 from dancebench.retarget.limits import joint_limit_violations, velocity_violations
 from dancebench.retarget.similarity import normalised_similarity, similarity
-from dancebench.robots import nao
-from dancebench.robots.nao.kinematics import frame_positions, link_poses, sole_corners
-from dancebench.robots.nao.labels import _JOINT_FRAME, FOOT_POINT, robot_points
+from dancebench.robots.kinematics import frame_positions, link_poses, sole_corners
+from dancebench.robots.labels import MIDPOINTS, robot_points
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
 CONTACT_FRACTION = balance.CONTACT_FRACTION  # of the weight: a foot carrying less is not in contact
 COP_WINDOW_S = 0.03  # [s] centred moving average of the centre of pressure
@@ -62,57 +63,77 @@ REACHED_VELOCITY_TOLERANCE = 0.05
 FEET = ("LSole", "RSole")
 
 
-def _angles(q: np.ndarray) -> dict[str, np.ndarray]:
-    return dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
+def _angles(q: np.ndarray, model: RobotModel = NAO) -> dict[str, np.ndarray]:
+    return dict(zip(model.joint_names, np.asarray(q).T, strict=True))
 
 
-def frame_labels(frames: np.ndarray, q_target: np.ndarray) -> dict[str, np.ndarray]:
-    """The body-model labels {label: (T, 3)} [m, torso frame] from frame positions (T, 28, 3)
-    in :data:`dancebench.robots.nao.FRAME_NAMES` order (an engine's own readout).
+def model_of(recording) -> RobotModel:
+    """The :class:`~dancebench.robots.model.RobotModel` a recording was played with."""
+    from dancebench.robots.registry import robot
 
-    Every label but LFOOT/RFOOT is a frame (:mod:`dancebench.robots.nao.labels`). The foot
-    points lie 100 mm ahead on the sole, and the engines report no frame there: they are the
-    engine's sole frame plus 100 mm along the commanded foot's forward axis, made
-    perpendicular to the engine's own ankle-to-sole direction (so a foot the engine tilts moves
-    its point).
+    return robot(getattr(recording, "robot", "nao"))
+
+
+def frame_labels(frames: np.ndarray, q_target: np.ndarray,
+                 model: RobotModel = NAO) -> dict[str, np.ndarray]:  # fmt: skip
+    """The body-model labels {label: (T, 3)} [m, torso frame] from frame positions (T, F, 3)
+    in the robot's ``frame_names`` order (an engine's own readout).
+
+    A label at a link's origin (every NAO label but LFOOT/RFOOT: a joint frame,
+    :mod:`dancebench.robots.nao.labels`) is that frame. The foot points lie ahead on the sole,
+    and the engines report no frame there: they are the engine's sole frame plus the
+    point's distance ahead along the commanded foot's forward axis, made perpendicular to the
+    engine's own link-to-sole direction (so a foot the engine tilts moves its point). Another
+    label off its link's origin (OP3's hand on its forearm) is the engine's frame of the link
+    plus the offset turned by the commanded link's rotation.
     """
-    index = {name: k for k, name in enumerate(nao.FRAME_NAMES)}
-    out = {label: frames[:, index[j]] for label, j in _JOINT_FRAME.items()}
-    commanded = link_poses(_angles(q_target))
-    for side, link in (("L", "l_ankle"), ("R", "r_ankle")):
-        sole = frames[:, index[f"{side}Sole"]]
-        down = sole - frames[:, index[f"{side}AnkleRoll"]]
-        down /= np.maximum(np.linalg.norm(down, axis=1, keepdims=True), 1e-12)
-        forward = commanded[link][0][:, :, 0]
-        forward = forward - np.sum(forward * down, axis=1, keepdims=True) * down
-        forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-12)
-        out[f"{side}FOOT"] = sole + FOOT_POINT[0] * forward
-    out["CSH"] = 0.5 * (out["LSH"] + out["RSH"])
-    out["CHIP"] = 0.5 * (out["LHIP"] + out["RHIP"])
+    index = {name: k for k, name in enumerate(model.frame_names)}
+    frame_of = {j.child: j.name for j in model.joints}
+    commanded = link_poses(model, _angles(q_target, model))
+    soles = {f.parent: f for f in model.fixed_frames}
+    out = {}
+    for label, (link, offset) in model.labels.items():
+        origin = frames[:, index[frame_of[link]]]
+        if link in soles and label.endswith("FOOT"):
+            sole = frames[:, index[soles[link].name]]
+            down = sole - origin
+            down /= np.maximum(np.linalg.norm(down, axis=1, keepdims=True), 1e-12)
+            forward = commanded[link][0][:, :, 0]
+            forward = forward - np.sum(forward * down, axis=1, keepdims=True) * down
+            forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-12)
+            out[label] = sole + offset[0] * forward
+        elif any(offset):
+            out[label] = origin + commanded[link][0] @ np.asarray(offset)
+        else:
+            out[label] = origin
+    for label, (a, b) in MIDPOINTS.items():
+        out[label] = 0.5 * (out[a] + out[b])
     return out
 
 
-def pose_measures(q_target: np.ndarray, q_reached: np.ndarray, frames=None) -> dict:
+def pose_measures(q_target: np.ndarray, q_reached: np.ndarray, frames=None,
+                  model: RobotModel = NAO) -> dict:  # fmt: skip
     """Eq. 16 (mean and max over frames, mm), the normalised similarity (mean), and the mean
-    joint-position error (mm) between target and reached poses.
+    joint-position error (mm) between target and reached poses of ``model``.
 
-    ``frames`` (T, 28, 3) [m], if given, are the reached frames as the engine reports them
+    ``frames`` (T, F, 3) [m], if given, are the reached frames as the engine reports them
     (kinematic mode): the reached labels and the position error are then measured on them,
-    against NAO's kinematics of the target angles.
+    against the model's kinematics of the target angles. The normalised similarity's zero is
+    the robot's neutral pose (NAO's: every joint at 0).
     """
-    target = robot_points(_angles(q_target))
-    reached = (robot_points(_angles(q_reached)) if frames is None
-               else frame_labels(np.asarray(frames), q_target))  # fmt: skip
-    neutral = robot_points({})
+    target = robot_points(model, _angles(q_target, model))
+    reached = (robot_points(model, _angles(q_reached, model)) if frames is None
+               else frame_labels(np.asarray(frames), q_target, model))  # fmt: skip
+    neutral = robot_points(model, model.neutral)
     s = similarity(target, reached)
     normalised = normalised_similarity(target, reached, {k: v[0] for k, v in neutral.items()})
     if frames is None:
         error = np.mean([np.linalg.norm(target[k] - reached[k], axis=1) for k in target], axis=0)
     else:
-        expected = frame_positions(_angles(q_target))
+        expected = frame_positions(model, _angles(q_target, model))
         error = np.mean(
             [np.linalg.norm(frames[:, i] - expected[name], axis=1)
-             for i, name in enumerate(nao.FRAME_NAMES)], axis=0,
+             for i, name in enumerate(model.frame_names)], axis=0,
         )  # fmt: skip
     return {
         "eq16_mean_mm": {g: round(float(v.mean()), 6) for g, v in s.items()},
@@ -137,8 +158,9 @@ def commanded_speed(times: np.ndarray, q: np.ndarray) -> np.ndarray:
 def limit_measures(
     times: np.ndarray, q: np.ndarray, dq: np.ndarray | None = None, tolerance: float = 0.0,
     velocity_tolerance: float = 0.0, q_commanded: np.ndarray | None = None,
+    model: RobotModel = NAO,
 ) -> dict:
-    """Position and velocity limit violations of a joint trajectory (T, 26).
+    """Position and velocity limit violations of a joint trajectory (T, n) of ``model``.
 
     Velocities are the engine's (``dq``) when given, else finite differences of ``q``;
     position overshoots up to ``tolerance`` [rad] and velocity overshoots up to
@@ -146,26 +168,26 @@ def limit_measures(
     frame beyond a velocity limit whose commanded speed on that joint is within the limit
     counts as a servo overshoot (``velocity_overshoot_frames``).
     """
-    angles = _angles(q)
-    position = joint_limit_violations(angles, tolerance)
+    angles = _angles(q, model)
+    position = joint_limit_violations(angles, tolerance, robot=model)
     bad_frames = sorted({k for v in position for k in v.frames})
     worst = max(position, key=lambda v: v.worst, default=None)
     if dq is None:
-        fast = velocity_violations(times, angles)
+        fast = velocity_violations(times, angles, robot=model)
         speed_frames = sorted({k for v in fast for k in v.intervals})
         worst_fast = max(fast, key=lambda v: v.peak - v.limit, default=None)
         worst_speed = (
             None if worst_fast is None else (worst_fast.joint, worst_fast.peak - worst_fast.limit)
         )
     else:
-        limits = np.array([nao.limits()[name][2] for name in nao.JOINT_NAMES])
+        limits = np.array([model.limits()[name][2] for name in model.joint_names])
         excess = np.abs(dq) - limits
         beyond = excess > velocity_tolerance
         speed_frames = sorted(np.flatnonzero(beyond.any(axis=1)).tolist())
         worst_speed = None
         if speed_frames:
             k, j = np.unravel_index(np.argmax(excess), excess.shape)
-            worst_speed = (nao.JOINT_NAMES[j], float(excess[k, j]))
+            worst_speed = (model.joint_names[j], float(excess[k, j]))
         if q_commanded is not None:
             asked = commanded_speed(times, np.asarray(q_commanded)) <= limits
             overshoot = (beyond & asked).any(axis=1)
@@ -206,11 +228,11 @@ def collision_measures(times: np.ndarray, collisions) -> dict:
     }
 
 
-def _world_soles(recording):
+def _world_soles(recording, model: RobotModel = NAO):
     """Sole corners (T, 2, 4, 3) and centres (T, 2, 3) in the world, from the reached pose."""
-    q = _angles(recording.q)
-    corners_torso = sole_corners(q)
-    poses = link_poses(q)
+    q = _angles(recording.q, model)
+    corners_torso = sole_corners(model, q)
+    poses = link_poses(model, q)
     r, p = recording.base_rotation, recording.base_position
     corners = np.stack(
         [p[:, None, :] + np.einsum("tij,tkj->tki", r, corners_torso[f]) for f in FEET], axis=1
@@ -226,10 +248,12 @@ def smoothing_window(times: np.ndarray) -> int:
     return max(1, int(round(COP_WINDOW_S / max(float(np.median(np.diff(times))), 1e-9))))
 
 
-def feet_in_contact(foot_force: np.ndarray, corners: np.ndarray, window: int) -> np.ndarray:
+def feet_in_contact(foot_force: np.ndarray, corners: np.ndarray, window: int,
+                    mass: float = NAO.total_mass) -> np.ndarray:  # fmt: skip
     """Which feet are on the floor (T, 2) bool, from the normal forces (T, 2) [N] and the
-    sole corners in the world (T, 2, 4, 3) [m] (see the module docstring)."""
-    weight = nao.total_mass() * balance.GRAVITY
+    sole corners in the world (T, 2, 4, 3) [m] of a robot of ``mass`` [kg] (see the module
+    docstring)."""
+    weight = mass * balance.GRAVITY
     loaded = balance.smooth(foot_force, window) > CONTACT_FRACTION * weight
     return loaded | (corners[..., 2].min(axis=2) <= CONTACT_HEIGHT)
 
@@ -241,12 +265,13 @@ def dynamic_balance(recording, schedule=None) -> dict:
     times = recording.times
     if len(times) == 0:
         return {"frames": 0}
-    weight = nao.total_mass() * balance.GRAVITY
-    corners, centres = _world_soles(recording)
+    model = model_of(recording)
+    weight = model.total_mass * balance.GRAVITY
+    corners, centres = _world_soles(recording, model)
     window = smoothing_window(times)
-    in_contact = feet_in_contact(recording.foot_force, corners, window)
+    in_contact = feet_in_contact(recording.foot_force, corners, window, model.total_mass)
     # Standing height: the torso over the floor when the first commanded pose stands on it.
-    first = sole_corners(_angles(recording.q_commanded[:1]))
+    first = sole_corners(model, _angles(recording.q_commanded[:1], model))
     standing = -min(float(c[..., 2].min()) for c in first.values())
     fall = balance.fall_index(recording.base_rotation, recording.base_position[:, 2], standing)
     upright = slice(0, len(times) if fall is None else fall)
@@ -312,7 +337,8 @@ def upright_frames(recording) -> int:
     """Frames measured: all in kinematic mode; in dynamic mode those before the fall."""
     if recording.mode != "dynamic" or not len(recording.times):
         return len(recording.times)
-    first = sole_corners(_angles(recording.q_commanded[:1]))
+    model = model_of(recording)
+    first = sole_corners(model, _angles(recording.q_commanded[:1], model))
     standing = -min(float(c[..., 2].min()) for c in first.values())
     fall = balance.fall_index(recording.base_rotation, recording.base_position[:, 2], standing)
     return len(recording.times) if fall is None else fall
@@ -327,17 +353,19 @@ def measures(recording, schedule=None) -> dict:
     None when there is none (a robot down from the first frame).
     """
     n = upright_frames(recording)
+    model = model_of(recording)
     times, q_cmd, q = recording.times[:n], recording.q_commanded[:n], recording.q[:n]
     dynamic = recording.mode == "dynamic"
     out = {
         "frames": int(len(recording.times)),
         "frames_measured": int(n),
         "error": recording.error,
-        "pose": pose_measures(q_cmd, q, None if dynamic else recording.frames[:n]) if n else None,
-        "limits_commanded": limit_measures(times, q_cmd) if n else None,
+        "pose": pose_measures(q_cmd, q, None if dynamic else recording.frames[:n],
+                              model) if n else None,
+        "limits_commanded": limit_measures(times, q_cmd, model=model) if n else None,
         "limits_reached": limit_measures(
             times, q, recording.dq[:n] if dynamic else None, REACHED_LIMIT_TOLERANCE,
-            REACHED_VELOCITY_TOLERANCE, q_cmd if dynamic else None,
+            REACHED_VELOCITY_TOLERANCE, q_cmd if dynamic else None, model,
         ) if n else None,
         "self_collisions": collision_measures(times, recording.self_collisions[:n]),
     }  # fmt: skip

@@ -1,5 +1,8 @@
-"""The data of the report's animated 3-D view, and of ``dancebench video``: NAO as a stick
-figure, one per link with geometry, in the commanded dance and in each engine's reached motion.
+"""The data of the report's animated 3-D view, and of ``dancebench video``: the robot as a
+stick figure, its segments coloured by the link with geometry they belong to, in the
+commanded dance and in each engine's reached motion. NAO's figure is drawn by hand below;
+another robot's (:func:`stick_figure`) joins its body-model labels, the root origin and the
+soles' heels and toes.
 
 :func:`animation_data` turns a run's series (``series.npz``) and metrics into plain arrays,
 resampled at :data:`FPS`: per panel the world positions of :data:`POINTS` [m, z-up] and, per
@@ -19,9 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots import kinematics
+from dancebench.robots.model import RobotModel
 from dancebench.robots.nao.description import FOOT_HEIGHT
-from dancebench.robots.nao.kinematics import link_poses, sole_corners
+from dancebench.robots.nao.description import MODEL as NAO
 
 FPS = 25.0  # [frames/s] of the view: smooth enough, a quarter of the data of 100 Hz
 
@@ -70,6 +74,79 @@ SEGMENTS = tuple((POINTS.index(a), POINTS.index(b), LINKS.index(link),
 
 
 @dataclass(frozen=True)
+class StickFigure:
+    """What is drawn of a robot: ``points`` (name, link, offset [m] in the link frame),
+    ``links`` (the links with geometry, in bit order of the collision masks) and
+    ``segments`` (index a, index b, link index, left side?)."""
+
+    points: tuple[tuple[str, str, tuple[float, float, float]], ...]
+    links: tuple[str, ...]
+    segments: tuple[tuple[int, int, int, bool], ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p[0] for p in self.points)
+
+
+NAO_FIGURE = StickFigure(_POINTS, LINKS, SEGMENTS)
+_LIMBS = (("NECK", "TORSO"), ("NECK", "LSH"), ("NECK", "RSH"), ("TORSO", "LHIP"),
+          ("TORSO", "RHIP"), ("LHIP", "RHIP"), ("NECK", "HEAD"),
+          *((f"{s}{a}", f"{s}{b}") for s in "LR"
+            for a, b in (("SH", "ELB"), ("ELB", "HND"), ("HIP", "KNEE"), ("KNEE", "ANK"),
+                         ("ANK", "HEEL"), ("ANK", "TOE"), ("HEEL", "TOE"))))  # fmt: skip
+
+
+def stick_figure(model: RobotModel) -> StickFigure:
+    """The figure of ``model`` (NAO's own for NAO): its labels, NECK the shoulders' middle
+    and TORSO the root origin, each sole's heel and toe (the middle of its back and front
+    edge); a segment belongs to the link with geometry its far point sits on (the link of
+    a label off its origin, else the nearest ancestor with geometry)."""
+    if model.name == "nao":
+        return NAO_FIGURE
+    parent = {j.child: j.parent for j in model.joints}
+    points: list[tuple[str, str, tuple[float, float, float]]] = [
+        ("TORSO", model.root_link, (0.0, 0.0, 0.0))]
+    for label, (link, offset) in model.labels.items():
+        points.append((label, link, offset))
+    for side, foot in zip("LR", model.feet, strict=True):
+        corners = np.asarray(model.sole_corners[foot])
+        back, front = corners[:, 0].min(), corners[:, 0].max()
+        middle_y, z = float(corners[:, 1].mean()), float(corners[0, 2])
+        points += [(f"{side}HEEL", foot, (float(back), middle_y, z)),
+                   (f"{side}TOE", foot, (float(front), middle_y, z))]
+    points.append(("NECK", model.root_link, (0.0, 0.0, 0.0)))  # the shoulders' middle
+    names = [p[0] for p in points]
+    where = {name: (link, offset) for name, link, offset in points}
+    links = tuple(model.geometry)
+
+    def geometric(link: str | None) -> str:
+        while link is not None and link not in model.geometry:
+            link = parent.get(link)
+        return link or model.root_link
+
+    def drawn_by(name: str) -> str:
+        link, offset = where[name]
+        if link in model.geometry and (any(offset) or name == "HEAD"):
+            return link
+        return geometric(parent.get(link))
+
+    chest = geometric(where["LSH"][0])  # the link the shoulders sit on
+    segments = []
+    for a, b in _LIMBS:
+        if a == "NECK" and b != "HEAD" or b == "NECK":
+            link = chest
+        elif a == "TORSO" or (a, b) == ("LHIP", "RHIP"):
+            link = model.root_link if model.root_link in model.geometry else chest
+        else:
+            link = drawn_by(b)
+        segments.append((a, b, link))
+    return StickFigure(tuple(points), links,
+                       tuple((names.index(a), names.index(b), links.index(link),
+                              a.startswith("L") or b.startswith("L"))
+                             for a, b, link in segments if link in links))  # fmt: skip
+
+
+@dataclass(frozen=True)
 class Panel:
     name: str  #: "commanded" or a backend name
     label: str  #: what the reader is told it shows
@@ -85,25 +162,42 @@ class Animation:
     panels: tuple[Panel, ...]
     keypose_times: np.ndarray  #: [s] when a key-pose is reached
     keypose_classes: np.ndarray  #: which key-pose (0-based) at each of those times
+    figure: StickFigure = NAO_FIGURE  #: what the points, links and segments are
 
 
-def points_at(q: np.ndarray, base_position=None, base_rotation=None) -> np.ndarray:
-    """:data:`POINTS` (T, P, 3) [m] of NAO in angles ``q`` (T, 26) [rad]; in the world when a
-    torso pose is given (positions (T, 3), rotations (T, 3, 3)), else standing: torso
-    upright at x = y = 0 with its lowest sole corner on the floor."""
-    angles = dict(zip(JOINT_NAMES, np.asarray(q).T, strict=True))
-    poses = link_poses(angles)
+def report_model(metrics: dict) -> RobotModel:
+    """The robot a run's ``metrics`` was danced by (``inputs.robot``; NAO before it was
+    recorded)."""
+    from dancebench.robots.registry import robot
+
+    return robot((metrics.get("inputs") or {}).get("robot", "nao"))
+
+
+def points_at(q: np.ndarray, base_position=None, base_rotation=None,
+              model: RobotModel = NAO) -> np.ndarray:  # fmt: skip
+    """The figure's points (T, P, 3) [m] (NAO's :data:`POINTS`) of ``model`` in angles ``q``
+    (T, n) [rad]; in the world when a torso pose is given (positions (T, 3), rotations
+    (T, 3, 3)), else standing: torso upright at x = y = 0 with its lowest sole corner on the
+    floor."""
+    angles = dict(zip(model.joint_names, np.asarray(q).T, strict=True))
+    poses = kinematics.link_poses(model, angles)
+    figure = stick_figure(model)
     local = np.stack([poses[link][1] + poses[link][0] @ np.asarray(offset)
-                      for _, link, offset in _POINTS], axis=1)  # fmt: skip
+                      for _, link, offset in figure.points], axis=1)  # fmt: skip
+    if figure is not NAO_FIGURE:  # another robot's neck: the shoulders' middle
+        names = figure.names
+        local[:, names.index("NECK")] = 0.5 * (local[:, names.index("LSH")]
+                                               + local[:, names.index("RSH")])  # fmt: skip
     if base_position is None:
-        base_position, base_rotation = standing_base(q)
+        base_position, base_rotation = standing_base(q, model)
     return np.asarray(base_position)[:, None, :] + np.einsum(
         "tij,tpj->tpi", np.asarray(base_rotation), local
     )
 
 
-def collision_masks(series: dict, prefix: str, n: int) -> np.ndarray:
-    """(n,) uint16: per recorded frame, the bit mask of :data:`LINKS` in a colliding pair."""
+def collision_masks(series: dict, prefix: str, n: int, links=LINKS) -> np.ndarray:
+    """(n,) uint16: per recorded frame, the bit mask of ``links`` (NAO's :data:`LINKS`) in a
+    colliding pair."""
     masks = np.zeros(n, dtype=np.uint16)
     frames = series.get(f"{prefix}.collision_frames")
     pairs = series.get(f"{prefix}.collision_pairs")
@@ -111,8 +205,8 @@ def collision_masks(series: dict, prefix: str, n: int) -> np.ndarray:
         return masks
     for frame, pair in zip(np.asarray(frames), np.asarray(pairs), strict=True):
         for link in str(pair).split("|"):
-            if link in LINKS and 0 <= frame < n:
-                masks[frame] |= np.uint16(1 << LINKS.index(link))
+            if link in links and 0 <= frame < n and links.index(link) < 16:
+                masks[frame] |= np.uint16(1 << links.index(link))
     return masks
 
 
@@ -136,11 +230,12 @@ class PanelState:
     end_s: float
 
 
-def standing_base(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Torso pose (positions (T, 3), rotations (T, 3, 3)) standing NAO upright in ``q``
-    (T, 26) at x = y = 0 with its lowest sole corner on the floor."""
-    angles = dict(zip(JOINT_NAMES, np.asarray(q).T, strict=True))
-    lowest = np.min([c[..., 2].min(axis=1) for c in sole_corners(angles).values()], axis=0)
+def standing_base(q: np.ndarray, model: RobotModel = NAO) -> tuple[np.ndarray, np.ndarray]:
+    """Torso pose (positions (T, 3), rotations (T, 3, 3)) standing the robot upright in ``q``
+    (T, n) at x = y = 0 with its lowest sole corner on the floor."""
+    angles = dict(zip(model.joint_names, np.asarray(q).T, strict=True))
+    lowest = np.min([c[..., 2].min(axis=1)
+                     for c in kinematics.sole_corners(model, angles).values()], axis=0)
     position = np.zeros((len(lowest), 3))
     position[:, 2] = -lowest
     return position, np.broadcast_to(np.eye(3), (len(lowest), 3, 3)).copy()
@@ -152,6 +247,8 @@ def panel_states(metrics: dict, series: dict, fps: float = FPS):
     trajectory."""
     if "times" not in series or "q_commanded" not in series or not len(series["times"]):
         return None
+    model = report_model(metrics)
+    links = stick_figure(model).links
     times_cmd = np.asarray(series["times"])
     q_cmd = np.asarray(series["q_commanded"])
     clock = np.arange(0.0, float(times_cmd[-1]) + 1e-9, 1.0 / fps)
@@ -159,10 +256,10 @@ def panel_states(metrics: dict, series: dict, fps: float = FPS):
     names = [n for n in metrics.get("backends", {}) if f"{n}.kinematic.times" in series
              or f"{n}.dynamic.times" in series]  # fmt: skip
     kinematic = next((n for n in names if f"{n}.kinematic.times" in series), None)
-    commanded_masks = (collision_masks(series, f"{kinematic}.kinematic", len(times_cmd))
+    commanded_masks = (collision_masks(series, f"{kinematic}.kinematic", len(times_cmd), links)
                        if kinematic else np.zeros(len(times_cmd), np.uint16))  # fmt: skip
     label = "commanded" + (f" (self-collisions as {kinematic} detects them)" if kinematic else "")
-    panels = [PanelState("commanded", label, q_cmd[at], *standing_base(q_cmd[at]),
+    panels = [PanelState("commanded", label, q_cmd[at], *standing_base(q_cmd[at], model),
                          commanded_masks[at], None, float(times_cmd[-1]))]  # fmt: skip
     for name in names:
         mode = "dynamic" if f"{name}.dynamic.times" in series else "kinematic"
@@ -176,12 +273,12 @@ def panel_states(metrics: dict, series: dict, fps: float = FPS):
             base = (np.asarray(series[f"{prefix}.base_position"])[index],
                     np.asarray(series[f"{prefix}.base_rotation"])[index])  # fmt: skip
         else:
-            base = standing_base(q)
+            base = standing_base(q, model)
         block = metrics["backends"][name].get(mode) if mode == "dynamic" else None
         balance = (block or {}).get("balance") or {}
         fall = balance.get("fall_time_s") if balance.get("fell") else None
         panels.append(PanelState(name, f"{name}, {mode} mode", q, *base,
-                                 collision_masks(series, prefix, len(source))[index], fall,
+                                 collision_masks(series, prefix, len(source), links)[index], fall,
                                  float(source[-1])))  # fmt: skip
     return clock, panels
 
@@ -192,11 +289,13 @@ def animation_data(metrics: dict, series: dict, fps: float = FPS) -> Animation |
     if states is None:
         return None
     clock, panels = states
-    drawn = tuple(Panel(p.name, p.label, points_at(p.q, p.base_position, p.base_rotation),
+    model = report_model(metrics)
+    drawn = tuple(Panel(p.name, p.label, points_at(p.q, p.base_position, p.base_rotation,
+                                                   model),
                         p.colliding, p.fall_s, p.end_s) for p in panels)  # fmt: skip
     kp_times = np.asarray(series.get("keyposes.times", np.zeros(0)), dtype=float)
     kp_classes = np.asarray(series.get("keyposes.classes", np.zeros(0)), dtype=int)
-    return Animation(clock, drawn, kp_times, kp_classes)
+    return Animation(clock, drawn, kp_times, kp_classes, stick_figure(model))
 
 
 def _b64(array: np.ndarray) -> str:
@@ -210,9 +309,9 @@ def payload(animation: Animation) -> dict:
         "fps": FPS if len(animation.times) < 2
         else round(1.0 / float(animation.times[1] - animation.times[0]), 6),
         "frames": int(len(animation.times)),
-        "points": list(POINTS),
-        "links": list(LINKS),
-        "segments": [list(map(int, s[:3])) + [bool(s[3])] for s in SEGMENTS],
+        "points": list(animation.figure.names),
+        "links": list(animation.figure.links),
+        "segments": [list(map(int, s[:3])) + [bool(s[3])] for s in animation.figure.segments],
         "keyposes": [[round(float(t), 4), int(c) + 1] for t, c in
                      zip(animation.keypose_times, animation.keypose_classes, strict=True)],
         "panels": [{

@@ -16,8 +16,9 @@ import numpy as np
 
 from dancebench.common import balance
 from dancebench.measures.recording import FEET, feet_in_contact, smoothing_window
-from dancebench.robots import nao
-from dancebench.robots.nao.kinematics import com_position, sole_corners
+from dancebench.robots import kinematics
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
 # The margin plot needs no more points than it has pixels, and convex hulls are a Python loop
 # per frame: the traces are computed on every k-th frame to stay within the report's budget.
@@ -39,15 +40,16 @@ class BalanceTrace:
     fall_time_s: float | None  #: when the robot fell (dynamic), None if it did not
 
 
-def _angles(q: np.ndarray) -> dict[str, np.ndarray]:
-    return dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
+def _angles(q: np.ndarray, model: RobotModel = NAO) -> dict[str, np.ndarray]:
+    return dict(zip(model.joint_names, np.asarray(q).T, strict=True))
 
 
 def _stride(n: int) -> int:
     return max(1, -(-n // MAX_MARGIN_FRAMES))
 
 
-def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> BalanceTrace | None:
+def dynamic_trace(series: dict, name: str, fall_time_s: float | None,
+                  model: RobotModel = NAO) -> BalanceTrace | None:  # fmt: skip
     """The trace of backend ``name``'s dynamic run from the run's ``series``; None without one."""
     prefix = f"{name}.dynamic."
     if prefix + "times" not in series or len(series[prefix + "times"]) == 0:
@@ -55,13 +57,14 @@ def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> Balance
     times = np.asarray(series[prefix + "times"])
     window = smoothing_window(times)
     keep = slice(None, None, _stride(len(times)))
-    torso = sole_corners(_angles(np.asarray(series[prefix + "q"])))
+    torso = kinematics.sole_corners(model, _angles(np.asarray(series[prefix + "q"]), model))
     rotation = np.asarray(series[prefix + "base_rotation"])
     position = np.asarray(series[prefix + "base_position"])
     corners = np.stack(
         [position[:, None] + np.einsum("tij,tkj->tki", rotation, torso[f]) for f in FEET], axis=1
     )  # (T, feet, 4, 3), world
-    in_contact = feet_in_contact(np.asarray(series[prefix + "foot_force"]), corners, window)
+    in_contact = feet_in_contact(np.asarray(series[prefix + "foot_force"]), corners, window,
+                                 model.total_mass)  # fmt: skip
     cop = balance.smooth(series[prefix + "cop"], window)[:, :2]
     times, in_contact, cop, corners = times[keep], in_contact[keep], cop[keep], corners[keep]
     com = np.asarray(series[prefix + "com"])[keep, :2]
@@ -84,17 +87,17 @@ def dynamic_trace(series: dict, name: str, fall_time_s: float | None) -> Balance
     )
 
 
-def commanded_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
+def commanded_trace(times: np.ndarray, q: np.ndarray, model: RobotModel = NAO) -> BalanceTrace:
     """The commanded trajectory's CoM and whole-body ZMP (torso upright, lowest sole on the
     floor; :func:`dancebench.retarget.kinematic_balance.commanded_zmp`, the one metrics.json's
     ``kinematic_balance`` reports): what any engine would face before physics has a say."""
     from dancebench.retarget.kinematic_balance import commanded_zmp, floor_contact
 
     times, q = np.asarray(times), np.asarray(q)
-    angles = _angles(q)
-    corners, floor, on_floor = floor_contact(angles)
-    com = com_position(angles).reshape(len(times), 3)
-    zmp = commanded_zmp(times, angles, floor, on_floor)  # needs every frame (differences)
+    angles = _angles(q, model)
+    corners, floor, on_floor = floor_contact(angles, model)
+    com = kinematics.com_position(model, angles).reshape(len(times), 3)
+    zmp = commanded_zmp(times, angles, floor, on_floor, model)  # needs every frame
     keep = slice(None, None, _stride(len(times)))
     polygons = balance.support_polygons(corners[keep], on_floor[keep])
     return BalanceTrace(

@@ -10,16 +10,18 @@ from __future__ import annotations
 import numpy as np
 
 from dancebench.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
-from dancebench.robots import nao
-from dancebench.robots.nao import JOINT_NAMES
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 
 BAND = 0.76  # height of a joint's [lower, upper] band; the rest is the gap to the next joint
 MAX_POINTS = 700  # samples drawn per line (a 12-inch figure has fewer pixels than that)
 
 
-def _columns() -> tuple[list[str], list[str]]:
-    legs = [n for n in JOINT_NAMES if any(p in n for p in ("Hip", "Knee", "Ankle"))]
-    return [n for n in JOINT_NAMES if n not in legs], legs
+def _columns(model: RobotModel = NAO) -> tuple[list[str], list[str]]:
+    """(head and arms, legs): the joints between the root and a foot are the legs'."""
+    names = model.joint_names
+    legs = [n for n in names if n in model.leg_joints]
+    return [n for n in names if n not in legs], legs
 
 
 def _scaled(q: np.ndarray, lower: float, upper: float, row: int) -> np.ndarray:
@@ -28,12 +30,13 @@ def _scaled(q: np.ndarray, lower: float, upper: float, row: int) -> np.ndarray:
 
 
 def joints_png(times: np.ndarray, q_commanded: np.ndarray, reached: dict[str, tuple],
-               backends: list[str]) -> bytes:  # fmt: skip
+               backends: list[str], model: RobotModel = NAO) -> bytes:  # fmt: skip
     """Commanded angles (black) and each backend's dynamic-mode reached angles, ``reached``:
-    ``{backend: (times (T,), q (T, 26))}``, in limit-normalised bands."""
+    ``{backend: (times (T,), q (T, n))}``, in limit-normalised bands, of ``model``'s joints."""
     from matplotlib.collections import LineCollection
 
-    limits = nao.limits()
+    limits = model.limits()
+    names_all = model.joint_names
     fig = figure(WIDTH_IN, 7.2)
     axes = fig.subplots(1, 2, gridspec_kw={"wspace": 0.2})
     fig.subplots_adjust(left=0.1, right=0.99, top=0.93, bottom=0.06)
@@ -41,12 +44,12 @@ def joints_png(times: np.ndarray, q_commanded: np.ndarray, reached: dict[str, tu
     sources = [(f"{b} dynamic", backend_colour(b, backends), 0.7, reached[b])
                for b in backends if b in reached]  # fmt: skip
     sources.append(("commanded", COMMANDED_COLOUR, 0.8, (times, q_commanded)))
-    for ax, names in zip(axes, _columns(), strict=True):
+    for ax, names in zip(axes, _columns(model), strict=True):
         edges = [[(times[0], y), (times[-1], y)] for row in range(len(names))
                  for y in (-row, -row + BAND)]  # fmt: skip
         # One LineCollection per source: 13 joints in one artist instead of 13 Line2D each.
         for _, colour, width, (t, q) in sources:
-            lines = [np.column_stack([t[::step], _scaled(q[::step, JOINT_NAMES.index(name)],
+            lines = [np.column_stack([t[::step], _scaled(q[::step, names_all.index(name)],
                                       *limits[name][:2], row)])
                      for row, name in enumerate(names)]  # fmt: skip
             ax.add_collection(LineCollection(lines, colors=colour, linewidths=width))

@@ -55,7 +55,7 @@ SCRIPT = r"""
     var fig = document.createElement("figure");
     var canvas = document.createElement("canvas");
     canvas.width = 320; canvas.height = 400;
-    canvas.setAttribute("aria-label", "NAO, " + p.label);
+    canvas.setAttribute("aria-label", "the robot, " + p.label);
     var cap = document.createElement("figcaption");
     cap.innerHTML = '<strong style="color:' + p.colour + '">\u25a0 ' + p.name + "</strong> " +
       p.label.replace(p.name, "").replace(/^,\s*/, "");
@@ -202,5 +202,5 @@ def player_html(payload: dict) -> str:
 
 def fallback_text() -> str:
     """What report.md says instead (Markdown cannot animate)."""
-    return html.escape("The animated view of NAO dancing is in report.html; "
+    return html.escape("The animated view of the robot dancing is in report.html; "
                        "`dancebench video RUN_DIR` renders it as an MP4.")  # fmt: skip

@@ -57,6 +57,9 @@ def render_plots(metrics: dict, series: dict) -> Plots:
     from dancebench.report.style import rc_context
 
     backends = list(metrics["backends"])
+    from dancebench.report.animation import report_model
+
+    model = report_model(metrics)
     measured = measured_backends(metrics)
     dynamic = dynamic_backends(metrics, series)
     modes = list(metrics["inputs"]["modes"])
@@ -79,11 +82,13 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "no backend produced measures",
         )
         stepping = isinstance((metrics.get("trajectory") or {}).get("steps"), dict)
-        trace = stepping_trace if stepping else commanded_trace
-        traces: list[BalanceTrace | None] = [trace(series["times"], series["q_commanded"])]
+        trace = stepping_trace
+        traces: list[BalanceTrace | None] = [
+            trace(series["times"], series["q_commanded"]) if stepping
+            else commanded_trace(series["times"], series["q_commanded"], model)]
         for name in dynamic:
             balance = metrics["backends"][name]["dynamic"].get("balance") or {}
-            traces.append(dynamic_trace(series, name, balance.get("fall_time_s")))
+            traces.append(dynamic_trace(series, name, balance.get("fall_time_s"), model))
         add(
             "balance",
             "CoM and CoP over the support polygon",
@@ -118,7 +123,7 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "band spans its lower (bottom) to upper (top) limit, [lower, upper] in rad under its "
             "name: the commanded angles (kinematic mode reaches exactly these; no dynamic run).",
             joints_plot.joints_png(np.asarray(series["times"]), np.asarray(series["q_commanded"]),
-                                   reached, backends), "no trajectory")  # fmt: skip
+                                   reached, backends, model), "no trajectory")  # fmt: skip
         rows = metrics.get("keyposes") or []
         add(
             "keypose_similarity",
@@ -130,7 +135,7 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "the run has no key-pose table",
         )
         human = stick_figures.keypose_points(series, "human")
-        robot = stick_figures.keypose_points(series, "nao")
+        robot = stick_figures.keypose_points(series, "nao" if model.name == "nao" else "robot")
         add(
             "keyposes",
             "Key-poses: adapted human pose beside NAO's",

@@ -6,10 +6,10 @@ an earlier result at the same place survives a run that fails or is interrupted,
 run leaves only a hidden partial folder, which never looks complete.
 
 Folder contents: ``metrics.json`` (everything, timings in their own block), ``metrics.csv``
-(the same measures flattened: backend, mode, measure, value), ``trajectory.csv`` (time + 26
-NAOqi joint angles), ``naoqi.json`` + ``play_on_nao.py`` (the dance for a real NAO's
-``ALMotion.angleInterpolation``), ``series.npz`` (time series for plots), ``report.md`` and
-``report.html`` (when the report module is available).
+(the same measures flattened: backend, mode, measure, value), ``trajectory.csv`` (time + the
+robot's joint angles: NAO's 26 NAOqi joints), ``naoqi.json`` + ``play_on_nao.py`` (NAO's
+dance only: for a real NAO's ``ALMotion.angleInterpolation``), ``series.npz`` (time series for
+plots), ``report.md`` and ``report.html`` (when the report module is available).
 """
 
 from __future__ import annotations
@@ -65,10 +65,11 @@ def _json(document) -> str:
     return json.dumps(document, indent=2, sort_keys=False, allow_nan=False) + "\n"
 
 
-def trajectory_csv(times: np.ndarray, q: np.ndarray) -> str:
+def trajectory_csv(times: np.ndarray, q: np.ndarray, names=JOINT_NAMES) -> str:
+    """``time_s`` and one column per joint (``names``, the columns of ``q``)."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["time_s", *JOINT_NAMES])
+    writer.writerow(["time_s", *names])
     for t, row in zip(times, q, strict=True):
         writer.writerow([f"{t:.6f}", *(f"{v:.9f}" for v in row)])
     return out.getvalue()
@@ -124,9 +125,13 @@ def _write_into(result, out: Path, started: float | None) -> None:
     from dancebench.run.benchmark import trajectory_array
 
     times, q = trajectory_array(result.dance)
-    write_text(out / "trajectory.csv", trajectory_csv(times, q))
-    write_text(out / "naoqi.json", _json(naoqi_document(times, q)))
-    write_text(out / "play_on_nao.py", PLAY_SCRIPT)
+    if result.dance.humanoid is None:  # NAO
+        write_text(out / "trajectory.csv", trajectory_csv(times, q))
+        write_text(out / "naoqi.json", _json(naoqi_document(times, q)))
+        write_text(out / "play_on_nao.py", PLAY_SCRIPT)
+    else:
+        write_text(out / "trajectory.csv",
+                   trajectory_csv(times, q, result.dance.model.joint_names))  # fmt: skip
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **result.series)
     write_bytes(out / "series.npz", buffer.getvalue())

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from dancebench.report import agreement_words, dance_words, step_targets, verdict
+from dancebench.report import agreement_words, dance_words, robot_words, step_targets, verdict
 from dancebench.report.document import Animation, Block, Bullets, Heading, Image, Paragraph, table
 from dancebench.report.headline import HEADLINE, fmt, margin_text, percent, value
 from dancebench.report.meter_section import meter_section
@@ -62,9 +62,12 @@ def overview(metrics: dict) -> list:
         intro += " Only this mode was run; the other's sections say so."
     if len(backends) == 1:
         intro += " Only one backend was run: the cross-engine comparison needs two."
+    robot = robot_words.robot_name(metrics)
+    dance = (Paragraph(robot_words.robot_sentence(metrics)) if robot != "nao" else
+             Paragraph(dance_words.dance_sentence(
+                 inputs, (metrics.get("refinement") or {}).get("method"))))  # fmt: skip
     blocks = [Heading(1, f"dancebench report: {mocap}"), *warning_blocks(metrics),
-              Paragraph(dance_words.dance_sentence(
-                  inputs, (metrics.get("refinement") or {}).get("method"))), Paragraph(intro),
+              dance, Paragraph(intro),
               Heading(2, "Can NAO dance it?"), Paragraph(verdict.overall(metrics))]  # fmt: skip
     blocks.append(Bullets(tuple(verdict.backend_sentence(n, r, duration)
                                 for n, r in metrics["backends"].items())))  # fmt: skip
@@ -270,7 +273,9 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
         "method), NAO's neutral pose (neutral), and the angles extracted from the key-pose "
         "synthesised without adaptation (non-adapted). Lower is closer."
     )
-    if "danced" in comparisons:
+    if robot_words.robot_name(metrics) != "nao":
+        text = robot_words.keypose_text(metrics)
+    elif "danced" in comparisons:
         text += (" Danced: the key-poses the trajectory actually dances, after every "
                  "refinement of this run (see the top of the report).")  # fmt: skip
     else:
@@ -283,7 +288,7 @@ def keypose_section(metrics: dict, plots: Plots) -> list:
             " Optimised: angles chosen to minimise eq. 16 itself within NAO's joint and "
             "velocity limits (`dancebench.refine.optimise`), beyond the paper."
         )
-    if "danced" in comparisons:
+    if "danced" in comparisons and "adapted" in mean:
         text += (
             " Danced: the key-poses the trajectory plays "
             f"(dance: {metrics['inputs'].get('dance', 'paper')})"
@@ -385,7 +390,24 @@ def watch_section(animation: dict | None) -> list:
 
 def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
                   animation: dict | None = None) -> list:
-    """Every block of the report, in order; ``animation``: the 3-D view's payload."""
+    """Every block of the report, in order; ``animation``: the 3-D view's payload. The
+    report of a robot other than NAO names it wherever it says NAO
+    (:func:`dancebench.report.robot_words.renamed`)."""
+    robot = robot_words.robot_name(metrics)
+    if robot != "nao":
+        from dancebench.robots.registry import robot as model
+
+        files = ("`metrics.json`: every measure (timings in their own block); `metrics.csv`: "
+                 "the same, flat", "`series.npz`: the time series these figures are drawn from",
+                 f"`trajectory.csv`: time and the {len(model(robot).joints)} commanded joint "
+                 "angles", "`plots/*.png`: the figures of report.md; report.html embeds them")
+        return robot_words.renamed(_blocks(metrics, plots, render_s, animation, files),
+                                   model(robot).title)  # fmt: skip
+    return _blocks(metrics, plots, render_s, animation)
+
+
+def _blocks(metrics: dict, plots: Plots, render_s: float | None, animation: dict | None,
+            files: tuple[str, ...] | None = None) -> list:
     return [
         *overview(metrics),
         *watch_section(animation),
@@ -400,14 +422,12 @@ def report_blocks(metrics: dict, plots: Plots, render_s: float | None,
         *timing_blocks(metrics, render_s),
         *input_blocks(metrics),
         Heading(2, "Files in this folder"),
-        Bullets(
-            (
-                "`metrics.json`: every measure (timings in their own block); `metrics.csv`: "
-                "the same, flat",
-                "`series.npz`: the time series these figures are drawn from",
-                "`trajectory.csv`: time and the 26 commanded NAOqi joint angles",
-                "`naoqi.json` + `play_on_nao.py`: the dance for a real NAO",
-                "`plots/*.png`: the figures of report.md; report.html embeds them",
-            )
-        ),
+        Bullets(files or (
+            "`metrics.json`: every measure (timings in their own block); `metrics.csv`: "
+            "the same, flat",
+            "`series.npz`: the time series these figures are drawn from",
+            "`trajectory.csv`: time and the 26 commanded NAOqi joint angles",
+            "`naoqi.json` + `play_on_nao.py`: the dance for a real NAO",
+            "`plots/*.png`: the figures of report.md; report.html embeds them",
+        )),  # fmt: skip
     ]

@@ -18,7 +18,7 @@ import numpy as np
 from dancebench.common.atomic import publish_output
 from dancebench.common.errors import DanceBenchError
 from dancebench.common.ownership import mp4_metadata_args
-from dancebench.report.animation import FPS, LINKS, panel_states
+from dancebench.report.animation import FPS, panel_states, report_model, stick_figure
 from dancebench.report.style import BACKEND_COLOURS, OTHER_COLOURS
 
 DEFAULT_SIZE = (1280, 400)  # [px] the whole video; each panel gets an equal share of the width
@@ -123,7 +123,9 @@ def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None,
         raise DanceBenchError(f"--size {width}x{height}: too narrow for {len(panels)} panels")
     order = [p.name for p in panels]
     try:
-        renderers = [Renderer(w, height) for w in widths]
+        model = report_model(metrics)
+        links = stick_figure(model).links
+        renderers = [Renderer(w, height, model) for w in widths]
     except BackendNotFound as missing:
         raise DanceBenchError(str(missing)) from None
     part = out.with_name(f".{out.name}.part.mp4")
@@ -137,7 +139,7 @@ def render_video(run_dir: Path, out: Path, size=DEFAULT_SIZE, progress=None,
             tiles = []
             for panel, renderer in zip(panels, renderers, strict=True):
                 renderer.pose(panel.q[k], panel.base_position[k], panel.base_rotation[k])
-                hit = [LINKS[b] for b in range(len(LINKS)) if int(panel.colliding[k]) >> b & 1]
+                hit = [links[b] for b in range(len(links)) if int(panel.colliding[k]) >> b & 1]
                 renderer.colour(_colour(panel.name, order), hit)
                 target = panel.base_position[k] * np.array([1.0, 1.0, 0.0]) + [0, 0, 0.28]
                 lines = [(panel.name, (20, 20, 20)), (f"{t:5.2f} s", (60, 60, 60))]

@@ -23,61 +23,69 @@ import numpy as np
 
 from dancebench.common import balance
 from dancebench.common.numbers import finite_min_mm, fraction
-from dancebench.robots import nao
-from dancebench.robots.nao.kinematics import com_position, frame_positions, sole_corners
+from dancebench.robots import kinematics
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
 
 SUPPORT_HEIGHT = 0.005  # [m] a sole this close to the lowest one is on the floor
 FEET = ("LSole", "RSole")
 
 
-def floor_contact(angles: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def floor_contact(angles: dict, robot: RobotModel = NAO
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Sole corners (T, 2, 4, 3) [m], the floor's height (T,) [m] (the lowest corner) and
     which soles (T, 2) (left, right) are on it (within :data:`SUPPORT_HEIGHT`), in the torso
-    frame held upright, for joint angles (joint -> (T,) [rad])."""
-    corners = np.stack([sole_corners(angles)[f] for f in FEET], axis=1)
+    frame held upright, for joint angles (joint -> (T,) [rad]) of ``robot``."""
+    soles = kinematics.sole_corners(robot, angles)
+    corners = np.stack([soles[f] for f in FEET], axis=1)
     floor = corners[..., 2].min(axis=(1, 2))
     return corners, floor, corners[..., 2].min(axis=2) <= floor[:, None] + SUPPORT_HEIGHT
 
 
-def feet_on_floor(q: np.ndarray) -> np.ndarray:
-    """Which soles (T, 2) (left, right) are on the floor in joint angles ``q`` (T, 26) [rad]
+def feet_on_floor(q: np.ndarray, robot: RobotModel = NAO) -> np.ndarray:
+    """Which soles (T, 2) (left, right) are on the floor in joint angles ``q`` (T, n) [rad]
     (:func:`floor_contact`)."""
-    return floor_contact(dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True)))[2]
+    return floor_contact(dict(zip(robot.joint_names, np.asarray(q).T, strict=True)), robot)[2]
 
 
 def trajectory_zmp(times: np.ndarray, angles: dict, reference: np.ndarray,
-                   floor_z: np.ndarray) -> np.ndarray:
+                   floor_z: np.ndarray, robot: RobotModel = NAO) -> np.ndarray:
     """Multibody ZMP (T, 2) [m] relative to ``reference`` (T, 3) (a sole on the floor: it does
     not move), the floor ``floor_z`` (T,) [m] above it, of joint angles (joint -> (T,) [rad])
     at ``times`` [s]; derivatives by central differences."""
     if len(times) < 3:
-        return com_position(angles).reshape(len(times), 3)[:, :2] - reference[:, :2]
-    com, momentum = com_and_angular_momentum(times, angles, reference)
+        com = kinematics.com_position(robot, angles).reshape(len(times), 3)
+        return com[:, :2] - reference[:, :2]
+    com, momentum = com_and_angular_momentum(times, angles, reference,
+                                             model=None if robot is NAO else robot)  # fmt: skip
     acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
     rate = np.gradient(momentum, times, axis=0)
     above = com - np.stack([np.zeros_like(floor_z), np.zeros_like(floor_z), floor_z], axis=1)
-    return multibody_zmp(above, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION)
+    return multibody_zmp(above, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION,
+                         mass=robot.total_mass)  # fmt: skip
 
 
 def commanded_zmp(times: np.ndarray, angles: dict, floor: np.ndarray,
-                  on_floor: np.ndarray) -> np.ndarray:
+                  on_floor: np.ndarray, robot: RobotModel = NAO) -> np.ndarray:
     """The whole-body ZMP (T, 2) [m] of a commanded trajectory in the torso frame, the CoM and
     momentum taken over a planted sole (the left where it is down, else the right: a foot on
     the floor stands still), given :func:`floor_contact`'s floor and soles on it."""
-    soles = frame_positions(angles)
+    soles = kinematics.frame_positions(robot, angles)
     reference = np.where(on_floor[:, :1], soles["LSole"], soles["RSole"])
-    return trajectory_zmp(times, angles, reference, floor - reference[:, 2]) + reference[:, :2]
+    return trajectory_zmp(times, angles, reference, floor - reference[:, 2],
+                          robot) + reference[:, :2]  # fmt: skip
 
 
-def kinematic_balance(times: np.ndarray, q: np.ndarray) -> dict:
-    """Engine-independent balance of a commanded trajectory: the multibody ZMP and the CoM
-    projection against the support polygon of the soles on the floor, torso held upright."""
-    angles = dict(zip(nao.JOINT_NAMES, np.asarray(q).T, strict=True))
-    corners, floor, on_floor = floor_contact(angles)
+def kinematic_balance(times: np.ndarray, q: np.ndarray, robot: RobotModel = NAO) -> dict:
+    """Engine-independent balance of a commanded trajectory (T, n joints of ``robot``): the
+    multibody ZMP and the CoM projection against the support polygon of the soles on the
+    floor, torso held upright."""
+    angles = dict(zip(robot.joint_names, np.asarray(q).T, strict=True))
+    corners, floor, on_floor = floor_contact(angles, robot)
     polygons = balance.support_polygons(corners, on_floor)
-    com = com_position(angles).reshape(len(times), 3)
-    zmp = commanded_zmp(times, angles, floor, on_floor)
+    com = kinematics.com_position(robot, angles).reshape(len(times), 3)
+    zmp = commanded_zmp(times, angles, floor, on_floor, robot)
     zmp_margin = balance.margins(zmp, polygons)
     com_margin = balance.margins(com[:, :2], polygons)
     return {

@@ -99,17 +99,20 @@ def skeleton_record(motion) -> dict:
 
 
 def trajectory_array(dance) -> tuple[np.ndarray, np.ndarray]:
-    """The dance's (times (T,) [s], angles (T, 26) [rad]) in JOINT_NAMES order."""
+    """The dance's (times (T,) [s], angles (T, n) [rad]) in its robot's joint order (NAO's
+    JOINT_NAMES)."""
     angles = dance.trajectory.angles
-    return dance.trajectory.times, np.stack([angles[name] for name in JOINT_NAMES], axis=1)
+    names = JOINT_NAMES if dance.humanoid is None else dance.model.joint_names
+    return dance.trajectory.times, np.stack([angles[name] for name in names], axis=1)
 
 
 def keypose_series(dance) -> dict[str, np.ndarray]:
     """The key-poses for the report's stick figures, each (n_poses, 3) [m]:
     ``keyposes.human.<LABEL>`` (adapted to NAO, body frame, CHIP at the origin) and
     ``keyposes.nao.<LABEL>`` (NAO's forward kinematics in the clamped key-pose angles the
-    trajectory dances, torso frame); ``keyposes.times`` [s] and ``keyposes.classes`` (0-based
-    key-pose index): when the trajectory reaches each key-pose."""
+    trajectory dances, torso frame; another robot's: ``keyposes.robot.<LABEL>``, its root
+    frame); ``keyposes.times`` [s] and ``keyposes.classes`` (0-based key-pose index): when
+    the trajectory reaches each key-pose."""
     from dancebench.retarget.trajectory import keypose_schedule
     from dancebench.robots.nao.labels import robot_points
 
@@ -118,6 +121,12 @@ def keypose_series(dance) -> dict[str, np.ndarray]:
     times, classes, _ = keypose_schedule(dance.meter, float(dance.trajectory.times[-1]))
     inside = (times >= 0) & (times <= dance.trajectory.times[-1] + 1e-9)
     out["keyposes.times"], out["keyposes.classes"] = times[inside], classes[inside]
+    if dance.humanoid is not None:
+        from dancebench.robots.labels import robot_points as model_points
+
+        points = model_points(dance.model, dance.trajectory.keypose_angles)
+        out.update({f"keyposes.robot.{k}": v for k, v in points.items()})
+        return out
     nao = robot_points(dance.trajectory.keypose_angles)
     out.update({f"keyposes.nao.{k}": v for k, v in nao.items()})
     return out
@@ -129,6 +138,8 @@ def refinement_seconds(dance) -> float | None:
     stepping = getattr(dance, "stepping", None)
     if stepping is not None:
         return round(float(stepping.seconds), 6)
+    if dance.humanoid is not None:
+        return round(float(dance.humanoid.seconds), 6)
     parts = [getattr(r, "seconds", None) for r in (dance.refinement, dance.balance,
                                                   dance.collision_repair) if r is not None]
     known = [p for p in parts if p is not None]
@@ -167,6 +178,8 @@ def leg_record(dance) -> dict:
     paper's clamped analytic trajectory of the same key-poses."""
     from dancebench.retarget.leg_motion import legs_motion_ratio, single_support_kept
 
+    if dance.paper_trajectory is None:  # another robot: no analytic trajectory to compare
+        return {"legs_motion_ratio": None, "single_support_kept": None}
     played, paper = dance.trajectory.angles, dance.paper_trajectory.angles
     return {"legs_motion_ratio": _round(legs_motion_ratio(played, paper)),
             "single_support_kept": _round(single_support_kept(played, paper))}  # fmt: skip
@@ -189,7 +202,7 @@ def commanded_balance(dance, times, q) -> dict:
         from dancebench.stepping.check import commanded_balance as stepping_balance
 
         return stepping_balance(times, q)
-    return kinematic_balance(times, q)
+    return kinematic_balance(times, q, dance.model)
 
 
 def refinement_record(dance) -> dict | None:
@@ -199,6 +212,10 @@ def refinement_record(dance) -> dict | None:
     def mean(scores):
         return {g: round(float(np.mean(v)), 3) for g, v in scores.items()}
 
+    if dance.humanoid is not None:
+        from dancebench.humanoid.dance import robot_refinement_record
+
+        return robot_refinement_record(dance.humanoid, dance.trajectory)
     stepping = getattr(dance, "stepping", None)
     if stepping is not None and stepping.dance is not None:
         c = stepping.check
@@ -283,15 +300,17 @@ def step_schedule(dance):
                               for s in made.plan.steps), made.base_yaw)  # fmt: skip
 
 
-def _play(name: str, modes: Sequence[str], times, q, progress: Progress, schedule=None):
-    """Run one backend in each mode: (status, reason, {mode: measures}, {mode: timing},
-    {mode: recording})."""
+def _play(name: str, modes: Sequence[str], times, q, progress: Progress, schedule=None,
+          robot: str = "nao"):  # fmt: skip
+    """Run one backend with ``robot`` (its registry name) in each mode: (status, reason,
+    {mode: measures}, {mode: timing}, {mode: recording})."""
     from dancebench import backends
     from dancebench.backends.replay import play
     from dancebench.common.errors import BackendNotFound
+    from dancebench.robots import registry
 
     try:
-        engine = backends.make(name)
+        engine = backends.make(name, robot=None if robot == "nao" else registry.robot(robot))
     except BackendNotFound as missing:
         return "unavailable", str(missing), {}, {}, {}
     except Exception as error:  # an engine that cannot even load its model
@@ -331,10 +350,12 @@ _SERIES_FIELDS = ("times", "q", "com", "cop", "foot_force", "base_position", "ba
 _COST_ORDER = ("pybullet", "dart", "mujoco")
 
 
-def _engine_job(name: str, modes: Sequence[str], times, q, progress, schedule=None) -> tuple:
+def _engine_job(name: str, modes: Sequence[str], times, q, progress, schedule=None,
+                robot: str = "nao") -> tuple:  # fmt: skip
     """One backend in every mode, reduced to picklable results: (status, reason, measures,
     timings, {mode: (settings, series)})."""
-    status, reason, out, timings, recordings = _play(name, modes, times, q, progress, schedule)
+    status, reason, out, timings, recordings = _play(name, modes, times, q, progress, schedule,
+                                                     robot)  # fmt: skip
     reduced = {
         mode: (rec.settings, {**{f: getattr(rec, f) for f in _SERIES_FIELDS},
                               **collision_series(rec.self_collisions)})
@@ -425,12 +446,12 @@ class _QueueProgress:
         _QUEUE.put((self.name, self.label, done, total))
 
 
-def _worker_job(name, modes, times, q, schedule=None):
-    return _engine_job(name, modes, times, q, _QueueProgress(name), schedule)
+def _worker_job(name, modes, times, q, schedule=None, robot="nao"):
+    return _engine_job(name, modes, times, q, _QueueProgress(name), schedule, robot)
 
 
 def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, origin: float,
-                       schedule=None):  # fmt: skip
+                       schedule=None, robot: str = "nao"):  # fmt: skip
     """Each backend in a worker process of its own, ``jobs`` at a time. One executor per
     backend, so an engine that kills its process fails only itself. Returns the results and
     each backend's ``(start, end)`` [s after ``origin``, a perf_counter time]."""
@@ -454,7 +475,8 @@ def _play_in_processes(names, modes, times, q, progress: Progress, jobs: int, or
                 name = waiting.pop(0)
                 executor = ProcessPoolExecutor(1, mp_context=context, initializer=_worker_init,
                                                initargs=(queue, os.getpid()))  # fmt: skip
-                running[executor.submit(_worker_job, name, modes, times, q, schedule)] = (
+                running[executor.submit(_worker_job, name, modes, times, q, schedule,
+                                        robot)] = (  # fmt: skip
                     name, executor)  # fmt: skip
                 begun[name] = time.perf_counter() - origin
             done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
@@ -539,12 +561,12 @@ def run_benchmark(
     schedule = step_schedule(dance)
     if jobs > 1 and len(backend_names) > 1:
         played, spans = _play_in_processes(backend_names, modes, times, q, progress, jobs, start,
-                                           schedule)  # fmt: skip
+                                           schedule, inputs.robot)  # fmt: skip
     else:
         played, spans = {}, {}
         for name in backend_names:
             begun = time.perf_counter() - start
-            played[name] = _engine_job(name, modes, times, q, progress, schedule)
+            played[name] = _engine_job(name, modes, times, q, progress, schedule, inputs.robot)
             spans[name] = (begun, time.perf_counter() - start)
     for name in backend_names:
         status, reason, out, run_timings, recordings = played[name]

@@ -108,7 +108,22 @@ def dance_inputs(args: argparse.Namespace, mocap: str | None = None) -> DanceInp
         repair_collisions=getattr(args, "repair_collisions", False),
         rig=_rig_choice(getattr(args, "rig", None)),
         dance=dance,
+        robot=_robot_choice(getattr(args, "robot", "nao"), dance),
     )
+
+
+def _robot_choice(name: str, dance: str) -> str:
+    """``--robot``, checked before any work: a known robot, and not the paper's dance (eqs.
+    6-15 are NAO's) on another."""
+    from dancebench.robots.registry import ROBOT_NAMES
+
+    if name not in ROBOT_NAMES:
+        raise DanceBenchError(f"--robot: unknown robot {name!r}; known robots: "
+                              f"{', '.join(ROBOT_NAMES)} (`dancebench robots` lists them)")
+    if name != "nao" and dance == "paper":
+        raise DanceBenchError(f"--dance paper is the paper's analytic retargeting (eqs. 6-15: "
+                              f"NAO's kinematics); --robot {name} dances refined or standing")
+    return name
 
 
 def _bundled(name: str) -> Path:

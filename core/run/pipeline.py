@@ -90,6 +90,9 @@ class DanceInputs:
     #: "refined" (dancebench.stepping: with steps), "standing" (dancebench.refine.dance: both
     #: feet planted) or "paper" (the retargeted key-poses as printed)
     dance: str = "refined"
+    #: the humanoid (dancebench.robots.registry): "nao", or another robot's dance
+    #: (dancebench.humanoid: eq. 16 solved standing, the weight shifted at the beat)
+    robot: str = "nao"
 
 
 #: What a run may ask for (memory and time stay bounded for any accepted input): an hour of
@@ -125,6 +128,19 @@ class Dance:
     #: eq. 16 [mm] per group of what the trajectory dances at each class's key-pose instants
     #: (the stepping dance: the mean over the instants), {"arms", "legs", "total"} -> (n,)
     danced_mm: dict | None = None
+    #: the robot that dances (dancebench.robots.model.RobotModel; NAO's when None)
+    robot: object = None
+    #: a robot other than NAO: its solved key-poses (dancebench.humanoid.solve.RobotKeyposes)
+    humanoid: object = None
+
+    @property
+    def model(self):
+        """The :class:`~dancebench.robots.model.RobotModel` of the robot that dances."""
+        if self.robot is None:
+            from dancebench.robots.nao.description import MODEL
+
+            return MODEL
+        return self.robot
 
 
 AUDIO_OFFSET_ALONE = ("--audio-offset sets where the clip starts in the --audio song; give "
@@ -230,6 +246,18 @@ def check_bounds_motion(inputs: DanceInputs, motion) -> None:
         )
 
 
+def check_robot(inputs: DanceInputs) -> None:
+    """Refuse (one line) an unknown ``--robot``, and the paper's dance on a robot other than
+    NAO: eqs. 6-15 are NAO's kinematics."""
+    from dancebench.robots.registry import robot
+
+    robot(inputs.robot)
+    if inputs.robot != "nao" and inputs.dance == "paper":
+        raise RetargetError(f"--dance paper is the paper's analytic retargeting, eqs. 6-15, "
+                            f"which are NAO's kinematics; --robot {inputs.robot} dances the "
+                            "refined (or standing) dance, its angles solved from eq. 16")
+
+
 def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
                   roundoff: RoundOff | None = None) -> Dance:
     """Run the core pipeline on ``inputs`` (raises a DanceBenchError on bad input).
@@ -249,6 +277,7 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
             "--balance and --repair-collisions are post-steps of --dance paper; the refined "
             f"dance ({inputs.dance}) is balanced and collision-free by construction"
         )
+    check_robot(inputs)
     motion = load_motion(inputs.mocap, fps=inputs.fps, trim_frames="auto", rig=inputs.rig)
     check_bounds_motion(inputs, motion)
     if roundoff is not None:
@@ -270,6 +299,8 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
     human = human_support(world, motion.times, motion.body_height_m)
     tga = replace(tga, support=metrical_support(human, world, meter, classes, n_classes))
     lengths = segment_lengths(body)
+    if inputs.robot != "nao":
+        return _humanoid_dance(inputs, motion, meter, tga, lengths, roundoff)
     keyposes = adapt_to_nao(tga, lengths, inputs.seed)
     if roundoff is not None:
         keyposes = roundoff.keyposes(keyposes)
@@ -314,6 +345,18 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
         table = with_danced(table, danced)
     return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory, retargeting,
                  balance, repair, refinement, paper, stepping, danced)  # fmt: skip
+
+
+def _humanoid_dance(inputs: DanceInputs, motion, meter, tga, lengths, roundoff) -> Dance:
+    """The :class:`Dance` of a robot other than NAO (:mod:`dancebench.humanoid`)."""
+    from dancebench.humanoid.dance import robot_dance, robot_table
+    from dancebench.robots.registry import robot
+
+    model = robot(inputs.robot)
+    keyposes, solved, trajectory = robot_dance(model, tga, lengths, meter,
+                                               float(motion.times[-1]), inputs.seed, roundoff)
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, robot_table(solved),
+                 trajectory, danced_mm=solved.eq16_mm, robot=model, humanoid=solved)  # fmt: skip
 
 
 def danced_scores(target, keypose_angles) -> dict:

@@ -28,26 +28,33 @@ def inertia_matrix(six) -> np.ndarray:
 
 
 def com_and_angular_momentum(parameter: np.ndarray, angles: dict,
-                             reference: np.ndarray | None = None, base=None):
+                             reference: np.ndarray | None = None, base=None, *, model=None):
     """CoM ``c`` (T, 3) [m] and angular momentum about it ``L`` (T, 3) [kg m^2 / unit of
     ``parameter``] along a motion sampled at increasing ``parameter`` (T,) (e.g. times [s]),
     ``angles``: NAOqi joint -> (T,) [rad]; positions relative to ``reference`` (T, 3) [m]
     (None: the torso origin). ``base``: the torso's pose ``(rotation (T, 3, 3), position
-    (T, 3) [m])`` in the frame wanted (a floating torso: the world); None: the torso frame."""
+    (T, 3) [m])`` in the frame wanted (a floating torso: the world); None: the torso frame.
+    ``model``: another robot's :class:`~dancebench.robots.model.RobotModel` (joint names,
+    inertials and root link its own); None: NAO."""
     parameter = np.asarray(parameter, dtype=float)
-    poses = link_poses(angles)
+    if model is None:
+        poses, inertials, total = link_poses(angles), INERTIALS, TOTAL_MASS
+    else:
+        from dancebench.robots.kinematics import link_poses as model_poses
+
+        poses, inertials, total = model_poses(model, angles), model.inertials, model.total_mass
     offset = 0.0 if reference is None else np.asarray(reference, dtype=float)
     if base is not None:
         base_r, base_p = (np.asarray(v, dtype=float) for v in base)
         poses = {link: (base_r @ r, base_p + np.einsum("tij,tj->ti", base_r, p))
                  for link, (r, p) in poses.items()}  # fmt: skip
     points = {link: poses[link][1] + poses[link][0] @ np.asarray(part.com) - offset
-              for link, part in INERTIALS.items()}  # fmt: skip
-    com = sum(INERTIALS[link].mass * p for link, p in points.items()) / TOTAL_MASS
+              for link, part in inertials.items()}  # fmt: skip
+    com = sum(inertials[link].mass * p for link, p in points.items()) / total
     momentum = np.zeros_like(com)
     if len(parameter) < 2:
         return com, momentum
-    for link, part in INERTIALS.items():
+    for link, part in inertials.items():
         rotation = poses[link][0]
         velocity = np.gradient(points[link], parameter, axis=0)
         spin = np.gradient(rotation, parameter, axis=0) @ np.transpose(rotation, (0, 2, 1))
@@ -61,9 +68,10 @@ def com_and_angular_momentum(parameter: np.ndarray, angles: dict,
 
 
 def multibody_zmp(com: np.ndarray, acceleration: np.ndarray, momentum_rate: np.ndarray,
-                  gravity: float = 9.81, min_load: float = 0.0) -> np.ndarray:
-    """The zero-moment point (..., 2) [m] on the floor z = 0 of a body of mass
-    :data:`TOTAL_MASS` with CoM ``com`` (..., 3) [m], CoM acceleration (..., 3) [m/s^2] and
+                  gravity: float = 9.81, min_load: float = 0.0, *,
+                  mass: float = TOTAL_MASS) -> np.ndarray:  # fmt: skip
+    """The zero-moment point (..., 2) [m] on the floor z = 0 of a body of ``mass`` [kg]
+    (NAO's :data:`TOTAL_MASS`) with CoM ``com`` (..., 3) [m], CoM acceleration (..., 3) [m/s^2] and
     rate of angular momentum about the CoM (..., 3) [N m]: the point about which gravity and
     inertia have no horizontal moment,
 
@@ -76,7 +84,7 @@ def multibody_zmp(com: np.ndarray, acceleration: np.ndarray, momentum_rate: np.n
     denominator = gravity + acceleration[..., 2]
     pushes = denominator > min_load * gravity
     denominator = np.where(pushes, denominator, np.nan)
-    m = TOTAL_MASS
+    m = mass
     x = com[..., 0] - (com[..., 2] * acceleration[..., 0] + momentum_rate[..., 1] / m) / denominator
     y = com[..., 1] - (com[..., 2] * acceleration[..., 1] - momentum_rate[..., 0] / m) / denominator
     return np.stack([x, y], axis=-1)
