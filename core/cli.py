@@ -16,9 +16,11 @@ from .common.errors import DanceBenchError
 #: Examples at the end of each command's --help (commands that set their own epilog keep it).
 EXAMPLES = {
     "run": ("dancebench run", "dancebench run --mocap my_dance.bvh --bpm 120 --offset 0.4",
-            "dancebench run --backends mujoco --mode kinematic --out results/quick"),
+            "dancebench run --backends mujoco --mode kinematic --out results/quick",
+            "dancebench run --robot g1 --out results/g1"),
     "sweep": ("dancebench sweep --seeds 0-3 --backends mujoco,dart",
-              "dancebench sweep --config my_sweep.toml --workers 2"),
+              "dancebench sweep --config my_sweep.toml --workers 2",
+              "dancebench sweep --robot nao,op3,g1 --seeds 0-1"),
     "keyposes": ("dancebench keyposes", "dancebench keyposes --mocap my_dance.bvh --json t.json",
                  "dancebench keyposes --bpm-range 150-220 --compare-ik"),
     "video": ("dancebench video results/run-20261224-120000",),
@@ -26,7 +28,9 @@ EXAMPLES = {
     "rig": ("dancebench rig my_dance.bvh",),
     "backends": ("dancebench backends",),
     "export-robot": ("dancebench export-robot --format urdf --out nao.urdf",
-                     "dancebench export-robot --format mjcf --out nao.xml"),
+                     "dancebench export-robot --format mjcf --out nao.xml",
+                     "dancebench export-robot --robot op3 --format mjcf --out op3.xml"),
+    "robots": ("dancebench robots", "dancebench robots --json"),
 }  # fmt: skip
 
 
@@ -51,7 +55,8 @@ class _OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="dancebench",
-        description="Retarget human dance motion capture onto NAO and measure it per engine.",
+        description="Retarget human dance motion capture onto NAO (or OP3, G1) and measure it per "
+        "engine.",
     )
     from dancebench.run.provenance import package_version
 

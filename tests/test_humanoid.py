@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from dance_variants import cut
 
 from dancebench.humanoid import solve as solving
 from dancebench.humanoid.clearance import pair_distances
@@ -21,8 +22,6 @@ from dancebench.refine.dance import spacing_range
 from dancebench.retarget.kinematic_balance import kinematic_balance, trajectory_zmp
 from dancebench.robots import kinematics
 from dancebench.robots.registry import robot
-
-from dance_variants import cut
 
 
 def _identity_angles(model):

@@ -53,6 +53,8 @@ def format_table(rows: list[dict]) -> list[str]:
     comparisons = ["adapted", "neutral", "non_adapted"]
     titles = ["s(synthPose,poseAdapted)", "s(synthPose,poseNeutral)", "s(synthPose,poseNormal)"]
     normalised_of = ["adapted"]
+    if rows and "adapted" not in rows[0]:  # a robot other than NAO: no analytic columns
+        comparisons, titles, normalised_of = ["neutral"], ["s(synthPose,poseNeutral)"], []
     for column, title in (("optimised", "s(synthPose,poseOptimised)"),
                           ("danced", "s(synthPose,poseDanced)")):  # fmt: skip
         if rows and column in rows[0]:
@@ -163,6 +165,11 @@ def run(args: argparse.Namespace) -> int:
     from dancebench.run.pipeline import meter_record, prepare_dance
 
     inputs = dance_inputs(args)
+    if args.compare_ik and inputs.robot != "nao":
+        from dancebench.common.errors import DanceBenchError
+
+        raise DanceBenchError("--compare-ik compares NAO's retargetings (analytic, optimised, "
+                              f"mink); --robot {inputs.robot} has only the eq. 16 solve")
     if args.json:
         writable_file("--json", args.json, args.overwrite)
     dance = prepare_dance(inputs)
@@ -183,7 +190,10 @@ def run(args: argparse.Namespace) -> int:
     for line in warning_lines(warnings):
         print(line, file=sys.stderr)
     # no timings here: the same inputs must print the same text (time it with `compare-ik`)
-    if dance.inputs.dance == "paper":
+    if dance.humanoid is not None:
+        print(f"robot {dance.model.title}: the key-poses solved from eq. 16, standing "
+              "(the paper's analytic retargeting, eqs. 6-15, is NAO's)")
+    elif dance.inputs.dance == "paper":
         print(f"dance paper: the trajectory uses the {dance.inputs.retarget} angles")
     else:
         print("dance refined: the trajectory uses the refined key-poses (from the optimised "
@@ -208,7 +218,8 @@ def run(args: argparse.Namespace) -> int:
         comparison = _compare_ik(dance)
         print("\n".join(format_comparison(comparison)))
     if args.json:
-        document = {"schema": KEYPOSES_SCHEMA, "meter": meter_record(meter),
+        document = {"schema": KEYPOSES_SCHEMA, "robot": inputs.robot,
+                    "meter": meter_record(meter),
                     "warnings": warnings, "keyposes": rows,
                     "dance": dance.inputs.dance, "trajectory": legs,
                     "refinement": refinement}  # fmt: skip

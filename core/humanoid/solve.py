@@ -64,8 +64,8 @@ W_NEUTRAL = 1e-3  #: per rad from the neutral pose
 W_ZMP = 30.0  #: per m of the transitions' ZMP short of :data:`ZMP_MARGIN` inside the feet
 ZMP_MARGIN = 0.015  #: [m] the ZMP keeps this far inside the support polygon of both soles
 NEAR_ZMP = 0.005  #: [m] a transition this close to the margin gets its ZMP derivatives
-STEP_WEIGHTS = (0.1, 1.0, 10.0)  #: per rad of change beyond the speed limit (continuation)
-MAX_NFEV = 60  #: residual evaluations per stage
+STEP_WEIGHTS = (0.3,10.0)  #: per rad of change beyond the speed limit (continuation)
+MAX_NFEV = 40  #: residual evaluations per stage
 MAX_ROUNDS = 3  #: solve, look for newly near pairs, solve again
 _H = 1e-6  #: [rad] finite-difference step
 

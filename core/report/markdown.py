@@ -33,8 +33,8 @@ def render_markdown(blocks: list[Block]) -> str:
         elif isinstance(block, Table):
             out.append(_table(block))
         elif isinstance(block, Animation):
-            out.append("*The animated view of the robot dancing is in report.html; `dancebench video "
-                       "RUN_DIR` renders it as an MP4.*")
+            out.append("*The animated view of the robot dancing is in report.html; "
+                       "`dancebench video RUN_DIR` renders it as an MP4.*")
         elif isinstance(block, Image):
             out.append(f"![{block.title}]({PLOTS_DIR}/{block.name}.png)\n\n*{block.caption}*")
     return "\n\n".join(out) + "\n"

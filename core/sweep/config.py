@@ -8,6 +8,7 @@ TOML (every key optional; paths relative to the TOML file's folder; a bare name 
              {path = "mine/samba.bvh", rig = "mixamo"},   # rig: a bundled map, "auto" or a .toml
              {path = "mine/salsa.bvh", audio = "mine/salsa.flac", audio_offset = 3.2}]
     seeds = [0, 1, 2]                                          # or "0-2", as --seeds; default [0]
+    robots = ["nao", "op3", "g1"]                            # or "nao,g1", as --robot; default nao
     rig = "daz_cmu"                # every clip's rig map, unless a clip names its own
     variability = [0.5, 1.0]                                   # default [1.0]
     backends = ["pybullet", "mujoco", "dart"]                  # default: all three
@@ -43,7 +44,7 @@ from dancebench.common.errors import DanceBenchError
 from dancebench.common.files import check_regular, read_text
 from dancebench.sweep.definition import SweepDefinition, check_unique_folders
 
-TOP_KEYS = ("clips", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
+TOP_KEYS = ("clips", "robots", "seeds", "variability", "backends", "mode", "fps", "bpm", "offset",
             "beats", "beats_per_bar", "dance", "retarget", "balance", "repair_collisions",
             "audio", "audio_offset", "bpm_range", "meter_from", "rig")  # fmt: skip
 #: how the key-poses become a trajectory, and the defaults `dancebench run` has
@@ -103,6 +104,21 @@ def _check_count(n: int, field: str) -> None:
     if n > MAX_CASES:
         raise DanceBenchError(f"{field}: {n} seeds; a sweep has at most {MAX_CASES} cases "
                               "(clips x seeds x variabilities): give fewer")  # fmt: skip
+
+
+def parse_robots(value, field: str) -> list[str]:
+    """``"nao,op3"`` (or a TOML list) -> ``["nao", "op3"]``, each a known robot, once."""
+    from dancebench.robots.registry import ROBOT_NAMES
+
+    names = ([n.strip() for n in value.split(",")] if isinstance(value, str)
+             else [str(n) for n in _listed(value)])  # fmt: skip
+    if not names or not all(names):
+        raise DanceBenchError(f"{field}: give robot names separated by commas, e.g. nao,op3")
+    unknown = [n for n in names if n not in ROBOT_NAMES]
+    if unknown:
+        raise DanceBenchError(f"{field}: unknown robot {', '.join(map(repr, unknown))}; known "
+                              f"robots: {', '.join(ROBOT_NAMES)}")  # fmt: skip
+    return list(dict.fromkeys(names))
 
 
 def check_seeds(seeds: list, field: str) -> list[int]:
@@ -203,6 +219,8 @@ def read_toml(path: str | Path) -> dict:
         seeds = data["seeds"]
         settings["seeds"] = (parse_seeds(seeds, f"{source}: seeds") if isinstance(seeds, str)
                              else check_seeds(_listed(seeds), f"{source}: seeds"))  # fmt: skip
+    if "robots" in data:  # a list, or what --robot takes: "nao,op3"
+        settings["robots"] = parse_robots(data["robots"], f"{source}: robots")
     if "rig" in data:  # every clip's rig map, unless a clip names its own (as --rig)
         rig = data["rig"]
         if not isinstance(rig, str) or not rig:
@@ -300,6 +318,9 @@ def command_line_settings(args: argparse.Namespace) -> dict:
         if not names:
             raise DanceBenchError("--clips is empty")
         settings["clips"] = [{"path": resolve_clip(n, None, "--clips")} for n in names]
+    robot = getattr(args, "robot", "nao")
+    if robot != "nao":
+        settings["robots"] = parse_robots(robot, "--robot")
     if args.seeds is not None:
         settings["seeds"] = parse_seeds(args.seeds)
     if args.variabilities is not None:
@@ -351,11 +372,15 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
         except DanceBenchError as error:
             raise DanceBenchError(f"clip {Path(entry['path']).name}: {error}") from error
     _check_beat_files(templates)
-    n_cases = (len(templates) * len(settings.get("seeds", [0]))
+    robots = tuple(settings.get("robots", ["nao"]))
+    if any(t.dance == "paper" for t in templates) and robots != ("nao",):
+        raise DanceBenchError("--dance paper is the paper's analytic retargeting (eqs. 6-15: "
+                              f"NAO's kinematics); robots {', '.join(robots)} dance refined")
+    n_cases = (len(templates) * len(robots) * len(settings.get("seeds", [0]))
                * len(settings.get("variability", [1.0])))  # fmt: skip
     if n_cases > MAX_CASES:
-        raise DanceBenchError(f"--clips/--seeds/--variability: {n_cases} cases; a sweep has at "
-                              f"most {MAX_CASES}: give fewer")  # fmt: skip
+        raise DanceBenchError(f"--clips/--robot/--seeds/--variability: {n_cases} cases; a sweep "
+                              f"has at most {MAX_CASES}: give fewer")  # fmt: skip
     definition = SweepDefinition(
         clips=tuple(templates),
         seeds=tuple(settings.get("seeds", [0])),
@@ -363,6 +388,7 @@ def sweep_definition(args: argparse.Namespace) -> SweepDefinition:
         backends=tuple(settings.get("backends", backends.NAMES)),
         modes=MODE_CHOICES[settings.get("mode", DEFAULT_MODE)],
         source=str(Path(args.config).resolve()) if args.config else None,
+        robots=robots,
     )
     paths = [c.mocap for c in definition.clips]
     twice = next((p for k, p in enumerate(paths) if p in paths[:k]), None)

@@ -1,5 +1,5 @@
-"""A sweep's definition: clips x seeds x variabilities, every case through the same backends
-and modes; and the cases it expands to, each with a readable folder and an identity.
+"""A sweep's definition: clips x robots x seeds x variabilities, every case through the same
+backends and modes; and the cases it expands to, each with a readable folder and an identity.
 
 A *case* is one dance (a clip with its meter options, one seed, one variability) run through
 all of the sweep's backends in all of its modes, in one worker process: exactly what
@@ -50,18 +50,21 @@ class SweepDefinition:
     backends: tuple[str, ...]
     modes: tuple[str, ...]  #: of dancebench.run.benchmark.MODES
     source: str | None = None  #: the TOML file it was read from, if any
+    robots: tuple[str, ...] = ("nao",)  #: dancebench.robots.registry names
 
     def cases(self) -> list[Case]:
-        """Every case, clip-major then seed then variability (the summary's order)."""
+        """Every case, clip-major then robot, seed and variability (the summary's order)."""
         digests: dict[str, dict | None] = {}
         out = []
         for clip in self.clips:
-            for seed in self.seeds:
-                for variability in self.variabilities:
-                    inputs = dataclasses.replace(clip, seed=seed, variability=variability)
-                    identity = case_identity(inputs, self.backends, self.modes, digests)
-                    out.append(Case(inputs, self.backends, self.modes, case_folder(inputs),
-                                    identity, identity_key(identity)))  # fmt: skip
+            for robot in self.robots:
+                for seed in self.seeds:
+                    for variability in self.variabilities:
+                        inputs = dataclasses.replace(clip, seed=seed, variability=variability,
+                                                     robot=robot)  # fmt: skip
+                        identity = case_identity(inputs, self.backends, self.modes, digests)
+                        out.append(Case(inputs, self.backends, self.modes, case_folder(inputs),
+                                        identity, identity_key(identity)))  # fmt: skip
         return out
 
     def record(self) -> dict:
@@ -92,6 +95,8 @@ class SweepDefinition:
                 }
                 for c in self.clips
             ],  # fmt: skip
+            # (only beside NAO: a NAO-only sweep folder written before robots still resumes)
+            **({"robots": list(self.robots)} if self.robots != ("nao",) else {}),
             "seeds": seeds_record(self.seeds),
             "variability": list(self.variabilities),
             "backends": list(self.backends),
@@ -122,8 +127,11 @@ def number_text(value: float) -> str:
 
 
 def case_folder(inputs: DanceInputs) -> str:
-    """``<clip stem>/seed<N>-var<V>``: stable, readable, and unique within a sweep."""
-    return f"{Path(inputs.mocap).stem}/seed{inputs.seed}-var{number_text(inputs.variability)}"
+    """``<clip stem>/seed<N>-var<V>`` (NAO) or ``<clip stem>/<robot>/seed<N>-var<V>``:
+    stable, readable, and unique within a sweep."""
+    robot = "" if inputs.robot == "nao" else f"{inputs.robot}/"
+    return (f"{Path(inputs.mocap).stem}/{robot}seed{inputs.seed}-var"
+            f"{number_text(inputs.variability)}")
 
 
 def _file_identity(path, digests: dict) -> dict | None:

@@ -129,6 +129,8 @@ def summary_rows(results: list[CaseResult]) -> list[list]:
         head = [result.case.folder, Path(inputs.mocap).name, inputs.seed,
                 number_text(inputs.variability)]  # fmt: skip
         rows.append([*head, "", "", "case.status", result.state])
+        if inputs.robot != "nao":
+            rows.append([*head, "", "", "case.robot", inputs.robot])
         if result.error is not None:
             rows.append([*head, "", "", "case.error", result.error])
         metrics = result.metrics
@@ -256,6 +258,7 @@ def tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]
                     [[f"{c} [mm]", *(distribution_text([(m[c][g], None) for m in means
                                                         if c in m]) for g in GROUPS)]
                      for c in columns]))  # fmt: skip
+    out += robot_tables(results)
     case_rows = []
     stepping = any(step_counts(r.metrics) for r in results)
     for r, m in zip(results, means, strict=True):
@@ -276,6 +279,43 @@ def tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]
     if failed:
         out.append(("failed cases (run the sweep again to retry them)", ["case", "error"], failed))
     return out
+
+
+def robot_tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[list]]]:
+    """The robots side by side (a sweep with more than one): per robot its cases, the
+    danced key-poses' pose error (eq. 16, mean over key-poses and cases; also per metre of
+    the robot's standing height, the paper's scale), how many key-poses beat the robot's
+    neutral pose, and per backend the dynamic falls and the smallest CoP margin; last,
+    in how many cases the engines agree."""
+    from dancebench.robots.registry import robot, standing_height
+
+    robots = list(dict.fromkeys(r.case.inputs.robot for r in results))
+    if len(robots) < 2:
+        return []
+    backends = list(dict.fromkeys(b for r in results for b in r.case.backends))
+    rows = []
+    for name in robots:
+        mine = [r for r in results if r.case.inputs.robot == name and r.metrics is not None]
+        danced = [row["danced"]["total"] for r in mine for row in r.metrics["keyposes"]]
+        beats = sum(row["danced"]["total"] < row["neutral"]["total"] for r in mine
+                    for row in r.metrics["keyposes"])  # fmt: skip
+        height = standing_height(robot(name))
+        cells = [name, str(len(mine)),
+                 show(statistics.mean(danced)) if danced else "-",
+                 show(statistics.mean(danced) / height) if danced else "-",
+                 f"{beats} of {len(danced)}"]  # fmt: skip
+        for backend in backends:
+            fell = [v for v, r in values(mine, "dynamic", backend, "balance.fell")]
+            margin = [v for v, r in values(mine, "dynamic", backend, "balance.cop_margin_min_mm")]
+            cells.append(f"{sum(fell)} of {len(fell)} fell, CoP >= {show(min(margin))} mm"
+                         if fell and margin else "-")  # fmt: skip
+        agree = [(r.metrics["agreement"].get("dynamic") or {}).get("agree") for r in mine]
+        cells.append(f"{sum(a is True for a in agree)} of {len(agree)}")
+        rows.append(cells)
+    header = ["robot", "cases", "danced pose error total [mm]", "per m of height [mm/m]",
+              "key-poses closer than neutral", *(f"{b} dynamic" for b in backends),
+              "dynamic: engines agree"]  # fmt: skip
+    return [("robots side by side", header, rows)]
 
 
 def _agree_text(result: CaseResult, mode: str) -> str:
