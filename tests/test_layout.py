@@ -22,6 +22,7 @@ STAGES = (
     ("retarget",),
     ("refine",),
     ("stepping",),
+    ("humanoid",),
     ("measures",),
     ("run",),
     ("golden",),

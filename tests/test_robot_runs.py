@@ -1,0 +1,95 @@
+"""Whole runs of OP3 and G1 in every engine (slow set): the results folder of another robot,
+the issue's targets where they hold, and a sweep over robots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from dancebench import schemas
+from dancebench.robots.registry import robot
+
+pytestmark = pytest.mark.slow
+
+
+def _run(*args, timeout=900):
+    return subprocess.run([sys.executable, "-m", "dancebench", *args], capture_output=True,
+                          text=True, timeout=timeout)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def op3_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("op3") / "run"
+    done = _run("run", "--robot", "op3", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_an_op3_run_is_a_complete_results_folder_of_op3(op3_run):
+    metrics = json.loads((op3_run / "metrics.json").read_text())
+    schemas.validate(metrics, "metrics")
+    assert metrics["inputs"]["robot"] == "op3"
+    assert metrics["refinement"]["method"] == "humanoid"
+    model = robot("op3")
+    header = next(csv.reader((op3_run / "trajectory.csv").open()))
+    assert header == ["time_s", *model.joint_names]
+    assert not (op3_run / "naoqi.json").exists()  # a real NAO's file, not OP3's
+    report = (op3_run / "report.md").read_text()
+    assert "Robotis OP3" in report and "Can Robotis OP3 dance it?" in report
+    assert "eqs. 6-15" in report  # the report says the analytic retargeting is NAO's
+    for name, block in metrics["backends"].items():
+        assert block["status"] == "ok", (name, block["reason"])
+        assert block["dynamic"]["frames"] == block["dynamic"]["frames_measured"]
+
+
+def test_op3_dances_the_salsa_within_every_target_in_every_engine(op3_run):
+    metrics = json.loads((op3_run / "metrics.json").read_text())
+    for name, block in metrics["backends"].items():
+        dynamic = block["dynamic"]
+        assert not dynamic["balance"]["fell"], name
+        assert dynamic["self_collisions"]["frames"] == 0, name
+        assert dynamic["limits_commanded"]["position_frames"] == 0, name
+        assert dynamic["limits_commanded"]["velocity_frames"] == 0, name
+        assert dynamic["balance"]["cop_margin_min_mm"] >= 5.0, name
+        assert block["kinematic"]["self_collisions"]["frames"] == 0, name
+    rows = metrics["keyposes"]
+    assert all(r["danced"]["total"] < r["neutral"]["total"] for r in rows)
+
+
+def test_g1_dances_a_modern_dance_standing_in_mujoco_and_dart(tmp_path):
+    """G1 on CMU 05_03 (95 bpm): upright, collision- and limit-free in MuJoCo and DART, every
+    key-pose closer than its neutral pose. (PyBullet's CoP on G1 is the open target: docs.)"""
+    out = tmp_path / "g1"
+    done = _run("run", "--robot", "g1", "--mocap", "cmu_05_03_modern_dance_cc",
+                "--backends", "mujoco,dart", "--mode", "dynamic", "--out", str(out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    schemas.validate(metrics, "metrics")
+    for name, block in metrics["backends"].items():
+        dynamic = block["dynamic"]
+        assert not dynamic["balance"]["fell"], name
+        assert dynamic["self_collisions"]["frames"] == 0, name
+        assert dynamic["limits_commanded"]["position_frames"] == 0, name
+        assert dynamic["limits_commanded"]["velocity_frames"] == 0, name
+    assert all(r["danced"]["total"] < r["neutral"]["total"] for r in metrics["keyposes"])
+    assert metrics["kinematic_balance"]["zmp_outside_fraction"] == 0.0
+
+
+def test_a_sweep_over_robots_compares_them_side_by_side(tmp_path):
+    out = tmp_path / "sweep"
+    done = _run("sweep", "--clips", "cmu_05_03_modern_dance_cc", "--robot", "nao,op3",
+                "--backends", "mujoco", "--mode", "dynamic", "--out", str(out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert (out / "cmu_05_03_modern_dance_cc" / "seed0-var1" / "metrics.json").exists()
+    op3 = json.loads((out / "cmu_05_03_modern_dance_cc" / "op3" / "seed0-var1"
+                      / "metrics.json").read_text())  # fmt: skip
+    assert op3["inputs"]["robot"] == "op3"
+    summary = (out / "summary.md").read_text()
+    table = summary.split("## Robots side by side", 1)[1].split("##", 1)[0]
+    assert "| nao | 1 |" in table and "| op3 | 1 |" in table
+    definition = json.loads((out / "sweep.json").read_text())
+    assert definition["definition"]["robots"] == ["nao", "op3"]
