@@ -55,8 +55,8 @@ def test_adapted_beats_neutral_on_every_pose_and_non_adapted_on_average(tables, 
 
 def test_json_has_exactly_the_documented_fields(tables):
     document = tables[default_clip().name]
-    assert set(document) == {"written_by", "schema", "meter", "warnings", "keyposes", "dance", "robot",
-                             "trajectory", "refinement"}  # fmt: skip
+    assert set(document) == {"written_by", "schema", "meter", "warnings", "keyposes", "dance",
+                             "robot", "trajectory", "refinement"}  # fmt: skip
     assert document["written_by"].startswith("dancebench ") and document["schema"] == 1
     assert all(set(w) == {"kind", "message", "fix"} for w in document["warnings"])
     assert document["dance"] == "refined"

@@ -296,9 +296,9 @@ def robot_tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[l
     rows = []
     for name in robots:
         mine = [r for r in results if r.case.inputs.robot == name and r.metrics is not None]
-        danced = [row["danced"]["total"] for r in mine for row in r.metrics["keyposes"]]
-        beats = sum(row["danced"]["total"] < row["neutral"]["total"] for r in mine
-                    for row in r.metrics["keyposes"])  # fmt: skip
+        tables_1 = [row for r in mine for row in (r.metrics or {}).get("keyposes") or []]
+        danced = [row["danced"]["total"] for row in tables_1]
+        beats = sum(row["danced"]["total"] < row["neutral"]["total"] for row in tables_1)
         height = standing_height(robot(name))
         cells = [name, str(len(mine)),
                  show(statistics.mean(danced)) if danced else "-",
@@ -309,7 +309,8 @@ def robot_tables(results: list[CaseResult]) -> list[tuple[str, list[str], list[l
             margin = [v for v, r in values(mine, "dynamic", backend, "balance.cop_margin_min_mm")]
             cells.append(f"{sum(fell)} of {len(fell)} fell, CoP >= {show(min(margin))} mm"
                          if fell and margin else "-")  # fmt: skip
-        agree = [(r.metrics["agreement"].get("dynamic") or {}).get("agree") for r in mine]
+        agree = [((r.metrics or {}).get("agreement", {}).get("dynamic") or {}).get("agree")
+                 for r in mine]
         cells.append(f"{sum(a is True for a in agree)} of {len(agree)}")
         rows.append(cells)
     header = ["robot", "cases", "danced pose error total [mm]", "per m of height [mm/m]",
