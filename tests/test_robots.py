@@ -133,3 +133,15 @@ def test_the_neutral_pose_has_no_self_collision_in_any_engine(model):
         with backends.make(name, robot=model) as engine:
             engine.set_joint_positions(model.neutral)
             assert engine.self_collisions() == [], (model.name, name)
+
+
+def test_video_refuses_a_robot_the_run_was_not_danced_by(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "metrics.json").write_text(json.dumps({"inputs": {"robot": "op3"}}))
+    np.savez(run / "series.npz", times=np.zeros(1))
+    done = _dancebench("video", str(run), "--robot", "nao")
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "danced by op3" in done.stderr
+    assert not (run / "dance.mp4").exists()

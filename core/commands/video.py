@@ -29,6 +29,9 @@ def register(subparsers) -> None:
         help="video size in pixels, shared by the panels (default 1280x400)",
     )
     add_overwrite_option(parser, "--out's video")
+    parser.add_argument("--robot", metavar="NAME",
+                        help="the robot RUN_DIR was danced by (default: the one its metrics.json "
+                             "records); another name is an error, not a redraw")  # fmt: skip
     add_verbosity_options(parser)
     parser.set_defaults(func=run)
 
@@ -45,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".mp4":
         raise DanceBenchError(f"--out {out}: the video is an MP4; give a name ending in .mp4")
     writable_file("--out", str(out), args.overwrite)
+    if args.robot is not None:
+        _check_robot(run_dir, args.robot)
     progress = progress_for(args)
     progress.step("rendering")
     result = render_video(run_dir, out, size, progress.update, overwrite=args.overwrite)
@@ -53,3 +58,15 @@ def run(args: argparse.Namespace) -> int:
         f"{size[0]}x{size[1]}, panels {', '.join(result['panels'])}"
     )
     return 0
+
+
+def _check_robot(run_dir: Path, name: str) -> None:
+    """``--robot`` must name the robot the run was danced by (a video shows what was danced)."""
+    from dancebench.report.video import load_run
+    from dancebench.robots.registry import robot
+
+    robot(name)  # a known robot, or the one-line error naming them
+    recorded = (load_run(run_dir)[0].get("inputs") or {}).get("robot", "nao")
+    if recorded != name:
+        raise DanceBenchError(f"--robot {name}: {run_dir} was danced by {recorded}; leave "
+                              "--robot out to draw the run's own robot")
