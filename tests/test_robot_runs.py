@@ -77,6 +77,21 @@ def test_g1_dances_a_modern_dance_standing_in_mujoco_and_dart(tmp_path):
         assert dynamic["limits_commanded"]["velocity_frames"] == 0, name
     assert all(r["danced"]["total"] < r["neutral"]["total"] for r in metrics["keyposes"])
     assert metrics["kinematic_balance"]["zmp_outside_fraction"] == 0.0
+    # the turning the feet must hold, from the trajectory by the momentum module (np.gradient
+    # of the 100 Hz samples): within the solve's limit, which binds on this clip
+    import numpy as np
+
+    from dancebench.robots.nao.momentum import com_and_angular_momentum
+
+    refinement = metrics["refinement"]
+    rows = list(csv.reader((out / "trajectory.csv").open()))
+    data = np.array(rows[1:], dtype=float)
+    times, q = data[:, 0], data[:, 1:]
+    com, momentum = com_and_angular_momentum(times, dict(zip(rows[0][1:], q.T, strict=True)),
+                                             model=robot("g1"))  # fmt: skip
+    turning = np.abs(np.gradient(momentum[:, 2], times)).max()
+    assert turning <= 1.1 * refinement["turning_limit_Nm"], turning
+    assert refinement["turning_max_Nm"] > 0.9 * refinement["turning_limit_Nm"]  # it binds
 
 
 def test_a_sweep_over_robots_compares_them_side_by_side(tmp_path):

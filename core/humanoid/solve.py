@@ -45,7 +45,13 @@ from scipy.optimize import least_squares
 
 from dancebench.humanoid.clearance import pair_distances
 from dancebench.humanoid.effort import max_steps
-from dancebench.humanoid.zmp import half_planes, support_in_left_sole, transition_zmp
+from dancebench.humanoid.zmp import (
+    SAMPLES,
+    half_planes,
+    support_in_left_sole,
+    transition_zmp,
+    turning_capacity,
+)
 from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
 from dancebench.robots.kinematics import link_poses
 from dancebench.robots.labels import robot_points
@@ -64,6 +70,10 @@ W_NEUTRAL = 1e-3  #: per rad from the neutral pose
 W_ZMP = 30.0  #: per m of the transitions' ZMP short of :data:`ZMP_MARGIN` inside the feet
 ZMP_MARGIN = 0.015  #: [m] the ZMP keeps this far inside the support polygon of both soles
 NEAR_ZMP = 0.005  #: [m] a transition this close to the margin gets its ZMP derivatives
+#: of the feet's friction capacity about the vertical (:func:`turning_capacity`), what the
+#: transitions' vertical moment may ask: G1 asked up to 31 N m of its ~49 on CMU 05_03 and
+#: turned 4-6 deg in MuJoCo and PyBullet
+TURNING_SHARE = 0.3
 STEP_WEIGHTS = (0.3, 10.0)  #: per rad of change beyond the speed limit (continuation)
 MAX_NFEV = 40  #: residual evaluations per stage
 MAX_ROUNDS = 3  #: solve, look for newly near pairs, solve again
@@ -84,6 +94,8 @@ class RobotKeyposes:
         clearance_min_m: Smallest self-collision distance [m] over the key-poses.
         zmp_margin_m: Smallest whole-body ZMP margin [m] inside both soles over the
             transitions' samples (:mod:`dancebench.humanoid.zmp`; positive inside).
+        turning_Nm: Largest vertical moment [N m] the transitions ask of the feet, and
+        turning_limit_Nm: what the solve allows (:data:`TURNING_SHARE` of their friction).
         step_excess_rad: Largest change beyond the speed limit between key-poses [rad].
         seconds: Wall time of the solve [s].
     """
@@ -95,6 +107,8 @@ class RobotKeyposes:
     feet_error_m: float
     clearance_min_m: float
     zmp_margin_m: float
+    turning_Nm: float
+    turning_limit_Nm: float
     step_excess_rad: float
     seconds: float
 
@@ -147,7 +161,11 @@ class _Problem:
         left, right = model.fixed_frames
         self.sole0 = (poses0[left.name][0][0], poses0[right.name][0][0])
         self.separation0 = poses0[left.name][1][0] - poses0[right.name][1][0]
-        self.normals, self.offsets = half_planes(support_in_left_sole(model, poses0))
+        corners = support_in_left_sole(model, poses0)
+        self.normals, self.offsets = half_planes(corners)
+        self.pivot = corners.mean(axis=0)
+        self.turning_limit = TURNING_SHARE * turning_capacity(model, corners)
+        self.weight = model.total_mass * 9.81
 
     def angles(self, x: np.ndarray) -> dict[str, np.ndarray]:
         q = {name: x[:, k] for k, name in enumerate(self.names)}
@@ -189,13 +207,24 @@ class _Problem:
         inside = (self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)).min(axis=-1)
         return np.where(np.isfinite(inside), inside, -0.1)
 
+    def turning(self, x: np.ndarray) -> float:
+        """[N m] the largest vertical moment the transitions ask of the feet."""
+        _, moment = transition_zmp(self.model, self.angles, x, np.roll(x, -1, axis=0),
+                                   self.spacing, pivot=self.pivot)  # fmt: skip
+        return float(np.abs(moment).max())
+
     def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray) -> np.ndarray:
-        """(B, S x E) residuals of the transitions ``xa`` -> ``xb`` (B, m): each sample's
-        ZMP short of :data:`ZMP_MARGIN` inside each edge of the feet's polygon."""
-        zmp = transition_zmp(self.model, self.angles, xa, xb, duration)  # (B, S, 2)
+        """(B, S x (E + 1)) residuals of the transitions ``xa`` -> ``xb`` (B, m): each
+        sample's ZMP short of :data:`ZMP_MARGIN` inside each edge of the feet's polygon, and
+        its vertical moment beyond :data:`TURNING_SHARE` of the feet's friction (over the
+        weight: metres, as the ZMP's)."""
+        zmp, moment = transition_zmp(self.model, self.angles, xa, xb, duration,
+                                     pivot=self.pivot)  # fmt: skip
         inside = self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)
         inside = np.where(np.isfinite(inside), inside, -0.1)  # the floor would not push
-        return W_ZMP * np.maximum(ZMP_MARGIN - inside, 0.0).reshape(len(xa), -1)
+        turning = np.maximum(np.abs(moment) - self.turning_limit, 0.0) / self.weight
+        return W_ZMP * np.concatenate([np.maximum(ZMP_MARGIN - inside, 0.0).reshape(len(xa), -1),
+                                       turning], axis=1)  # fmt: skip
 
     def zmp_margin(self, x: np.ndarray) -> float:
         """[m] the smallest ZMP margin over every transition's samples (negative: outside)."""
@@ -252,7 +281,8 @@ class _Problem:
         out = np.zeros((n, base.shape[1], 2 * m))
         # only transitions whose ZMP comes near the margin have a derivative: the hinge is
         # flat elsewhere (a probe moves the ZMP by micrometres)
-        near = self.zmp_inside(x, xb).min(axis=1) < ZMP_MARGIN + NEAR_ZMP
+        near = (self.zmp_inside(x, xb).min(axis=1) < ZMP_MARGIN + NEAR_ZMP) | (
+            base[:, -len(SAMPLES):] > 0).any(axis=1)
         if not near.any():
             return out
         k = np.flatnonzero(near)
@@ -342,6 +372,8 @@ def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray],
         feet_error_m=corners,
         clearance_min_m=float(distances.min()),
         zmp_margin_m=problem.zmp_margin(x),
+        turning_Nm=problem.turning(x),
+        turning_limit_Nm=float(problem.turning_limit),
         step_excess_rad=float(max(excess.max(), 0.0)),
         seconds=time.perf_counter() - start,
     )

@@ -28,11 +28,16 @@ _OFFSETS = np.array([-2.0, -1.0, 0.0, 1.0, 2.0]) * _H
 
 
 def transition_zmp(model: RobotModel, angles_of, q_a: np.ndarray, q_b: np.ndarray,
-                   duration: np.ndarray, samples: np.ndarray = SAMPLES) -> np.ndarray:  # fmt: skip
+                   duration: np.ndarray, samples: np.ndarray = SAMPLES, *,
+                   pivot: np.ndarray | None = None):  # fmt: skip
     """ZMP (B, S, 2) [m, left sole frame] of B transitions ``q_a`` -> ``q_b`` ((B, m)
     variables, ``angles_of`` turning (N, m) into joint angles) lasting ``duration`` (B,) [s],
     at ``samples`` (S,) of each; NaN where the floor would carry under
-    ``balance.CONTACT_FRACTION`` of the weight."""
+    ``balance.CONTACT_FRACTION`` of the weight. With ``pivot`` ((2,) [m], left sole frame)
+    also the vertical moment (B, S) [N m] the floor must give about it: the rate of the
+    vertical angular momentum about the CoM plus the moment of the CoM's horizontal
+    acceleration, ``L'_z + m ((c - p) x a)_z`` (what the feet's friction must hold: the
+    turning of a dance)."""
     n, m = q_a.shape
     duration = np.asarray(duration, dtype=float).reshape(n, 1, 1)
     t = samples[None, :, None] * duration + _OFFSETS[None, None, :]  # (B, S, 5)
@@ -69,8 +74,14 @@ def transition_zmp(model: RobotModel, angles_of, q_a: np.ndarray, q_b: np.ndarra
     momentum = momentum + spun.sum(axis=-2)  # (B, S, 3, 3): at -h, 0, +h
     rate = (momentum[:, :, 2] - momentum[:, :, 0]) / (2 * _H)
     acceleration = (com[:, :, 3] - 2 * com[:, :, 2] + com[:, :, 1]) / _H**2
-    return multibody_zmp(com[:, :, 2], acceleration, rate, balance.GRAVITY,
-                         balance.CONTACT_FRACTION, mass=model.total_mass)  # fmt: skip
+    zmp = multibody_zmp(com[:, :, 2], acceleration, rate, balance.GRAVITY,
+                        balance.CONTACT_FRACTION, mass=model.total_mass)  # fmt: skip
+    if pivot is None:
+        return zmp
+    arm = com[:, :, 2, :2] - np.asarray(pivot)
+    turning = rate[..., 2] + model.total_mass * (arm[..., 0] * acceleration[..., 1]
+                                                 - arm[..., 1] * acceleration[..., 0])
+    return zmp, turning
 
 
 def half_planes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +108,17 @@ def half_planes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     return normals, np.einsum("ij,ij->i", normals, hull)
+
+
+def turning_capacity(model: RobotModel, corners: np.ndarray) -> float:
+    """[N m] the largest vertical moment the feet's friction can hold about the middle of
+    the soles' ``corners`` (K, 2) [m], the weight shared equally among them: ``mu m g / K
+    sum |corner - middle|`` (``backends.fairness.FRICTION``)."""
+    from dancebench.backends.fairness import FRICTION
+
+    middle = corners.mean(axis=0)
+    reach = float(np.linalg.norm(corners - middle, axis=1).sum())
+    return FRICTION * model.total_mass * balance.GRAVITY * reach / len(corners)
 
 
 def support_in_left_sole(model: RobotModel, neutral_poses) -> np.ndarray:
