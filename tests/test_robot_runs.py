@@ -46,15 +46,22 @@ def test_an_op3_run_is_a_complete_results_folder_of_op3(op3_run):
         assert block["dynamic"]["frames"] == block["dynamic"]["frames_measured"]
 
 
-def test_op3_dances_the_salsa_within_every_target_in_every_engine(op3_run):
-    metrics = json.loads((op3_run / "metrics.json").read_text())
+def _upright_clean(metrics: dict) -> None:
+    """Every backend's dynamic run: no fall, no self-collision frame, no commanded limit
+    frame (the issue's targets but the CoP margin)."""
     for name, block in metrics["backends"].items():
         dynamic = block["dynamic"]
         assert not dynamic["balance"]["fell"], name
         assert dynamic["self_collisions"]["frames"] == 0, name
         assert dynamic["limits_commanded"]["position_frames"] == 0, name
         assert dynamic["limits_commanded"]["velocity_frames"] == 0, name
-        assert dynamic["balance"]["cop_margin_min_mm"] >= 5.0, name
+
+
+def test_op3_dances_the_salsa_within_every_target_in_every_engine(op3_run):
+    metrics = json.loads((op3_run / "metrics.json").read_text())
+    _upright_clean(metrics)
+    for name, block in metrics["backends"].items():
+        assert block["dynamic"]["balance"]["cop_margin_min_mm"] >= 5.0, name
         assert block["kinematic"]["self_collisions"]["frames"] == 0, name
     rows = metrics["keyposes"]
     assert all(r["danced"]["total"] < r["neutral"]["total"] for r in rows)
@@ -69,12 +76,7 @@ def test_g1_dances_a_modern_dance_standing_in_mujoco_and_dart(tmp_path):
     assert done.returncode == 0, done.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     schemas.validate(metrics, "metrics")
-    for name, block in metrics["backends"].items():
-        dynamic = block["dynamic"]
-        assert not dynamic["balance"]["fell"], name
-        assert dynamic["self_collisions"]["frames"] == 0, name
-        assert dynamic["limits_commanded"]["position_frames"] == 0, name
-        assert dynamic["limits_commanded"]["velocity_frames"] == 0, name
+    _upright_clean(metrics)
     assert all(r["danced"]["total"] < r["neutral"]["total"] for r in metrics["keyposes"])
     assert metrics["kinematic_balance"]["zmp_outside_fraction"] == 0.0
     # the turning the feet must hold, from the trajectory by the momentum module (np.gradient
