@@ -60,7 +60,9 @@ def test_the_wheel_holds_only_the_dancebench_package_and_its_data(wheel):
                    "dancebench/schemas/metrics.schema.json",
                    "dancebench/schemas/keyposes.schema.json",
                    "dancebench/schemas/sweep_results.schema.json",
-                   "dancebench/schemas/sweep_error.schema.json"):  # fmt: skip
+                   "dancebench/schemas/sweep_error.schema.json",
+                   "dancebench/robots/op3/model.json", "dancebench/robots/op3/LICENSE",
+                   "dancebench/robots/g1/model.json", "dancebench/robots/g1/LICENSE"):  # fmt: skip
         assert needed in names
     assert not any(n.startswith(("core/", "backends/", "robots/")) for n in names)
 
