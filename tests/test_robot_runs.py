@@ -110,3 +110,15 @@ def test_a_sweep_over_robots_compares_them_side_by_side(tmp_path):
     assert "| nao | 1 |" in table and "| op3 | 1 |" in table
     definition = json.loads((out / "sweep.json").read_text())
     assert definition["definition"]["robots"] == ["nao", "op3"]
+
+
+def test_a_robot_s_run_is_checked_against_its_own_baseline_only(op3_run, tmp_path):
+    from pathlib import Path
+
+    nao_baseline = Path(__file__).parent.parent / "results" / "baseline.json"
+    done = _run("check", "--baseline", str(nao_baseline), "--run", str(op3_run))
+    assert done.returncode == 2 and "robot (baseline nao, run op3)" in done.stderr
+    own = tmp_path / "op3.json"
+    assert _run("baseline", "--run", str(op3_run), "--out", str(own)).returncode == 0
+    done = _run("check", "--baseline", str(own), "--run", str(op3_run))
+    assert done.returncode == 0 and "0 worse, 0 better" in done.stdout, done.stdout + done.stderr
