@@ -43,6 +43,14 @@ Recorded with every result (``Backend.settings()`` adds each engine's realisatio
 - Each engine's solver settings are the protocol's too (:data:`ENGINE_SETTINGS`): set
   explicitly, not left at a default, and read back from the engine after loading
   (``Backend.settings()``); a backend whose engine runs with anything else refuses to start.
+- Per robot (its description, ``robots/<name>/model.json``): MuJoCo's servo damping
+  (``servo_damping``) and PyBullet's constraint solver (``pybullet_solver``). NAO and OP3
+  keep PyBullet's sequential impulse at 50 iterations; for G1 (33 kg on 29 joints) those
+  iterations do not converge: the robot rocked toe to heel at 8 Hz, its CoP at the soles'
+  edges where the commanded ZMP stays 25 mm inside, and it takes 1000 iterations (10x the
+  time) to agree with PyBullet's direct MLCP solver, Dantzig (the LCP solver DART runs), with
+  a global CFM of :data:`DANTZIG_CFM`, which G1 uses: its CoP then follows the commanded ZMP
+  as DART's does (``tests/test_robots.py``), and the run is faster.
 - The shared hip yaw-pitch motor: MuJoCo and DART actuate LHipYawPitch and couple
   RHipYawPitch to it (joint equality / mimic); PyBullet has no mimic joints, so both hip
   yaw-pitch joints get the same target and each its own servo.
@@ -54,6 +62,9 @@ DEFAULT_TIMESTEP = 1e-3  # [s]
 GRAVITY = 9.81  # [m/s^2]
 FRICTION = 1.0  # Coulomb coefficient, feet and floor
 SERVO_TIME_CONSTANT = 0.005  # [s] tau of the velocity servo every joint tracks its target with
+#: PyBullet's global constraint force mixing under its Dantzig solver (a robot's
+#: ``pybullet_solver``): the least regularisation that keeps G1's system solvable
+DANTZIG_CFM = 1e-6
 #: [N m s/rad] kv of MuJoCo's position actuators (kp = kv / tau), by what the joint moves: the
 #: legs carry the body (about the ankle ~0.3 kg m^2: at kv = 1 a stance leg sags, the torso
 #: rolls 1 deg in single support and a stepping NAO fell by its fifth step; at kv = 5 the feet

@@ -12,12 +12,20 @@ from itertools import combinations
 import numpy as np
 
 from dancebench.common.rotations import matrix_to_quaternion
-from dancebench.common.stdio import quiet_stderr
+from dancebench.common.stdio import quiet_stderr, quiet_stdout
+from dancebench.robots.model import PYBULLET_SOLVERS
 from dancebench.robots.pairs import collision_pairs
 from dancebench.robots.urdf import urdf_file
 
 from .base import Backend, Sample, State, merged_contacts
-from .fairness import DIVERGENCE_SPEED, ENGINE_SETTINGS, FRICTION, GRAVITY, SERVO_TIME_CONSTANT
+from .fairness import (
+    DANTZIG_CFM,
+    DIVERGENCE_SPEED,
+    ENGINE_SETTINGS,
+    FRICTION,
+    GRAVITY,
+    SERVO_TIME_CONSTANT,
+)
 
 with quiet_stderr():  # pybullet prints its build time on import
     import pybullet
@@ -27,8 +35,9 @@ class PyBulletBackend(Backend):
     extra = "pybullet"
     engine_key = "pybullet"
     #: ``solver_iterations``: the sequential-impulse iterations; ``erp``: the contact error
-    #: reduction parameter (``contactERP``), PyBullet's documented contact alternatives.
-    OPTIONS = {"solver_iterations": int, "erp": float}
+    #: reduction parameter (``contactERP``), PyBullet's documented contact alternatives;
+    #: ``solver``: ``si`` or ``dantzig`` (default: the robot's ``pybullet_solver``).
+    OPTIONS = {"solver_iterations": int, "erp": float, "solver": PYBULLET_SOLVERS}
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -45,6 +54,14 @@ class PyBulletBackend(Backend):
         )
         if "erp" in self.options:
             self._p.setPhysicsEngineParameter(contactERP=self.options["erp"])
+        self._solver = str(self.options.get("solver", self.robot.pybullet_solver))
+        if self._solver == "dantzig":
+            # The MLCP solver needs a little regularisation: without it G1's contacts and
+            # servos form a singular system and it rocks as under the unconverged iterations.
+            with quiet_stdout():  # PyBullet prints the switch on the C stdout
+                self._p.setPhysicsEngineParameter(
+                    constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
+                    globalCFM=DANTZIG_CFM)  # fmt: skip
         self._plane = self._p.createMultiBody(0, self._p.createCollisionShape(pybullet.GEOM_PLANE))
         # Inertias from the file, not recomputed from the collision primitives. The
         # self-collision flag is needed for getClosestPoints between the robot's own links;
@@ -279,7 +296,8 @@ class PyBulletBackend(Backend):
             "numSolverIterations": int(parameters["numSolverIterations"]),
             "numSubSteps": int(parameters["numSubSteps"]),
             "integrator": "semi-implicit Euler (Featherstone multibody)",
-            "solver": "sequential impulse",
+            "solver": ("MLCP, Dantzig, global CFM " + f"{DANTZIG_CFM:g}"
+                       if self._solver == "dantzig" else "sequential impulse"),
             "servo_realisation": "POSITION_CONTROL, positionGain = dt/tau, velocityGain = 1, "
             "force = effort limit; both hip yaw-pitch joints servoed (no mimic in PyBullet)",
             "contact": "rigid, plane + primitives, lateral friction "

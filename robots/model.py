@@ -95,6 +95,7 @@ class Provenance:
 
 
 SOLE_FRAMES = ("LSole", "RSole")  #: every robot's sole frames, left first
+PYBULLET_SOLVERS = ("si", "dantzig")  #: the values of ``RobotModel.pybullet_solver``
 
 
 @dataclass(frozen=True)
@@ -122,6 +123,10 @@ class RobotModel:
     #: kv [N m s/rad] of MuJoCo's position actuators (kp = kv / tau) on the (legs, upper
     #: body): what the servo law needs to hold this robot's weight (``backends.fairness``)
     servo_damping: tuple[float, float] = (3.0, 1.0)
+    #: PyBullet's constraint solver for this robot (``backends.fairness``): ``si``, its
+    #: sequential impulse (50 iterations), or ``dantzig``, its direct MLCP solver (the
+    #: Dantzig LCP solver DART runs), for a robot the iterations leave unconverged
+    pybullet_solver: str = "si"
     #: where each body-model label sits: label -> (link, offset [m] in the link frame);
     #: CSH and CHIP are the midpoints of the shoulders and of the hips
     #: (:func:`dancebench.robots.labels.robot_points`)
@@ -221,6 +226,7 @@ def load_model(path: Path) -> RobotModel:
             mimic=dict(data.get("mimic", {})),
             neutral={k: float(v) for k, v in data.get("neutral", {}).items()},
             servo_damping=tuple(float(v) for v in data.get("servo_damping", (3.0, 1.0))),  # type: ignore[arg-type]
+            pybullet_solver=str(data.get("pybullet_solver", "si")),
             labels={label: (str(link), _floats(offset))  # type: ignore[misc]
                     for label, (link, offset) in data.get("labels", {}).items()},
         )
@@ -263,3 +269,6 @@ def check_model(model: RobotModel, where: str) -> None:
     )
     if unknown:
         raise RobotModelError(f"{where}: mimic/neutral name unknown joints {sorted(unknown)}")
+    if model.pybullet_solver not in PYBULLET_SOLVERS:
+        raise RobotModelError(f"{where}: pybullet_solver {model.pybullet_solver!r} is not one "
+                              f"of {', '.join(PYBULLET_SOLVERS)}")

@@ -83,6 +83,7 @@ ROBOTS: dict[str, dict] = {
             "LHND": ("l_el_link", "capsule end"), "RHND": ("r_el_link", "capsule end"),
         },
         "servo_damping": (3.0, 1.0),
+        "pybullet_solver": "si",
     },
     "g1": {
         "title": "Unitree G1",
@@ -118,8 +119,17 @@ ROBOTS: dict[str, dict] = {
                                    ("KNEE", "knee_link"), ("ANK", "ankle_pitch_link"))},
         },
         # MuJoCo's kv: NAO's (3, 1) let G1's stance legs sag 1.2 mm standing still (6x NAO's
-        # mass, 2.3x its size); at 10x, 0.3 mm. OP3 is NAO's size: NAO's.
-        "servo_damping": (30.0, 10.0),
+        # mass, 2.3x its size); at 10x, 0.3 mm. Dancing, the legs at 30 bent under the load
+        # (the torso tilted 0.6-1.4 deg) and rocked the robot onto its soles' edges on the
+        # modern dances; at 120 they hold (0.2 deg), at 180 the stance feet chatter and slip.
+        # The upper body at 10 let the arms' swing reach the soles' edge (CMU 05_02), 20
+        # keeps 7 mm. OP3 is NAO's size: NAO's.
+        "servo_damping": (120.0, 20.0),
+        # 50 sequential-impulse iterations leave G1's 29-joint chain of 33 kg unconverged:
+        # the robot rocked toe to heel at 8 Hz on every dance, the CoP at the soles' edges
+        # where the commanded ZMP stays 25 mm inside (1000 iterations agree with Dantzig,
+        # 10x slower)
+        "pybullet_solver": "dantzig",
     },
 }
 # fmt: on
@@ -347,6 +357,7 @@ def convert(name: str) -> dict:
         "neutral": dict(cfg["neutral"]),
         "labels": labels(cfg, geometry, sole_corners, fixed_frames),
         "servo_damping": list(cfg["servo_damping"]),
+        "pybullet_solver": cfg["pybullet_solver"],
     }
 
 

@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from dance_variants import cut
+from lever_rule import least_foot_share
 
 from dancebench.humanoid import solve as solving
 from dancebench.humanoid.clearance import pair_distances
@@ -176,7 +177,10 @@ def test_op3_dance_keeps_its_zmp_inside_the_feet_and_beats_the_neutral_pose(op3_
     balance = kinematic_balance(trajectory.times, q, model)
     assert balance["zmp_outside_fraction"] == 0.0
     assert balance["zmp_margin_min_mm"] > 10.0
-    assert solved.zmp_margin_m > solving.ZMP_MARGIN - 0.001
+    assert solved.zmp_margin_m > solving.zmp_margin_target(model) - 0.001
+    assert solved.foot_share > solving.FOOT_SHARE - 0.01
+    angles = {n: trajectory.angles[n] for n in model.joint_names}
+    assert least_foot_share(trajectory.times, angles, model) > solving.FOOT_SHARE - 0.03
     assert (solved.eq16_mm["total"] < solved.neutral_eq16_mm["total"]).all()
 
 

@@ -1,5 +1,5 @@
 """Whole runs of OP3 and G1 in every engine (slow set): the results folder of another robot,
-the issue's targets where they hold, and a sweep over robots."""
+the issue's targets in every engine, and a sweep over robots."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import subprocess
 import sys
 
 import pytest
+from lever_rule import least_foot_share
 
 from dancebench import schemas
+from dancebench.humanoid import solve as solving
 from dancebench.robots.registry import robot
 
 pytestmark = pytest.mark.slow
@@ -67,33 +69,47 @@ def test_op3_dances_the_salsa_within_every_target_in_every_engine(op3_run):
     assert all(r["danced"]["total"] < r["neutral"]["total"] for r in rows)
 
 
-def test_g1_dances_a_modern_dance_standing_in_mujoco_and_dart(tmp_path):
-    """G1 on CMU 05_03 (95 bpm): upright, collision- and limit-free in MuJoCo and DART, every
-    key-pose closer than its neutral pose. (PyBullet's CoP on G1 is the open target: docs.)"""
-    out = tmp_path / "g1"
-    done = _run("run", "--robot", "g1", "--mocap", "cmu_05_03_modern_dance_cc",
-                "--backends", "mujoco,dart", "--mode", "dynamic", "--out", str(out))  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    metrics = json.loads((out / "metrics.json").read_text())
-    schemas.validate(metrics, "metrics")
-    _upright_clean(metrics)
-    assert all(r["danced"]["total"] < r["neutral"]["total"] for r in metrics["keyposes"])
-    assert metrics["kinematic_balance"]["zmp_outside_fraction"] == 0.0
-    # the turning the feet must hold, from the trajectory by the momentum module (np.gradient
-    # of the 100 Hz samples): within the solve's limit, which binds on this clip
+@pytest.mark.parametrize("clip", ["cmu_05_03_modern_dance_cc",
+                                  "cmu_05_02_modern_dance_pirouette_cc"])  # fmt: skip
+def test_g1_dances_a_modern_dance_within_every_target_in_every_engine(clip, tmp_path):
+    """G1 on the modern dances (95 bpm; the pirouette): upright, collision- and limit-free,
+    the CoP at least 5 mm inside in every engine, every key-pose closer than its neutral pose.
+    What the solve claims of the transitions holds on the 100 Hz trajectory, computed by
+    other code (the kinematic balance; the momentum module): its ZMP margin, each foot's
+    share of the weight (the pirouette swings the ZMP towards one foot: the share binds) and
+    the turning (it binds on 05_03)."""
     import numpy as np
 
     from dancebench.robots.nao.momentum import com_and_angular_momentum
 
+    out = tmp_path / "g1"
+    done = _run("run", "--robot", "g1", "--mocap", clip, "--mode", "dynamic", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    schemas.validate(metrics, "metrics")
+    _upright_clean(metrics)
+    assert set(metrics["backends"]) == {"pybullet", "mujoco", "dart"}
+    for name, block in metrics["backends"].items():
+        assert block["dynamic"]["balance"]["cop_margin_min_mm"] >= 5.0, name
+    assert all(r["danced"]["total"] < r["neutral"]["total"] for r in metrics["keyposes"])
     refinement = metrics["refinement"]
+    assert metrics["kinematic_balance"]["zmp_outside_fraction"] == 0.0
+    assert (metrics["kinematic_balance"]["zmp_margin_min_mm"]
+            > refinement["zmp_margin_min_mm"] - 2.5)  # fmt: skip
+    model = robot("g1")
     rows = list(csv.reader((out / "trajectory.csv").open()))
     data = np.array(rows[1:], dtype=float)
-    times, q = data[:, 0], data[:, 1:]
-    com, momentum = com_and_angular_momentum(times, dict(zip(rows[0][1:], q.T, strict=True)),
-                                             model=robot("g1"))  # fmt: skip
-    turning = np.abs(np.gradient(momentum[:, 2], times)).max()
-    assert turning <= 1.1 * refinement["turning_limit_Nm"], turning
-    assert refinement["turning_max_Nm"] > 0.9 * refinement["turning_limit_Nm"]  # it binds
+    times, angles = data[:, 0], dict(zip(rows[0][1:], data[:, 1:].T, strict=True))
+    share = least_foot_share(times, angles, model)
+    assert share > solving.FOOT_SHARE - 0.03, share
+    assert abs(share - refinement["foot_share_min"]) < 0.03
+    if clip == "cmu_05_02_modern_dance_pirouette_cc":
+        assert refinement["foot_share_min"] < solving.FOOT_SHARE + 0.01  # it binds
+    else:
+        com, momentum = com_and_angular_momentum(times, angles, model=model)
+        turning = np.abs(np.gradient(momentum[:, 2], times)).max()
+        assert turning <= 1.1 * refinement["turning_limit_Nm"], turning
+        assert refinement["turning_max_Nm"] > 0.9 * refinement["turning_limit_Nm"]  # it binds
 
 
 def test_a_sweep_over_robots_compares_them_side_by_side(tmp_path):

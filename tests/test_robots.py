@@ -145,3 +145,44 @@ def test_video_refuses_a_robot_the_run_was_not_danced_by(tmp_path):
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "danced by op3" in done.stderr
     assert not (run / "dance.mp4").exists()
+
+
+@pytest.mark.parametrize("name", [n for n in ("pybullet", "dart") if n in AVAILABLE])
+def test_g1_s_centre_of_pressure_follows_the_commanded_zmp_of_a_fast_sway(name):
+    """G1 swings its arms at 8 Hz, standing: the commanded whole-body ZMP (the kinematics'
+    multibody ZMP, :func:`commanded_zmp`) swings 27 mm (std) fore and aft, inside the soles.
+    The constraint servos of PyBullet and DART track it, so the floor's centre of pressure
+    is that ZMP. With PyBullet's 50 sequential-impulse iterations (NAO's setting) the chain
+    of 33 kg is not converged and rocks the robot toe to heel: CoP std 76 mm, 100 mm rms
+    off the ZMP; G1's ``pybullet_solver`` (Dantzig) follows it within 16 mm."""
+    from dancebench.backends.replay import play
+    from dancebench.retarget.kinematic_balance import commanded_zmp, floor_contact
+
+    model = robot("g1")
+    names = model.joint_names
+    times = np.arange(0.0, 2.0, 0.01)
+    swing = np.array([0.014 if ("shoulder_pitch" in n) else -0.014 if "elbow" in n else 0.0
+                      for n in names])  # fmt: skip
+    q = np.array([model.neutral.get(n, 0.0) for n in names]) + swing * (
+        0.5 - 0.5 * np.cos(2 * np.pi * 8.0 * times))[:, None]  # fmt: skip
+    angles = dict(zip(names, q.T, strict=True))
+    corners, floor, on_floor = floor_contact(angles, model)
+    zmp = commanded_zmp(times, angles, floor, on_floor, model)[50:, 0]  # after 0.5 s
+    with backends.make(name, robot=model) as engine:
+        cop = play(engine, times, q, mode="dynamic").cop[50:, 0]
+    zmp, cop = zmp - zmp.mean(), cop - cop.mean()
+    assert 0.02 < zmp.std() and np.isfinite(cop).all()
+    assert abs(cop.std() / zmp.std() - 1.0) < 0.2, (cop.std(), zmp.std())
+    assert np.sqrt(np.mean((cop - zmp) ** 2)) < 0.7 * zmp.std()
+
+
+def test_pybullet_s_solver_switch_prints_nothing():
+    """PyBullet announces a constraint solver switch on the C stdout: G1's backend must not
+    put it into a command's output (``--json`` and pipes)."""
+    pytest.importorskip("pybullet")
+    code = ("from dancebench import backends; from dancebench.robots.registry import robot; "
+            "b = backends.make('pybullet', robot=robot('g1')); b.close(); print('end')")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "end\n"

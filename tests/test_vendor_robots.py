@@ -8,6 +8,7 @@ The self-collision check builds an MJCF of our primitives only and asks MuJoCo f
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -256,3 +257,14 @@ def test_neutral_arms_hang_clear_of_the_body(name):
         assert mine
         gap = min(mujoco.mj_geomDistance(m, d, a, b, 0.1, None) for a in mine for b in others)
         assert gap >= 0.015, (shoulder, gap)
+
+
+def test_an_unknown_pybullet_solver_is_refused_naming_the_file(tmp_path):
+    from dancebench.common.errors import RobotModelError
+
+    data = json.loads((ROBOTS_DIR / "g1" / "model.json").read_text())
+    data["pybullet_solver"] = "lemke"
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(RobotModelError, match=r"model\.json: pybullet_solver 'lemke'"):
+        load_model(path)

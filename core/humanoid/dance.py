@@ -61,6 +61,8 @@ def robot_refinement_record(solved: RobotKeyposes, trajectory: DanceTrajectory) 
                                                               axis=1).max()), 3),
         "feet_error_max_mm": round(1e3 * solved.feet_error_m, 6),
         "zmp_margin_min_mm": round(1e3 * solved.zmp_margin_m, 3),
+        "zmp_margin_target_mm": round(1e3 * solved.zmp_margin_target_m, 3),
+        "foot_share_min": round(solved.foot_share, 6),
         "turning_max_Nm": round(solved.turning_Nm, 6),
         "turning_limit_Nm": round(solved.turning_limit_Nm, 6),
         "clearance_min_mm": round(1e3 * solved.clearance_min_m, 3),

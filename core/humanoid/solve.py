@@ -7,17 +7,18 @@ key-pose, in the smoothed form NAO's optimised retargeting minimises
 objective, ``rho(e) ~ e`` for small ``e``. Every pair of the "total" counts, as in eq. 16.
 
 The dance is danced on both feet, where they stand in the neutral pose, so every key-pose
-also holds (penalties, then the feet exactly by :func:`_plant_feet`):
+also holds (penalties, then the feet exactly by :func:`dancebench.humanoid.feet.plant_feet`):
 
 - both soles flat and parallel to the root (the torso upright over level feet), their
   relative placement the neutral pose's (both on the floor, neither slides);
 - the centre of mass drawn (weakly, :data:`W_COM`) over the middle of the feet, and the
   whole-body ZMP of every transition (:mod:`dancebench.humanoid.zmp`) at least
-  :data:`ZMP_MARGIN` inside the soles: the dance is balanced as it moves, not only at its
+  :func:`zmp_margin_target` inside the soles and where each foot carries at least
+  :data:`FOOT_SHARE` of the weight: the dance is balanced as it moves, not only at its
   key-poses. A lateral weight shift towards the dancer's support foot at the beat was
-  tried (35 % of half the feet's separation): PyBullet then rocks OP3 and G1 onto one
-  sole's edge (CoP margin 0 mm, OP3 turning 25 deg over the salsa) where MuJoCo and DART
-  keep 17-26 mm, so the standing dance keeps the weight in the middle;
+  tried (35 % of half the feet's separation): PyBullet (sequential impulse) then rocked OP3
+  and G1 onto one sole's edge (CoP margin 0 mm, OP3 turning 25 deg over the salsa) where
+  MuJoCo and DART kept 17-26 mm, so the standing dance keeps the weight in the middle;
 - every self-collision pair at least :data:`CLEARANCE` apart (or, for a pair nearer than
   that in the neutral pose, no nearer than there, less 1 mm);
 - joint limits :data:`LIMIT_INSET` inside the vendor's (the solver's bounds), and between
@@ -45,6 +46,7 @@ from scipy.optimize import least_squares
 
 from dancebench.humanoid.clearance import pair_distances
 from dancebench.humanoid.effort import max_steps
+from dancebench.humanoid.feet import plant_feet, skew, sole_error
 from dancebench.humanoid.zmp import (
     SAMPLES,
     half_planes,
@@ -53,7 +55,7 @@ from dancebench.humanoid.zmp import (
     turning_capacity,
 )
 from dancebench.retarget.similarity import TOTAL_LABELS, pairwise_distances, similarity
-from dancebench.robots.kinematics import link_poses
+from dancebench.robots.kinematics import com_position, link_poses, sole_corners
 from dancebench.robots.labels import robot_points
 from dancebench.robots.model import RobotModel
 from dancebench.robots.pairs import collision_pairs
@@ -67,13 +69,24 @@ W_FEET = 1000.0  #: per m (or rad) of a foot off its place: 1 um costs like 0.5 
 W_COM = 1.0  #: per m of the CoM off its place
 W_CLEAR = 10.0  #: per m of clearance missing
 W_NEUTRAL = 1e-3  #: per rad from the neutral pose
-W_ZMP = 30.0  #: per m of the transitions' ZMP short of :data:`ZMP_MARGIN` inside the feet
-ZMP_MARGIN = 0.015  #: [m] the ZMP keeps this far inside the support polygon of both soles
+W_ZMP = 30.0  #: per m of the transitions' ZMP short of its margin inside the feet
+#: [m per m of the CoM's height] how far inside the support polygon of both soles the ZMP
+#: keeps (:func:`zmp_margin_target`): an engine's servos track the dance with some error in
+#: the CoM's acceleration, which moves the floor's centre of pressure by that error times
+#: the CoM's height over g, so a taller robot needs more margin for the same tracking.
+#: OP3 (CoM 0.26 m): 16 mm. G1 (0.68 m) at 15 mm: MuJoCo's CoP came within 5 mm of the
+#: soles' edge (CMU 05_03) where the commanded ZMP kept 15 mm
+ZMP_MARGIN_PER_HEIGHT = 0.06
 NEAR_ZMP = 0.005  #: [m] a transition this close to the margin gets its ZMP derivatives
 #: of the feet's friction capacity about the vertical (:func:`turning_capacity`), what the
 #: transitions' vertical moment may ask: G1 asked up to 31 N m of its ~49 on CMU 05_03 and
 #: turned 4-6 deg in MuJoCo and PyBullet
 TURNING_SHARE = 0.3
+#: what each foot carries at least, by the lever rule along the line between the soles'
+#: middles, at every sample of every transition: a foot the dance leaves nearly unloaded
+#: lifts on compliant servos (G1 in MuJoCo on CMU 05_02: the left foot at 0 N for 0.3 s,
+#: the CoP at the right sole's outer edge)
+FOOT_SHARE = 0.25
 STEP_WEIGHTS = (0.3, 10.0)  #: per rad of change beyond the speed limit (continuation)
 MAX_NFEV = 40  #: residual evaluations per stage
 MAX_ROUNDS = 3  #: solve, look for newly near pairs, solve again
@@ -94,6 +107,9 @@ class RobotKeyposes:
         clearance_min_m: Smallest self-collision distance [m] over the key-poses.
         zmp_margin_m: Smallest whole-body ZMP margin [m] inside both soles over the
             transitions' samples (:mod:`dancebench.humanoid.zmp`; positive inside).
+        zmp_margin_target_m: What the solve asks of it (:func:`zmp_margin_target`).
+        foot_share: Smallest share of the weight either foot carries over the transitions'
+            samples, by the lever rule (:data:`FOOT_SHARE` the solve asks).
         turning_Nm: Largest vertical moment [N m] the transitions ask of the feet, and
         turning_limit_Nm: what the solve allows (:data:`TURNING_SHARE` of their friction).
         step_excess_rad: Largest change beyond the speed limit between key-poses [rad].
@@ -107,22 +123,26 @@ class RobotKeyposes:
     feet_error_m: float
     clearance_min_m: float
     zmp_margin_m: float
+    zmp_margin_target_m: float
+    foot_share: float
     turning_Nm: float
     turning_limit_Nm: float
     step_excess_rad: float
     seconds: float
 
 
+def zmp_margin_target(model: RobotModel) -> float:
+    """[m] how far inside both soles the solve keeps every transition's ZMP:
+    :data:`ZMP_MARGIN_PER_HEIGHT` times the height of the neutral pose's CoM above the soles."""
+    corners = sole_corners(model, model.neutral)
+    floor = min(float(c[0, :, 2].min()) for c in corners.values())
+    return ZMP_MARGIN_PER_HEIGHT * (float(com_position(model, model.neutral)[0, 2]) - floor)
+
+
 def _rho(e: np.ndarray) -> np.ndarray:
     """The smoothed eq. 16 residual of a distance error ``e`` [m] (module docstring)."""
     return np.sign(e) * np.sqrt(2.0) * F_SCALE * np.sqrt(
         np.maximum(np.sqrt(1.0 + (e / F_SCALE) ** 2) - 1.0, 0.0))  # fmt: skip
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    """The rotation-vector part (..., 3) of rotation matrices (..., 3, 3) near identity."""
-    return 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
-                           r[..., 1, 0] - r[..., 0, 1]], axis=-1)  # fmt: skip
 
 
 def com_of(model: RobotModel, poses) -> np.ndarray:
@@ -164,6 +184,13 @@ class _Problem:
         corners = support_in_left_sole(model, poses0)
         self.normals, self.offsets = half_planes(corners)
         self.pivot = corners.mean(axis=0)
+        # the line between the soles' middles (left sole frame): the lever rule's axis
+        half = len(corners) // 2
+        between = corners[:half].mean(axis=0) - corners[half:].mean(axis=0)
+        self.separation = float(np.linalg.norm(between))
+        self.across = between / self.separation
+        self.share_reach = (0.5 - FOOT_SHARE) * self.separation  # the ZMP's farthest across
+        self.margin = zmp_margin_target(model)
         self.turning_limit = TURNING_SHARE * turning_capacity(model, corners)
         self.weight = model.total_mass * 9.81
 
@@ -187,8 +214,8 @@ class _Problem:
         r_left, p_left = poses[left.name]
         r_right, p_right = poses[right.name]
         feet = W_FEET * np.concatenate([
-            _skew(np.swapaxes(self.sole0[0], -1, -2) @ r_left),
-            _skew(np.swapaxes(self.sole0[1], -1, -2) @ r_right),
+            skew(np.swapaxes(self.sole0[0], -1, -2) @ r_left),
+            skew(np.swapaxes(self.sole0[1], -1, -2) @ r_right),
             p_left - p_right - self.separation0], axis=1).reshape(n, f, -1)  # fmt: skip
         middle = 0.5 * (p_left + p_right)
         com = (com_of(model, poses)[:, :2] - middle[:, :2]).reshape(n, f, 2)
@@ -199,36 +226,43 @@ class _Problem:
             parts.append(W_CLEAR * np.maximum(self.thresholds - d, 0.0))
         return np.concatenate(parts, axis=2)
 
-    def zmp_inside(self, xa: np.ndarray, xb: np.ndarray, duration=None) -> np.ndarray:
-        """(B, S) [m] each sample's ZMP distance inside the feet's polygon (its nearest edge;
-        -0.1 where the floor would not push) of the transitions ``xa`` -> ``xb`` (B, m)."""
-        duration = self.spacing if duration is None else duration
-        zmp = transition_zmp(self.model, self.angles, xa, xb, duration)  # (B, S, 2)
-        inside = (self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)).min(axis=-1)
-        return np.where(np.isfinite(inside), inside, -0.1)
-
     def turning(self, x: np.ndarray) -> float:
         """[N m] the largest vertical moment the transitions ask of the feet."""
-        _, moment = transition_zmp(self.model, self.angles, x, np.roll(x, -1, axis=0),
-                                   self.spacing, pivot=self.pivot)  # fmt: skip
-        return float(np.abs(moment).max())
+        return float(np.abs(self._zmp_terms(x, np.roll(x, -1, axis=0), self.spacing)[2]).max())
 
-    def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray) -> np.ndarray:
-        """(B, S x (E + 1)) residuals of the transitions ``xa`` -> ``xb`` (B, m): each
-        sample's ZMP short of :data:`ZMP_MARGIN` inside each edge of the feet's polygon, and
-        its vertical moment beyond :data:`TURNING_SHARE` of the feet's friction (over the
-        weight: metres, as the ZMP's)."""
+    def _zmp_terms(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray):
+        """Per sample of the transitions ``xa`` -> ``xb`` (B, m): the ZMP's distance inside
+        each edge of the feet's polygon (B, S, E) [m] (-0.1 where the floor would not push),
+        its distance from the soles' middle along the line between them (B, S) [m] and the
+        vertical moment (B, S) [N m]."""
         zmp, moment = transition_zmp(self.model, self.angles, xa, xb, duration,
                                      pivot=self.pivot)  # fmt: skip
         inside = self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)
         inside = np.where(np.isfinite(inside), inside, -0.1)  # the floor would not push
+        across = np.abs(np.nan_to_num((zmp - self.pivot) @ self.across, nan=self.separation))
+        return inside, across, moment
+
+    def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray) -> np.ndarray:
+        """(B, S x (E + 2)) residuals of the transitions ``xa`` -> ``xb`` (B, m): each
+        sample's ZMP short of :func:`zmp_margin_target` inside each edge of the feet's polygon,
+        beyond where a foot carries :data:`FOOT_SHARE`, and its vertical moment beyond
+        :data:`TURNING_SHARE` of the feet's friction (over the weight: metres, as the
+        ZMP's)."""
+        inside, across, moment = self._zmp_terms(xa, xb, duration)
+        unloaded = np.maximum(across - self.share_reach, 0.0)
         turning = np.maximum(np.abs(moment) - self.turning_limit, 0.0) / self.weight
-        return W_ZMP * np.concatenate([np.maximum(ZMP_MARGIN - inside, 0.0).reshape(len(xa), -1),
-                                       turning], axis=1)  # fmt: skip
+        return W_ZMP * np.concatenate([np.maximum(self.margin - inside, 0.0).reshape(len(xa), -1),
+                                       unloaded, turning], axis=1)  # fmt: skip
+
+    def foot_share(self, x: np.ndarray) -> float:
+        """The smallest share of the weight either foot carries by the lever rule over every
+        transition's samples (0.5: the ZMP midway between the soles)."""
+        _, across, _ = self._zmp_terms(x, np.roll(x, -1, axis=0), self.spacing)
+        return float(0.5 - across.max() / self.separation)
 
     def zmp_margin(self, x: np.ndarray) -> float:
         """[m] the smallest ZMP margin over every transition's samples (negative: outside)."""
-        return float(self.zmp_inside(x, np.roll(x, -1, axis=0)).min())
+        return float(self._zmp_terms(x, np.roll(x, -1, axis=0), self.spacing)[0].min())
 
     def _steps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         change = np.roll(x, -1, axis=0) - x  # (n, m): k -> k + 1
@@ -277,12 +311,13 @@ class _Problem:
         and end key-poses (one batched evaluation of every transition's probes)."""
         m, n = self.m, self.n
         xb = np.roll(x, -1, axis=0)
-        base = self.zmp_residuals(x, xb, self.spacing)
-        out = np.zeros((n, base.shape[1], 2 * m))
-        # only transitions whose ZMP comes near the margin have a derivative: the hinge is
-        # flat elsewhere (a probe moves the ZMP by micrometres)
-        near = (self.zmp_inside(x, xb).min(axis=1) < ZMP_MARGIN + NEAR_ZMP) | (
-            base[:, -len(SAMPLES):] > 0).any(axis=1)
+        inside, across, moment = self._zmp_terms(x, xb, self.spacing)
+        out = np.zeros((n, len(SAMPLES) * (inside.shape[2] + 2), 2 * m))
+        # only transitions near a hinge's corner have a derivative: the hinges are flat
+        # elsewhere (a probe moves the ZMP by micrometres)
+        near = ((inside.min(axis=(1, 2)) < self.margin + NEAR_ZMP)
+                | (across.max(axis=1) > self.share_reach - NEAR_ZMP)
+                | (np.abs(moment).max(axis=1) > self.turning_limit))  # fmt: skip
         if not near.any():
             return out
         k = np.flatnonzero(near)
@@ -294,34 +329,6 @@ class _Problem:
                                np.repeat(self.spacing[k], 2 * m + 1)).reshape(len(k), 2 * m + 1, -1)
         out[k] = np.swapaxes((r[:, 1:] - r[:, :1]) / _H, 1, 2)
         return out
-
-
-def _plant_feet(problem: _Problem, x: np.ndarray) -> np.ndarray:
-    """The leg joints moved (Gauss-Newton, least change) so that the feet hold their places
-    exactly: sole rotations and separation to 1e-10, the rest unchanged."""
-    model = problem.model
-    legs = [k for k, name in enumerate(problem.names) if name in model.leg_joints]
-    left, right = model.fixed_frames
-
-    def feet(xs: np.ndarray) -> np.ndarray:
-        poses = link_poses(model, problem.angles(xs))
-        return np.concatenate([
-            _skew(np.swapaxes(problem.sole0[0], -1, -2) @ poses[left.name][0]),
-            _skew(np.swapaxes(problem.sole0[1], -1, -2) @ poses[right.name][0]),
-            poses[left.name][1] - poses[right.name][1] - problem.separation0], axis=1)  # fmt: skip
-
-    out = x.copy()
-    for k in range(len(out)):
-        for _ in range(20):
-            probe = np.repeat(out[k:k + 1], len(legs) + 1, axis=0)
-            probe[1 + np.arange(len(legs)), legs] += _H
-            r = feet(probe)
-            if np.abs(r[0]).max() < 1e-10:
-                break
-            jac = ((r[1:] - r[0]) / _H).T
-            out[k, legs] -= np.linalg.lstsq(jac, r[0], rcond=None)[0]
-            out[k] = np.clip(out[k], problem.lower, problem.upper)
-    return out
 
 
 def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray],
@@ -354,14 +361,14 @@ def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray],
         if near <= watched:
             break
         watched |= near
-    x = _plant_feet(problem, x)
+    x = plant_feet(problem, x)
     angles = problem.angles(x)
     poses = link_poses(model, angles)
     points = robot_points(model, angles, poses=poses)
     neutral_points = robot_points(model, {k: np.repeat(v, n) for k, v in model.neutral.items()})
     left, right = model.fixed_frames
     middle = 0.5 * (poses[left.name][1] + poses[right.name][1])
-    corners = _sole_error(problem, poses)
+    corners = sole_error(problem, poses)
     excess, _ = problem._steps(x)
     distances = pair_distances(model, poses=poses) if all_pairs else np.full((n, 1), np.inf)
     return RobotKeyposes(
@@ -372,23 +379,10 @@ def solve_keyposes(model: RobotModel, target: dict[str, np.ndarray],
         feet_error_m=corners,
         clearance_min_m=float(distances.min()),
         zmp_margin_m=problem.zmp_margin(x),
+        zmp_margin_target_m=problem.margin,
+        foot_share=problem.foot_share(x),
         turning_Nm=problem.turning(x),
         turning_limit_Nm=float(problem.turning_limit),
         step_excess_rad=float(max(excess.max(), 0.0)),
         seconds=time.perf_counter() - start,
     )
-
-
-def _sole_error(problem: _Problem, poses) -> float:
-    """[m] the largest distance of a right sole corner from where the left sole's placement
-    and the neutral separation put it (both feet flat and in place: 0)."""
-    model = problem.model
-    left, right = model.fixed_frames
-    corners = np.asarray(model.sole_corners[right.parent])
-    placed = (poses[left.name][1] - problem.separation0)[:, None, :]
-    r_left = poses[left.name][0] @ np.swapaxes(problem.sole0[0], -1, -2) @ problem.sole0[1]
-    frame = poses[right.parent]
-    offset = np.asarray(right.origin)
-    actual = frame[1][:, None, :] + (corners @ np.swapaxes(frame[0], 1, 2))
-    wanted = placed + ((corners - offset) @ np.swapaxes(r_left, 1, 2))
-    return float(np.linalg.norm(actual - wanted, axis=-1).max())

@@ -22,7 +22,10 @@ from dancebench.robots.kinematics import link_poses
 from dancebench.robots.model import RobotModel
 from dancebench.robots.nao.momentum import inertia_matrix, multibody_zmp
 
-SAMPLES = np.linspace(0.0, 1.0, 5)  #: points of each transition the ZMP is checked at
+#: points of each transition the ZMP is checked at. At 5 (every quarter) G1's ZMP came
+#: 6.4 mm from the soles' edge between them where they said 15 (CMU 05_03, at 3/8 of a
+#: transition); at 9 the least margin is within 1.4 mm of 41 points' on the four clips
+SAMPLES = np.linspace(0.0, 1.0, 9)
 _H = 1e-3  #: [s] the finite-difference step in time
 _OFFSETS = np.array([-2.0, -1.0, 0.0, 1.0, 2.0]) * _H
 
