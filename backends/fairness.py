@@ -135,6 +135,23 @@ ALTERNATIVES: dict[str, dict[str, dict[str, object]]] = {
     "dart": {"pgs_lcp": {"lcp_solver": "pgs"}},
 }
 
+
+
+def alternatives(engine: str, robot=None) -> dict[str, dict[str, object]]:
+    """:data:`ALTERNATIVES` of ``engine`` for ``robot`` (a RobotModel; NAO's when None): for
+    PyBullet also the constraint solver the robot does not use (``dantzig_mlcp`` for a
+    sequential-impulse robot, ``sequential_impulse`` for a Dantzig one, which has no
+    iteration count to raise)."""
+    out = dict(ALTERNATIVES.get(engine, {}))
+    if engine == "pybullet":
+        if robot is not None and robot.pybullet_solver == "dantzig":
+            out.pop("solver_iterations_200")
+            out["sequential_impulse"] = {"solver": "si"}
+        else:
+            out["dantzig_mlcp"] = {"solver": "dantzig"}
+    return out
+
+
 #: How an option changes what the engine reports: option -> (settings key, value map).
 _OPTION_SETTINGS: dict[str, tuple[str, dict[str, str] | None]] = {
     "cone": ("cone", {"elliptic": "mjCONE_ELLIPTIC", "pyramidal": "mjCONE_PYRAMIDAL"}),

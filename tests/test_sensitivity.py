@@ -74,3 +74,30 @@ def test_the_command_plays_every_case_with_its_settings(tmp_path, capsys):
 def test_kinematic_mode_is_refused(tmp_path, capsys):
     assert main(["sensitivity", "--mode", "kinematic", "--out", str(tmp_path / "x")]) == 2
     assert "dynamic" in capsys.readouterr().err
+
+
+def test_pybullet_s_other_solver_is_an_alternative_of_every_robot():
+    """NAO and OP3 run the sequential impulse: Dantzig is their alternative; G1 runs Dantzig,
+    a direct solver with no iteration count to raise: the sequential impulse is its."""
+    for robot, other, gone in (("nao", "dantzig_mlcp", None), ("op3", "dantzig_mlcp", None),
+                               ("g1", "sequential_impulse", "solver_iterations_200")):  # fmt: skip
+        cases = {name: options for name, _, options in settings_cases("pybullet", robot)}
+        assert cases[other] == {"solver": "dantzig" if other == "dantzig_mlcp" else "si"}
+        assert gone not in cases and "erp_0.8" in cases
+
+
+@pytest.mark.slow  # a long run: in the slow set CI runs once
+def test_the_command_plays_another_robot_s_dance_on_that_robot(tmp_path):
+    require("pybullet")
+    out = tmp_path / "sens"
+    assert main(["sensitivity", "--robot", "g1", "--mocap", str(SHORT), "--backends",
+                 "pybullet", "--out", str(out), "--quiet", "--jobs", "1"]) == 0  # fmt: skip
+    document = json.loads((out / "sensitivity.json").read_text())
+    played = document["cases"]["pybullet"]
+    assert list(played) == [name for name, _, _ in settings_cases("pybullet", "g1")]
+    for entry in played.values():
+        assert entry["status"] == "ok", entry["reason"]
+        assert entry["settings"]["options"] == entry["options"]
+    assert played["protocol"]["settings"]["solver"].startswith("MLCP, Dantzig")
+    assert played["sequential_impulse"]["settings"]["solver"] == "sequential impulse"
+    assert document["inputs"]["robot"] == "g1"

@@ -43,25 +43,29 @@ MEASURES = (
 _FLOOR = {"_mm": 1.0, "_s": 0.02, "_rad": 0.01, "_rad_s": 0.1, "_frames": 3, "_fraction": 0.01}
 
 
-def settings_cases(engine: str) -> list[tuple[str, float, dict]]:
-    """``(setting name, time step [s], backend options)`` of every case one engine plays."""
-    from dancebench.backends.fairness import ALTERNATIVES, DEFAULT_TIMESTEP
+def settings_cases(engine: str, robot: str = "nao") -> list[tuple[str, float, dict]]:
+    """``(setting name, time step [s], backend options)`` of every case one engine plays
+    with ``robot`` (its registry name)."""
+    from dancebench.backends.fairness import DEFAULT_TIMESTEP, alternatives
+    from dancebench.robots.registry import robot as robot_model
 
     cases: list[tuple[str, float, dict]] = [("protocol", DEFAULT_TIMESTEP, {})]
     cases += [(f"dt_{1e3 * dt:g}ms", dt, {}) for dt in TIMESTEPS if dt != DEFAULT_TIMESTEP]
     cases += [(name, DEFAULT_TIMESTEP, dict(options))
-              for name, options in ALTERNATIVES.get(engine, {}).items()]  # fmt: skip
+              for name, options in alternatives(engine, robot_model(robot)).items()]  # fmt: skip
     return cases
 
 
-def play_case(engine: str, timestep: float, options: dict, times, q) -> dict:
-    """One dynamic replay: ``{"status", "reason", "settings", "measures": {name: value}}``."""
+def play_case(engine: str, timestep: float, options: dict, times, q, robot: str = "nao") -> dict:
+    """One dynamic replay of ``robot`` (its registry name): ``{"status", "reason",
+    "settings", "measures": {name: value}}``."""
     from dancebench import backends
     from dancebench.backends.replay import play
     from dancebench.measures.recording import measures
+    from dancebench.robots.registry import robot as robot_model
 
     try:
-        backend = backends.make(engine, timestep=timestep, **options)
+        backend = backends.make(engine, timestep=timestep, robot=robot_model(robot), **options)
     except Exception as error:  # a setting the engine refuses is a finding, not a crash
         return {"status": "failed", "reason": f"{type(error).__name__}: {error}",
                 "settings": None, "measures": {}}  # fmt: skip
@@ -94,9 +98,9 @@ def run_sensitivity(
     dance = prepare_dance(inputs, with_table=False)
     times, q = trajectory_array(dance)
     tasks = [(engine, name, dt, options) for engine in engines
-             for name, dt, options in settings_cases(engine)]  # fmt: skip
+             for name, dt, options in settings_cases(engine, inputs.robot)]  # fmt: skip
     progress.step(f"{len(tasks)} dynamic replays of {times[-1]:.1f} s, {jobs} at a time")
-    arguments = [(engine, dt, options, times, q) for engine, _, dt, options in tasks]
+    arguments = [(engine, dt, options, times, q, inputs.robot) for engine, _, dt, options in tasks]
     if jobs > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
