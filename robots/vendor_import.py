@@ -121,9 +121,10 @@ ROBOTS: dict[str, dict] = {
         # MuJoCo's kv: NAO's (3, 1) let G1's stance legs sag 1.2 mm standing still (6x NAO's
         # mass, 2.3x its size); at 10x, 0.3 mm. Dancing, the legs at 30 bent under the load
         # (the torso tilted 0.6-1.4 deg) and rocked the robot onto its soles' edges on the
-        # modern dances; at 120 they hold (0.2 deg), at 180 the stance feet chatter and slip.
-        # The upper body at 10 let the arms' swing reach the soles' edge (CMU 05_02), 20
-        # keeps 7 mm. OP3 is NAO's size: NAO's.
+        # modern dances; at (120, 20) they hold (0.2 deg); at (180, 60) the stance feet
+        # chattered and slid 5-13 mm. The upper body at 10 left the pirouette's CoP 4 mm
+        # inside the soles, at 20 7 mm (with the solve's 15 mm ZMP margin of then). OP3 is
+        # NAO's size: NAO's.
         "servo_damping": (120.0, 20.0),
         # 50 sequential-impulse iterations leave G1's 29-joint chain of 33 kg unconverged:
         # the robot rocked toe to heel at 8 Hz on every dance, the CoP at the soles' edges

@@ -230,25 +230,27 @@ class _Problem:
         """[N m] the largest vertical moment the transitions ask of the feet."""
         return float(np.abs(self._zmp_terms(x, np.roll(x, -1, axis=0), self.spacing)[2]).max())
 
-    def _zmp_terms(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray):
-        """Per sample of the transitions ``xa`` -> ``xb`` (B, m): the ZMP's distance inside
-        each edge of the feet's polygon (B, S, E) [m] (-0.1 where the floor would not push),
-        its distance from the soles' middle along the line between them (B, S) [m] and the
-        vertical moment (B, S) [N m]."""
-        zmp, moment = transition_zmp(self.model, self.angles, xa, xb, duration,
+    def _zmp_terms(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray,
+                   samples: np.ndarray = SAMPLES):  # fmt: skip
+        """Per sample (of ``samples``) of the transitions ``xa`` -> ``xb`` (B, m): the ZMP's
+        distance inside each edge of the feet's polygon (B, S, E) [m] (-0.1 where the floor
+        would not push), its distance from the soles' middle along the line between them
+        (B, S) [m] and the vertical moment (B, S) [N m]."""
+        zmp, moment = transition_zmp(self.model, self.angles, xa, xb, duration, samples,
                                      pivot=self.pivot)  # fmt: skip
         inside = self.offsets - np.einsum("ei,bsi->bse", self.normals, zmp)
         inside = np.where(np.isfinite(inside), inside, -0.1)  # the floor would not push
         across = np.abs(np.nan_to_num((zmp - self.pivot) @ self.across, nan=self.separation))
         return inside, across, moment
 
-    def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray) -> np.ndarray:
-        """(B, S x (E + 2)) residuals of the transitions ``xa`` -> ``xb`` (B, m): each
-        sample's ZMP short of :func:`zmp_margin_target` inside each edge of the feet's polygon,
-        beyond where a foot carries :data:`FOOT_SHARE`, and its vertical moment beyond
-        :data:`TURNING_SHARE` of the feet's friction (over the weight: metres, as the
-        ZMP's)."""
-        inside, across, moment = self._zmp_terms(xa, xb, duration)
+    def zmp_residuals(self, xa: np.ndarray, xb: np.ndarray, duration: np.ndarray,
+                      samples: np.ndarray = SAMPLES) -> np.ndarray:  # fmt: skip
+        """(B, S x (E + 2)) residuals of the transitions ``xa`` -> ``xb`` (B, m) at
+        ``samples`` (S,): each sample's ZMP short of :func:`zmp_margin_target` inside each
+        edge of the feet's polygon, beyond where a foot carries :data:`FOOT_SHARE`, and its
+        vertical moment beyond :data:`TURNING_SHARE` of the feet's friction (over the weight:
+        metres, as the ZMP's)."""
+        inside, across, moment = self._zmp_terms(xa, xb, duration, samples)
         unloaded = np.maximum(across - self.share_reach, 0.0)
         turning = np.maximum(np.abs(moment) - self.turning_limit, 0.0) / self.weight
         return W_ZMP * np.concatenate([np.maximum(self.margin - inside, 0.0).reshape(len(xa), -1),
@@ -309,25 +311,31 @@ class _Problem:
     def _zmp_jacobian(self, x: np.ndarray) -> np.ndarray:
         """(n, R_z, 2m): each transition's ZMP residuals by forward differences in its start
         and end key-poses (one batched evaluation of every transition's probes)."""
-        m, n = self.m, self.n
+        m, n, count = self.m, self.n, len(SAMPLES)
         xb = np.roll(x, -1, axis=0)
         inside, across, moment = self._zmp_terms(x, xb, self.spacing)
-        out = np.zeros((n, len(SAMPLES) * (inside.shape[2] + 2), 2 * m))
-        # only transitions near a hinge's corner have a derivative: the hinges are flat
-        # elsewhere (a probe moves the ZMP by micrometres)
-        near = ((inside.min(axis=(1, 2)) < self.margin + NEAR_ZMP)
-                | (across.max(axis=1) > self.share_reach - NEAR_ZMP)
-                | (np.abs(moment).max(axis=1) > self.turning_limit))  # fmt: skip
+        edges = inside.shape[2]
+        out = np.zeros((n, count * (edges + 2), 2 * m))
+        # only samples near a hinge's corner have a derivative: the hinges are flat elsewhere
+        # (a probe moves the ZMP by micrometres), so the probes are evaluated at those alone
+        near = ((inside.min(axis=2) < self.margin + NEAR_ZMP)
+                | (across > self.share_reach - NEAR_ZMP)
+                | (np.abs(moment) > self.turning_limit))  # fmt: skip
         if not near.any():
             return out
-        k = np.flatnonzero(near)
+        k = np.flatnonzero(near.any(axis=1))
+        at = np.flatnonzero(near[k].any(axis=0))  # the samples any of them needs
         probe_a = np.repeat(x[k, None], 2 * m + 1, axis=1)  # (K, 2m+1, m)
         probe_b = np.repeat(xb[k, None], 2 * m + 1, axis=1)
         probe_a[:, 1:m + 1] += _H * np.eye(m)
         probe_b[:, m + 1:] += _H * np.eye(m)
         r = self.zmp_residuals(probe_a.reshape(-1, m), probe_b.reshape(-1, m),
-                               np.repeat(self.spacing[k], 2 * m + 1)).reshape(len(k), 2 * m + 1, -1)
-        out[k] = np.swapaxes((r[:, 1:] - r[:, :1]) / _H, 1, 2)
+                               np.repeat(self.spacing[k], 2 * m + 1),
+                               SAMPLES[at]).reshape(len(k), 2 * m + 1, -1)  # fmt: skip
+        # the rows of those samples in the full layout: margins (sample-major), shares, turning
+        rows = np.concatenate([(at[:, None] * edges + np.arange(edges)).ravel(),
+                               count * edges + at, count * (edges + 1) + at])  # fmt: skip
+        out[k[:, None], rows[None, :]] = np.swapaxes((r[:, 1:] - r[:, :1]) / _H, 1, 2)
         return out
 
 
