@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from dance_variants import cut
+from engines import require
 from lever_rule import least_foot_share
 
 from dancebench.humanoid import solve as solving
@@ -98,6 +99,57 @@ def test_joint_inertias_are_mujoco_s_mass_matrix_diagonal(name):
         unit[dof] = 1.0
         mujoco.mj_mulM(compiled, data, column, unit)  # M e_dof: its diagonal entry at dof
         assert ours[joint] == pytest.approx(column[dof], rel=1e-9, abs=1e-12), joint
+
+
+@pytest.mark.parametrize("name", ["op3", "g1"])
+def test_the_zmp_margin_is_six_hundredths_of_the_com_height_an_engine_stands_at(name):
+    """The margin the solve asks (:func:`zmp_margin_target`) from MuJoCo's own CoM of the
+    robot standing still on its floor in the neutral pose (it sinks ~0.5 mm into the soft
+    contact: 0.03 mm of margin)."""
+    from dancebench import backends
+
+    require("mujoco")
+    model = robot(name)
+    with backends.make("mujoco", robot=model) as engine:
+        engine.reset(model.neutral)
+        engine.step(300)
+        height = float(engine.state().com[2])
+    assert solving.zmp_margin_target(model) == pytest.approx(0.06 * height, abs=1e-4)
+
+
+def _problem_near_its_hinges(name: str):
+    """A key-pose problem of four poses whose transitions bring the ZMP near the margin,
+    the feet's share and the turning limit (arms and waist swung hard, 0.12 s apart)."""
+    model = robot(name)
+    names = [j.name for j in model.joints if j.name not in model.mimic]
+    neutral = np.array([model.neutral.get(n, 0.0) for n in names])
+    rng = np.random.default_rng(11)
+    free = np.array([n not in model.leg_joints for n in names])
+    x = neutral + free * rng.uniform(-0.7, 0.7, (4, len(names)))
+    from dancebench.robots.labels import robot_points
+
+    target = robot_points(model, {k: np.repeat(v, 4) for k, v in model.neutral.items()})
+    problem = solving._Problem(model, target, np.full(4, 0.12), (), np.zeros(0), 1.0)
+    return problem, x
+
+
+@pytest.mark.parametrize("name", ["op3", "g1"])
+def test_the_zmp_jacobian_is_the_residuals_finite_difference(name):
+    """The solve differentiates the transitions' ZMP residuals at their near samples only:
+    against brute-force forward differences of every residual in every variable."""
+    problem, x = _problem_near_its_hinges(name)
+    ours = problem._zmp_jacobian(x)  # (n, R, 2m)
+    m, h = problem.m, 1e-6
+    base = problem.zmp_residuals(x, np.roll(x, -1, axis=0), problem.spacing)
+    assert (base > 0).any()  # some hinge is active, or this compares zeros
+    for k in range(problem.n):
+        nxt = (k + 1) % problem.n
+        for j in range(2 * m):
+            xa, xb = x[k:k + 1].copy(), x[nxt:nxt + 1].copy()
+            (xa if j < m else xb)[0, j % m] += h
+            column = (problem.zmp_residuals(xa, xb, problem.spacing[k:k + 1])[0]
+                      - base[k]) / h  # fmt: skip
+            assert np.allclose(ours[k, :, j], column, atol=1e-6), (k, j)
 
 
 @pytest.fixture(scope="module")
