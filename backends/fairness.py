@@ -136,7 +136,6 @@ ALTERNATIVES: dict[str, dict[str, dict[str, object]]] = {
 }
 
 
-
 def alternatives(engine: str, robot=None) -> dict[str, dict[str, object]]:
     """:data:`ALTERNATIVES` of ``engine`` for ``robot`` (a RobotModel; NAO's when None): for
     PyBullet also the constraint solver the robot does not use (``dantzig_mlcp`` for a
