@@ -43,6 +43,7 @@ def test_an_op3_run_is_a_complete_results_folder_of_op3(op3_run):
     report = (op3_run / "report.md").read_text()
     assert "Robotis OP3" in report and "Can Robotis OP3 dance it?" in report
     assert "eqs. 6-15" in report  # the report says the analytic retargeting is NAO's
+    assert "OP3's analytic" not in report and "(non-adapted)" not in report  # NAO's columns
     for name, block in metrics["backends"].items():
         assert block["status"] == "ok", (name, block["reason"])
         assert block["dynamic"]["frames"] == block["dynamic"]["frames_measured"]

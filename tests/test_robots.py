@@ -186,3 +186,17 @@ def test_pybullet_s_solver_switch_prints_nothing():
                           timeout=120)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout == "end\n"
+
+
+def test_another_robot_s_table_1_words_keep_the_analytic_retargeting_nao_s():
+    """The report renames NAO to the robot everywhere but where NAO is meant: Table 1's
+    paragraph says the analytic columns are the paper's retargeting, which the robot lacks."""
+    from dancebench.report.document import Paragraph
+    from dancebench.report.robot_words import keypose_text, renamed
+
+    metrics = {"inputs": {"robot": "g1"},
+               "refinement": {"closer_than_neutral": 7, "keyposes": 8}}  # fmt: skip
+    (block,) = renamed([Paragraph(keypose_text(metrics))], "Unitree G1")
+    assert "which this robot does not have" in block.text
+    assert "Unitree G1's analytic" not in block.text and "Unitree G1 has" not in block.text
+    assert "closer than the neutral pose on 7 of 8" in block.text

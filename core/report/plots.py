@@ -130,7 +130,10 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "Similarity per key-pose (Table 1)",
             "Pose error (eq. 16) [mm] between each adapted key-pose and NAO's pose from the "
             "extracted angles (adapted), NAO's neutral pose (neutral), and the angles extracted "
-            "from key-poses synthesised without adaptation (non-adapted). Lower is more similar.",
+            "from key-poses synthesised without adaptation (non-adapted). Lower is more similar."
+            if model.name == "nao" else "Pose error (eq. 16) [mm] between each key-pose "
+            "adapted to the robot and the robot in its neutral pose (neutral) and in the "
+            "key-pose it dances (danced). Lower is more similar.",
             bars.keypose_similarity_png(rows),
             "the run has no key-pose table",
         )
@@ -139,8 +142,9 @@ def render_plots(metrics: dict, series: dict) -> Plots:
         add(
             "keyposes",
             "Key-poses: adapted human pose beside NAO's",
-            "Each pair: the adapted human key-pose (blue) and NAO in the clamped angles it "
-            "dances (orange), hips centre at the origin; darker lines are the left side."
+            "Each pair: the adapted human key-pose (blue) and NAO in the "
+            + ("clamped" if model.name == "nao" else "solved") + " angles it dances (orange), "
+            "hips centre at the origin; darker lines are the left side."
             + (" The stepping dance plays each key-pose many times, each a little different: "
                "NAO is drawn at the played instant closest to Table 1's danced mean."
                if isinstance((metrics.get("trajectory") or {}).get("steps"), dict) else ""),

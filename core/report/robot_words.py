@@ -67,7 +67,8 @@ def keypose_text(metrics: dict) -> str:
     text = ("Pose error (eq. 16) in mm between each key-pose adapted to this robot's "
             "segment lengths (eqs. 2-5) and the robot: in its neutral pose (neutral) and in "
             "the key-pose the trajectory dances (danced). Lower is closer. There is no "
-            "adapted, non-adapted or optimised column: those are NAO's analytic retargeting.")
+            "adapted, non-adapted or optimised column: those belong to the paper's analytic "
+            "retargeting (eqs. 6-15), which this robot does not have.")
     if closer is not None and n:
         text += f" The danced key-pose is closer than the neutral pose on {closer} of {n}."
     return text
