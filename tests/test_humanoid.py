@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from dance_variants import cut
 from engines import require
-from lever_rule import least_foot_share
+from standing_balance import least_foot_share
 
 from dancebench.humanoid import solve as solving
 from dancebench.humanoid.clearance import pair_distances

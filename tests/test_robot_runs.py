@@ -9,7 +9,7 @@ import subprocess
 import sys
 
 import pytest
-from lever_rule import least_foot_share
+from standing_balance import largest_turning, least_foot_share
 
 from dancebench import schemas
 from dancebench.humanoid import solve as solving
@@ -77,11 +77,8 @@ def test_g1_dances_a_modern_dance_within_every_target_in_every_engine(clip, tmp_
     the CoP at least 5 mm inside in every engine, every key-pose closer than its neutral pose.
     What the solve claims of the transitions holds on the 100 Hz trajectory, computed by
     other code (the kinematic balance; the momentum module): its ZMP margin, each foot's
-    share of the weight (the pirouette swings the ZMP towards one foot: the share binds) and
-    the turning (it binds on 05_03)."""
+    share of the weight (it binds on both) and the vertical moment the feet must hold."""
     import numpy as np
-
-    from dancebench.robots.nao.momentum import com_and_angular_momentum
 
     out = tmp_path / "g1"
     done = _run("run", "--robot", "g1", "--mocap", clip, "--mode", "dynamic", "--out", str(out))
@@ -104,13 +101,12 @@ def test_g1_dances_a_modern_dance_within_every_target_in_every_engine(clip, tmp_
     share = least_foot_share(times, angles, model)
     assert share > solving.FOOT_SHARE - 0.03, share
     assert abs(share - refinement["foot_share_min"]) < 0.03
-    if clip == "cmu_05_02_modern_dance_pirouette_cc":
-        assert refinement["foot_share_min"] < solving.FOOT_SHARE + 0.01  # it binds
-    else:
-        com, momentum = com_and_angular_momentum(times, angles, model=model)
-        turning = np.abs(np.gradient(momentum[:, 2], times)).max()
-        assert turning <= 1.1 * refinement["turning_limit_Nm"], turning
-        assert refinement["turning_max_Nm"] > 0.9 * refinement["turning_limit_Nm"]  # it binds
+    assert refinement["foot_share_min"] < solving.FOOT_SHARE + 0.01  # it binds on both
+    # the solve's turning is its transitions' at their shortest spacing: the trajectory asks
+    # no more, and about as much (0.7-0.95 of it on the clips and variants)
+    turning = largest_turning(times, angles, model)
+    assert turning <= 1.05 * refinement["turning_limit_Nm"], turning
+    assert 0.7 * refinement["turning_max_Nm"] < turning < 1.05 * refinement["turning_max_Nm"]
 
 
 def test_a_sweep_over_robots_compares_them_side_by_side(tmp_path):
