@@ -5,6 +5,8 @@ In kinematic mode every engine is given the same joint angles, so they must agre
 Two exceptions are allowed: engines measure the depth of a deep box-box overlap differently
 (within ``DEPTH_TOLERANCE_MM``), and a grazing contact (no deeper than ``GRAZING_MM``) may be
 reported by one engine's narrow phase and not another's (``grazing``, named in the report).
+A normalised similarity is judged by eq. 16 where every engine reached the target within the
+pose tolerance at every frame (:func:`_normalised_within_pose_tolerance`).
 In dynamic mode nothing forces agreement; the spreads are reported as they are, and the
 largest ones are said in words.
 """
@@ -81,6 +83,8 @@ def compare(per_backend: Mapping[str, Mapping], mode: str) -> dict:
             same = entry["spread"] <= _tolerance(key)
         else:
             same = len({repr(v) for v in values.values()}) == 1
+        if not same and _normalised_within_pose_tolerance(key, flat, names):
+            same, entry["judged_by"] = True, _eq16_max_key(key)
         if not same and grazing and key.startswith(_COLLISIONS) and \
                 key != _COLLISIONS + "max_depth_mm":  # fmt: skip
             same = True  # they differ only by grazing contacts (result["grazing"])
@@ -94,6 +98,27 @@ def compare(per_backend: Mapping[str, Mapping], mode: str) -> dict:
     else:
         result["agree"] = None
     return result
+
+
+def _eq16_max_key(key: str) -> str:
+    return key.replace("normalised_mean", "eq16_max_mm")
+
+
+def _normalised_within_pose_tolerance(key: str, flat: Mapping[str, Mapping],
+                                      names: list[str]) -> bool:  # fmt: skip
+    """Whether ``key`` is a normalised similarity whose eq. 16 is within the pose tolerance
+    (:data:`KINEMATIC_TOLERANCES` ``_mm``) at every frame in every engine.
+
+    The normalised form divides eq. 16 by the target's own eq. 16 from the neutral pose. Where
+    a group barely leaves neutral (a standing G1's legs: thousandths of a mm), 0.0005 mm of eq. 16,
+    a twentieth of the tolerance, reads 0.82 where an exact engine reads 1. The engines
+    agree on that pose; its normalised form is ill-conditioned, so eq. 16 judges it.
+    """
+    if "normalised_mean" not in key:
+        return False
+    worst = [flat[b].get(_eq16_max_key(key)) for b in names]
+    return all(isinstance(v, int | float) and not isinstance(v, bool) and
+               0.0 <= v <= KINEMATIC_TOLERANCES["_mm"] for v in worst)  # fmt: skip
 
 
 def grazing_contacts(flat: Mapping[str, Mapping], names: list[str]) -> list[dict] | None:

@@ -113,6 +113,12 @@ def kinematic_sentences(result: dict) -> list[str]:
             text += (f" `{contact['pair']}` grazes ({fmt(contact['depth_mm'], 'mm')} deep at "
                      f"most; frames: {frames}): under the {GRAZING_MM} mm at which engines' "
                      "narrow phases stop agreeing on a touch, counted as agreement.")  # fmt: skip
+        for key, entry in measures.items():
+            if entry.get("judged_by"):
+                text += (f" {label(key)} differs by {entry['spread']:.3g}, yet every engine "
+                         f"reached the target within {KINEMATIC_TOLERANCES['_mm']} mm of eq. 16 "
+                         "at every frame: that group barely leaves the neutral pose, which the "
+                         "normalised form divides by, so eq. 16 judges it.")  # fmt: skip
         return [text]
     out = [
         "**The engines disagree in kinematic mode**, where they are given the same joint "
