@@ -10,11 +10,14 @@ import pytest
 from dancebench.common.balance import GRAVITY
 from dancebench.robots.nao import JOINT_NAMES, joint
 from dancebench.robots.nao.description import INERTIALS
+from dancebench.robots.nao.description import MODEL as _NAO
 from dancebench.robots.nao.kinematics import link_poses
 from dancebench.robots.nao.momentum import TOTAL_MASS, com_and_angular_momentum, multibody_zmp
 from dancebench.stepping import dance, swing
-from dancebench.stepping.leg_effort import _BELOW, LEGS, stance_torques
+from dancebench.stepping.leg_effort import LEGS, _legs, stance_torques
 from dancebench.stepping.whole_body import base_rotations, solve, world_state
+
+_BELOW = _legs(_NAO)[1]  # the links each leg joint moves
 
 RATE = 200.0
 LEFT_LEG = {"LHipPitch": -0.4, "LKneePitch": 0.8, "LAnklePitch": -0.4}

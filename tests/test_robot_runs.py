@@ -35,7 +35,7 @@ def test_an_op3_run_is_a_complete_results_folder_of_op3(op3_run):
     metrics = json.loads((op3_run / "metrics.json").read_text())
     schemas.validate(metrics, "metrics")
     assert metrics["inputs"]["robot"] == "op3"
-    assert metrics["refinement"]["method"] == "humanoid"
+    assert metrics["refinement"]["method"] == "stepping"  # OP3 steps (dancebench.stepping)
     model = robot("op3")
     header = next(csv.reader((op3_run / "trajectory.csv").open()))
     assert header == ["time_s", *model.joint_names]
@@ -68,6 +68,22 @@ def test_op3_dances_the_salsa_within_every_target_in_every_engine(op3_run):
         assert block["kinematic"]["self_collisions"]["frames"] == 0, name
     rows = metrics["keyposes"]
     assert all(r["danced"]["total"] < r["neutral"]["total"] for r in rows)
+
+
+def test_op3_steps_the_salsa_at_the_beat_in_every_engine(op3_run):
+    """The stepping dance in three engines: every planned touchdown found at the sole's
+    contact, on time and in place; the soles do not slip or turn on the floor."""
+    metrics = json.loads((op3_run / "metrics.json").read_text())
+    planned = metrics["trajectory"]["steps"]["list"]
+    assert len(planned) > 20  # the salsa lead steps on most of its beats
+    assert metrics["refinement"]["feasible"] is True
+    for name, block in metrics["backends"].items():
+        steps, balance = block["dynamic"]["steps"], block["dynamic"]["balance"]
+        assert steps["touchdowns"] == len(planned), name
+        assert steps["timing_error_ms_max"] <= 40.0, name
+        assert steps["placement_error_mm_max"] <= 3.0, name
+        assert max(balance["foot_slip_max_mm"].values()) <= 3.0, name
+        assert abs(balance["yaw_drift_deg"]) <= 3.0, name
 
 
 @pytest.mark.parametrize("clip", ["cmu_05_03_modern_dance_cc",

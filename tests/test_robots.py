@@ -194,8 +194,11 @@ def test_another_robot_s_table_1_words_keep_the_analytic_retargeting_nao_s():
     from dancebench.report.document import Paragraph
     from dancebench.report.robot_words import keypose_text, renamed
 
-    metrics = {"inputs": {"robot": "g1"},
-               "refinement": {"closer_than_neutral": 7, "keyposes": 8}}  # fmt: skip
+    closer, farther = {"danced": {"total": 1.0}, "neutral": {"total": 2.0}}, \
+        {"danced": {"total": 3.0}, "neutral": {"total": 2.0}}  # fmt: skip
+    # counted from Table 1's rows: a stepping dance's refinement record has no count
+    metrics = {"inputs": {"robot": "g1"}, "refinement": {"method": "stepping"},
+               "keyposes": [closer] * 7 + [farther]}  # fmt: skip
     (block,) = renamed([Paragraph(keypose_text(metrics))], "Unitree G1")
     assert "which this robot does not have" in block.text
     assert "Unitree G1's analytic" not in block.text and "Unitree G1 has" not in block.text

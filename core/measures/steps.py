@@ -31,15 +31,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dancebench.common import balance
-from dancebench.robots.nao import JOINT_NAMES, total_mass
-from dancebench.robots.nao.kinematics import link_poses, sole_corners
+from dancebench.robots import kinematics
 
 MATCH_WINDOW_S = 0.15  #: [s] a contact this close to a planned touchdown is its touchdown
 TOUCH_FRACTION = 0.005  #: of the weight: a foot pressing more is touching the floor
 TOUCH_HEIGHT = 0.0005  #: [m] a sole this close to the floor is touching it
 OFF_SAMPLES = 3  #: samples a foot must have been off the floor before a touchdown
 SETTLE_S = 0.05  #: [s] where a foot landed is read this long after its contact
-_ANKLES = ("l_ankle", "r_ankle")
 _FEET = ("left", "right")
 
 
@@ -83,11 +81,21 @@ def yaw_drift_deg(recording, schedule: StepSchedule | None, upright: int) -> flo
     return round(float(np.degrees(drift[k])), 6)
 
 
+def _angles(recording):
+    """(the recording's robot model, its reached angles: joint -> (T,) [rad])."""
+    from dancebench.robots.registry import robot
+
+    model = robot(getattr(recording, "robot", "nao"))  # the robot it was played with
+    return model, dict(zip(model.joint_names, recording.q.T, strict=True))
+
+
 def _foot_poses(recording) -> np.ndarray:
-    """Each foot's world pose (T, 2, 3) (x, y, yaw) from the reached angles and base."""
-    poses = link_poses(dict(zip(JOINT_NAMES, recording.q.T, strict=True)))
+    """Each foot's world pose (T, 2, 3) (x, y, yaw) from the reached angles and base (the
+    pose of the link its sole frame is on: NAO's ankle)."""
+    model, angles = _angles(recording)
+    poses = kinematics.link_poses(model, angles)
     out = np.zeros((len(recording.times), 2, 3))
-    for j, link in enumerate(_ANKLES):
+    for j, link in enumerate(frame.parent for frame in model.fixed_frames):
         r = recording.base_rotation @ poses[link][0]
         p = recording.base_position + np.einsum("tij,tj->ti", recording.base_rotation,
                                                 poses[link][1])  # fmt: skip
@@ -97,7 +105,7 @@ def _foot_poses(recording) -> np.ndarray:
 
 def _lowest_corner(recording) -> np.ndarray:
     """Height (T, 2) [m] of each sole's lowest corner over the floor, reached pose."""
-    corners = sole_corners(dict(zip(JOINT_NAMES, recording.q.T, strict=True)))
+    corners = kinematics.sole_corners(*_angles(recording))
     out = np.zeros((len(recording.times), 2))
     for j, name in enumerate(("LSole", "RSole")):
         z = recording.base_position[:, None, 2] + np.einsum(
@@ -120,7 +128,7 @@ def step_measures(recording, schedule: StepSchedule, upright: int) -> dict:
                                           "placement_error_mm_max": None}  # fmt: skip
     if upright < 2 or not schedule.touchdowns:
         return out
-    weight = total_mass() * balance.GRAVITY
+    weight = _angles(recording)[0].total_mass * balance.GRAVITY
     loaded = (recording.foot_force[:upright] > TOUCH_FRACTION * weight) \
         | (_lowest_corner(recording)[:upright] <= TOUCH_HEIGHT)  # fmt: skip
     rising = np.zeros_like(loaded)

@@ -113,14 +113,15 @@ def commanded_trace(times: np.ndarray, q: np.ndarray, model: RobotModel = NAO) -
     )
 
 
-def stepping_trace(times: np.ndarray, q: np.ndarray) -> BalanceTrace:
-    """The commanded trajectory of a stepping dance: its CoM and whole-body ZMP on the floating
-    base the commanded angles make with the floor (:func:`dancebench.stepping.check.
-    commanded_motion`, world frame), against the soles on the floor."""
+def stepping_trace(times: np.ndarray, q: np.ndarray, model: RobotModel = NAO) -> BalanceTrace:
+    """The commanded trajectory of a stepping dance of ``model``: its CoM and whole-body ZMP on
+    the floating base the commanded angles make with the floor
+    (:func:`dancebench.stepping.check.commanded_motion`, world frame), against the soles on
+    the floor."""
     from dancebench.stepping.check import commanded_motion
 
     times, q = np.asarray(times), np.asarray(q)
-    base, com, zmp = commanded_motion(times, q)
+    base, com, zmp = commanded_motion(times, q, model)
     keep = slice(None, None, _stride(len(times)))
     polygons = balance.support_polygons(base.corners[keep], base.on_floor[keep])
     return BalanceTrace(

@@ -82,9 +82,8 @@ def render_plots(metrics: dict, series: dict) -> Plots:
             "no backend produced measures",
         )
         stepping = isinstance((metrics.get("trajectory") or {}).get("steps"), dict)
-        trace = stepping_trace
         traces: list[BalanceTrace | None] = [
-            trace(series["times"], series["q_commanded"]) if stepping
+            stepping_trace(series["times"], series["q_commanded"], model) if stepping
             else commanded_trace(series["times"], series["q_commanded"], model)]
         for name in dynamic:
             balance = metrics["backends"][name]["dynamic"].get("balance") or {}

@@ -57,13 +57,30 @@ def robot_sentence(metrics: dict) -> str:
             "itself, the objective of NAO's optimised retargeting, standing on both feet "
             "where they stand, the whole-body ZMP of every transition inside the soles, "
             "within its joint limits, speeds and efforts and clear of self-collision "
-            "(`dancebench.humanoid`). It does not step or shift its weight to one foot yet.")
+            f"(`dancebench.humanoid`). {_feet_sentence(metrics)}")
+
+
+def _feet_sentence(metrics: dict) -> str:
+    """What the robot's feet do: it steps, or it stands and why."""
+    refinement = metrics.get("refinement") or {}
+    if refinement.get("method") == "stepping":
+        return ("It steps at the beat like the dancer (`dancebench.stepping`, with this "
+                "robot's footstep range, stance and soles): its legs are the whole-body "
+                "solve's, its upper body that of those key-poses.")
+    if "fallbacks" not in refinement:
+        return "It dances standing on both feet (`--dance standing`)."
+    why = "; ".join(refinement.get("first_check_failures") or []) or "its check failed"
+    if len(refinement["fallbacks"]) == 1:  # no stepping dance was tried
+        return f"It dances standing on both feet, not stepping: {why}."
+    return (f"It dances standing on both feet: no stepping dance passed its check (the first "
+            f"found: {why}).")
 
 
 def keypose_text(metrics: dict) -> str:
     """The Table-1 paragraph of a robot other than NAO (neutral and danced columns)."""
-    refinement = metrics.get("refinement") or {}
-    closer, n = refinement.get("closer_than_neutral"), refinement.get("keyposes")
+    rows = [r for r in metrics.get("keyposes") or [] if "danced" in r and "neutral" in r]
+    closer = sum(1 for r in rows if r["danced"]["total"] < r["neutral"]["total"])
+    n = len(rows)
     text = ("Pose error (eq. 16) in mm between each key-pose adapted to this robot's "
             "segment lengths (eqs. 2-5) and the robot: in its neutral pose (neutral) and in "
             "the key-pose the trajectory dances (danced). Lower is closer. There is no "

@@ -2,7 +2,7 @@
 
 Top: where the feet land, in the world's floor plane [mm]: the plan's soles at the start and
 after each step (grey outlines, the left foot's darker), where the human's landings asked for
-them before NAO's footstep range clipped them (``+``), and each engine's soles where they
+them before the robot's footstep range clipped them (``+``), and each engine's soles where they
 touched down (coloured outlines, read :data:`dancebench.measures.steps.SETTLE_S` after each
 matched touchdown). Bottom: the support timeline, one band per foot for the plan and for each
 engine's dynamic run (a foot is on the floor as :mod:`dancebench.measures.steps` detects a
@@ -15,15 +15,16 @@ import numpy as np
 
 from dancebench.measures.steps import TOUCH_FRACTION, TOUCH_HEIGHT
 from dancebench.report.style import COMMANDED_COLOUR, WIDTH_IN, backend_colour, figure, key, png
-from dancebench.robots import nao
-from dancebench.robots.nao.kinematics import link_poses, sole_corners
+from dancebench.robots import kinematics
+from dancebench.robots.model import RobotModel
 from dancebench.stepping.footsteps import outline
+from dancebench.stepping.robot import stepping_robot
 
 _FEET = ("left", "right")
 MAX_FOOTPRINTS = 40  #: footprints drawn per source (more is a smear)
 
 
-def _engine_feet(series: dict, name: str):
+def _engine_feet(series: dict, name: str, model: RobotModel):
     """Times (T,), each foot's world pose (T, 2, 3) and on-floor flags (T, 2) of an engine's
     dynamic run, or None."""
     prefix = f"{name}.dynamic."
@@ -32,13 +33,14 @@ def _engine_feet(series: dict, name: str):
     q = np.asarray(series[prefix + "q"])
     rotation = np.asarray(series[prefix + "base_rotation"])
     position = np.asarray(series[prefix + "base_position"])
-    angles = dict(zip(nao.JOINT_NAMES, q.T, strict=True))
-    poses, corners = link_poses(angles), sole_corners(angles)
+    angles = dict(zip(model.joint_names, q.T, strict=True))
+    poses = kinematics.link_poses(model, angles)
+    corners = kinematics.sole_corners(model, angles)
     feet = np.zeros((len(q), 2, 3))
     down = np.zeros((len(q), 2), bool)
-    weight = nao.total_mass() * 9.81
+    weight = model.total_mass * 9.81
     force = np.asarray(series[prefix + "foot_force"])
-    for j, (link, sole) in enumerate((("l_ankle", "LSole"), ("r_ankle", "RSole"))):
+    for j, (link, sole) in enumerate((f.parent, f.name) for f in model.fixed_frames):
         r = rotation @ poses[link][0]
         p = position + np.einsum("tij,tj->ti", rotation, poses[link][1])
         feet[:, j, :2], feet[:, j, 2] = p[:, :2], np.arctan2(r[:, 1, 0], r[:, 0, 0])
@@ -63,6 +65,10 @@ def steps_png(metrics: dict, series: dict, engines: list[str]) -> bytes | None:
 
     if "steps.support" not in series or not len(series.get("steps.foot", [])):
         return None
+    from dancebench.report.animation import report_model
+
+    model = report_model(metrics)
+    robot = stepping_robot(model)
     backends = list(metrics["backends"])
     fig = figure(WIDTH_IN, 6.0)
     top = fig.add_axes((0.07, 0.42, 0.9, 0.5))
@@ -70,8 +76,9 @@ def steps_png(metrics: dict, series: dict, engines: list[str]) -> bytes | None:
     foot = np.asarray(series["steps.foot"])
     ends, wanted = np.asarray(series["steps.end"]), np.asarray(series["steps.wanted"])
     start = np.asarray(series["steps.start"])
-    planned = [outline(start[j], f) for j, f in enumerate(_FEET)]
-    planned += [outline(ends[k], _FEET[foot[k]]) for k in range(min(len(ends), MAX_FOOTPRINTS))]
+    planned = [outline(start[j], f, robot) for j, f in enumerate(_FEET)]
+    planned += [outline(ends[k], _FEET[foot[k]], robot)
+                for k in range(min(len(ends), MAX_FOOTPRINTS))]  # fmt: skip
     top.add_collection(PolyCollection([p * 1e3 for p in planned], facecolors="none",
                                       edgecolors="#888888", linewidths=0.8))  # fmt: skip
     top.plot(1e3 * wanted[:MAX_FOOTPRINTS, 0], 1e3 * wanted[:MAX_FOOTPRINTS, 1], "+",
@@ -82,7 +89,7 @@ def steps_png(metrics: dict, series: dict, engines: list[str]) -> bytes | None:
         [(np.asarray(series["steps.support"]) & bit) > 0 for bit in (1, 2)], axis=1),
         "#888888")]  # fmt: skip
     for name in engines:
-        found = _engine_feet(series, name)
+        found = _engine_feet(series, name, model)
         if found is None:
             continue
         times, feet, down = found
@@ -91,7 +98,7 @@ def steps_png(metrics: dict, series: dict, engines: list[str]) -> bytes | None:
         for k in range(min(len(land), MAX_FOOTPRINTS)):
             i = int(np.searchsorted(times, land[k] + 0.05))
             if i < len(times) and down[i, foot[k]]:
-                drawn.append(outline(feet[i, foot[k]], _FEET[foot[k]]) * 1e3)
+                drawn.append(outline(feet[i, foot[k]], _FEET[foot[k]], robot) * 1e3)
         top.add_collection(PolyCollection(drawn, facecolors="none", edgecolors=colour,
                                           linewidths=0.8, linestyles="--"))  # fmt: skip
         entries.append((name, colour))

@@ -201,7 +201,7 @@ def commanded_balance(dance, times, q) -> dict:
     if steps_record(dance) is not None:
         from dancebench.stepping.check import commanded_balance as stepping_balance
 
-        return stepping_balance(times, q)
+        return stepping_balance(times, q, dance.model)
     return kinematic_balance(times, q, dance.model)
 
 
@@ -212,20 +212,27 @@ def refinement_record(dance) -> dict | None:
     def mean(scores):
         return {g: round(float(np.mean(v)), 3) for g, v in scores.items()}
 
-    if dance.humanoid is not None:
+    stepping = getattr(dance, "stepping", None)
+    if dance.humanoid is not None and (stepping is None or stepping.dance is None):
         from dancebench.humanoid.dance import robot_refinement_record
 
-        return robot_refinement_record(dance.humanoid, dance.trajectory)
-    stepping = getattr(dance, "stepping", None)
+        record = robot_refinement_record(dance.humanoid, dance.trajectory)
+        if stepping is not None:  # it stood where no stepping dance passed its check
+            record.update(fallbacks=list(stepping.fallbacks),
+                          first_check_failures=stepping.first_failures())
+        return record
     if stepping is not None and stepping.dance is not None:
         c = stepping.check
+        # the key-poses the stepping dance starts from: NAO's eq. 16-optimal retargeting,
+        # another robot's key-poses solved standing
+        before = (dance.retargeting if dance.humanoid is None else dance.humanoid).eq16_mm
         return {
             "method": "stepping",
-            "eq16_before_mm": mean(dance.retargeting.eq16_mm),
+            "eq16_before_mm": mean(before),
             "eq16_after_mm": mean(dance.danced_mm),
             "feasible": c.ok,
             "fallbacks": list(stepping.fallbacks),
-            "first_check_failures": stepping.first_check.failures(),
+            "first_check_failures": stepping.first_failures(),
             "zmp_margin_min_mm": round(1e3 * c.zmp_margin_m, 3),
             "reference_margin_min_mm": round(1e3 * c.reference_margin_m, 3),
             "clearance_min_mm": round(1e3 * c.clearance_m, 3),
@@ -241,7 +248,7 @@ def refinement_record(dance) -> dict | None:
             "method": "refined" if stepping is None else "standing",
             **({} if stepping is None else {"fallbacks": list(stepping.fallbacks),
                                             "first_check_failures":
-                                                stepping.first_check.failures()}),
+                                                stepping.first_failures()}),
             "eq16_before_mm": mean(r.start_eq16_mm),
             "eq16_after_mm": mean(r.eq16_mm),
             "shrink": r.shrink,

@@ -348,15 +348,32 @@ def prepare_dance(inputs: DanceInputs, *, with_table: bool = True,
 
 
 def _humanoid_dance(inputs: DanceInputs, motion, meter, tga, lengths, roundoff) -> Dance:
-    """The :class:`Dance` of a robot other than NAO (:mod:`dancebench.humanoid`)."""
+    """The :class:`Dance` of a robot other than NAO (:mod:`dancebench.humanoid`): its
+    key-poses solved standing; the refined dance steps with them (:mod:`dancebench.stepping`,
+    the upper body the solved key-poses'), and stands where no stepping dance passes its
+    check, as ``--dance standing`` does."""
     from dancebench.humanoid.dance import robot_dance, robot_table
     from dancebench.robots.registry import robot
+    from dancebench.stepping.robot import stepping_robot
 
     model = robot(inputs.robot)
-    keyposes, solved, trajectory = robot_dance(model, tga, lengths, meter,
-                                               float(motion.times[-1]), inputs.seed, roundoff)
-    return Dance(inputs, motion, meter, tga, lengths, keyposes, robot_table(solved),
-                 trajectory, danced_mm=solved.eq16_mm, robot=model, humanoid=solved)  # fmt: skip
+    duration = float(motion.times[-1])
+    keyposes, solved, trajectory = robot_dance(model, tga, lengths, meter, duration,
+                                               inputs.seed, roundoff)  # fmt: skip
+    stepping = danced = None
+    if inputs.dance == "refined":
+        stepping = refine_stepping(solved.angles, keyposes, tga, meter, duration,
+                                   robot=stepping_robot(model))  # fmt: skip
+        if stepping.dance is not None:
+            danced, keypose_angles = danced_keyposes(stepping.dance, keyposes.points, meter,
+                                                     duration)  # fmt: skip
+            trajectory = stepping_trajectory(stepping.dance, keypose_angles)
+    table = robot_table(solved)
+    if danced is not None:
+        table = with_danced(table, danced)
+    return Dance(inputs, motion, meter, tga, lengths, keyposes, table, trajectory,
+                 stepping=stepping, danced_mm=solved.eq16_mm if danced is None else danced,
+                 robot=model, humanoid=solved)  # fmt: skip
 
 
 def danced_scores(target, keypose_angles) -> dict:

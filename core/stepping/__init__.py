@@ -1,5 +1,6 @@
-"""The stepping dance (beyond the paper): NAO shifts its weight and steps at the beat like the
-dancer, balanced by the ZMP.
+"""The stepping dance (beyond the paper): the robot shifts its weight and steps at the beat like
+the dancer, balanced by the ZMP. NAO's numbers are its own; another robot's come from its
+description and NAO's scaled by leg length (:mod:`.robot`).
 
 The human's support on the meter (:mod:`dancebench.mocap.support`, per class in the TGA) becomes
 a step plan for NAO (:mod:`.plan`: NAO's footstep range, touchdowns on the beat grid, single

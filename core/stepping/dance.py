@@ -38,21 +38,21 @@ import numpy as np
 
 from dancebench.common.balance import GRAVITY
 from dancebench.retarget.trajectory import DEFAULT_RATE_HZ, build_trajectory
-from dancebench.robots.nao import JOINT_NAMES, joint
-from dancebench.robots.nao.description import FIXED_FRAMES
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 from dancebench.robots.nao.momentum import com_and_angular_momentum, multibody_zmp
 from dancebench.stepping import preview, swing, whole_body
 from dancebench.stepping.plan import StepPlan, plan_steps
+from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 
-TORSO_HEIGHT = 0.305  #: [m] the torso origin's height over the floor in NAO's stance
-TORSO_RANGE = (0.28, 0.318)  #: [m] its height stays within (straight legs: 0.333 m)
-_HIP_BELOW_TORSO = -joint("LHipYawPitch").origin[2]  # [m] 0.085
-_HIP_HALF_SPACING = float(joint("LHipYawPitch").origin[1])  # [m] 0.05
-_ANKLE_OVER_SOLE = -FIXED_FRAMES[0].origin[2]  # [m] 0.04511
+TORSO_HEIGHT = NAO_STEPPING.torso_height  #: [m] the torso origin's height in NAO's stance (0.305)
+#: [m] its height stays within (0.28, 0.318) (straight legs: 0.333 m); another robot's:
+#: :mod:`dancebench.stepping.robot`
+TORSO_RANGE = NAO_STEPPING.torso_range
 VERTICAL_ACCELERATION = 0.15 * GRAVITY  #: [m/s^2] largest vertical acceleration of the bounce
 FILTER_ROUNDS = 2  #: dynamics-filter corrections after the first solve
 UPDATE_ITERATIONS = 3  #: Newton steps of each re-solve (warm-started from the last one)
-TORSO_LEAN = 0.2  #: [rad] the torso's roll toward a lone support foot (:func:`torso_lean`)
+TORSO_LEAN = NAO_STEPPING.torso_lean  #: [rad] NAO's torso roll toward a lone support foot (0.2)
 #: [m] *within reach* (the refinement's first attempt), the torso stays this far under
 #: TORSO_RANGE's top less the lean's raise of the far hip, in every support: a dancer
 #: standing tall leans the swing leg near straight at its lift and touchdown, which the
@@ -73,7 +73,7 @@ class SteppingDance:
 
     Attributes:
         times: (T,) [s] at :data:`DEFAULT_RATE_HZ`.
-        q: (T, 26) [rad] joint angles, JOINT_NAMES order.
+        q: (T, n) [rad] joint angles, in the robot's joint order (NAO's: JOINT_NAMES).
         base_position, base_yaw: The torso's planned world position (T, 3) [m] and yaw (T,)
             [rad] (the engines' world: it starts at the origin, yaw 0).
         plan: The :class:`dancebench.stepping.plan.StepPlan`.
@@ -99,36 +99,40 @@ class SteppingDance:
     ik_residual: np.ndarray
     swing_tilt: np.ndarray
     seconds: float
+    robot: SteppingRobot = NAO_STEPPING  #: whose dance (``q`` in its joints' order)
 
     @property
     def angles(self) -> dict[str, np.ndarray]:
-        return dict(zip(JOINT_NAMES, self.q.T, strict=True))
+        return dict(zip(self.robot.model.joint_names, self.q.T, strict=True))
 
 
 def torso_heights(points: dict, meter, duration_s: float, times: np.ndarray,
-                  lift_m: float = 0.0, bounce: float = 1.0) -> np.ndarray:  # fmt: skip
+                  lift_m: float = 0.0, bounce: float = 1.0,
+                  robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:  # fmt: skip
     """The torso's height (T,) [m] over the floor at ``times``: the bounce of the module
     docstring (step 3), from the adapted key-poses ``points`` (label -> (n, 3) [m], NAO's
     segment lengths, body frame z up): each one's waist over its lower ankle, plus NAO's hip
     offset under the torso and its ankle over the sole. A *taller stance* (the refinement's
     fallback) raises the mean by ``lift_m`` and keeps ``bounce`` of the motion around it,
-    still within :data:`TORSO_RANGE`: straighter knees carry the body with less torque."""
+    still within :data:`TORSO_RANGE`: straighter knees carry the body with less torque.
+    Another ``robot``: its key-poses at its segment lengths, its hips, soles and range."""
+    torso_range = robot.torso_range
     waist = np.asarray(points["CHIP"])[:, 2] - np.minimum(np.asarray(points["LANK"])[:, 2],
                                                          np.asarray(points["RANK"])[:, 2])
-    per_class = waist + _HIP_BELOW_TORSO + _ANKLE_OVER_SOLE
+    per_class = waist + robot.hip_below_torso + robot.ankle_over_sole
     wanted = build_trajectory({"LHipPitch": per_class}, meter, duration_s)[1]["LHipPitch"]
     if len(wanted) != len(times):
         wanted = np.interp(times, np.arange(len(wanted)) / DEFAULT_RATE_HZ, wanted)
-    wanted = np.clip(wanted, *TORSO_RANGE)
+    wanted = np.clip(wanted, *torso_range)
     middle = float(np.mean(wanted))
     deviation = bounce * (wanted - middle)
-    middle = min(middle + lift_m, TORSO_RANGE[1])
+    middle = min(middle + lift_m, torso_range[1])
     if len(times) > 2:
         acceleration = np.gradient(np.gradient(deviation, times), times)
         peak = float(np.max(np.abs(acceleration)))
         if peak > VERTICAL_ACCELERATION:
             deviation = deviation * (VERTICAL_ACCELERATION / peak)
-    return np.clip(middle + deviation, *TORSO_RANGE)
+    return np.clip(middle + deviation, *torso_range)
 
 
 def _soles(tracks: dict) -> dict:
@@ -136,29 +140,35 @@ def _soles(tracks: dict) -> dict:
             "LSole_yaw": tracks["left"][:, 3], "RSole_yaw": tracks["right"][:, 3]}  # fmt: skip
 
 
-def whole_body_zmp(times, q, base_position, base_yaw, base_roll=None):
+def whole_body_zmp(times, q, base_position, base_yaw, base_roll=None,
+                   model: RobotModel = NAO):  # fmt: skip
     """CoM (T, 3) [m] and whole-body ZMP (T, 2) [m] in the world of a floating-base motion
-    (joint angles (T, 26), torso position (T, 3), yaw (T,), roll (T,) or None for upright);
-    NaN where the floor would carry under 2 % of the weight."""
+    of ``model`` (joint angles (T, n), torso position (T, 3), yaw (T,), roll (T,) or None for
+    upright); NaN where the floor would carry under 2 % of the weight."""
     from dancebench.common.balance import CONTACT_FRACTION
 
-    angles = dict(zip(JOINT_NAMES, q.T, strict=True))
+    angles = dict(zip(model.joint_names, q.T, strict=True))
     com, momentum = com_and_angular_momentum(
-        times, angles, None, base=(whole_body.base_rotations(base_yaw, base_roll), base_position))
+        times, angles, None, base=(whole_body.base_rotations(base_yaw, base_roll), base_position),
+        model=None if model is NAO else model)  # fmt: skip
     acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
     rate = np.gradient(momentum, times, axis=0)
-    return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
+    if model is NAO:
+        return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
+    return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION,
+                              mass=model.total_mass)  # fmt: skip
 
 
-def torso_lean(reference: np.ndarray, tracks: dict, lean: float | None = None) -> np.ndarray:
+def torso_lean(reference: np.ndarray, tracks: dict, lean: float | None = None,
+               robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:  # fmt: skip
     """The torso's roll (T,) [rad]: ``lean`` toward the foot the ZMP reference is on, in
     proportion to how far across it is - the reference's offset from the two ZMP points'
     midpoint along the line between them, over half their distance, clipped to [-1, 1] -
     so it follows the weight transfers' minimum-jerk blends. Positive roll tips the torso's
     top toward its right (-y)."""
-    lean = TORSO_LEAN if lean is None else lean
-    left = swing.zmp_point(tracks["left"][:, [0, 1, 3]].T, "left").T
-    right = swing.zmp_point(tracks["right"][:, [0, 1, 3]].T, "right").T
+    lean = robot.torso_lean if lean is None else lean
+    left = swing.zmp_point(tracks["left"][:, [0, 1, 3]].T, "left", robot).T
+    right = swing.zmp_point(tracks["right"][:, [0, 1, 3]].T, "right", robot).T
     across = left - right
     half = np.maximum(0.5 * np.linalg.norm(across, axis=1), 1e-6)
     # (reference - midpoint) . (across / |across|) / half, |across| = 2 half
@@ -214,7 +224,7 @@ def servo_lag(times: np.ndarray, values: np.ndarray, tau: float = SERVO_TAU_S) -
     return values + error
 
 
-def executed_zmp(times, solution):
+def executed_zmp(times, solution, model: RobotModel = NAO):
     """The CoM and whole-body ZMP (world) of the motion the engines' servos make of a solved
     motion: every joint, the torso's position and its yaw lagged by the protocol's first-order
     servo (:func:`servo_lag`). The dynamics filter corrects the ZMP of that motion: the arms'
@@ -222,12 +232,13 @@ def executed_zmp(times, solution):
     roll = None if solution.base_roll is None else servo_lag(times, solution.base_roll)
     return whole_body_zmp(times, servo_lag(times, solution.q),
                           servo_lag(times, solution.base_position),
-                          servo_lag(times, solution.base_yaw), roll)  # fmt: skip
+                          servo_lag(times, solution.base_yaw), roll, model)  # fmt: skip
 
 
 def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: float,
                    plan: StepPlan | None = None, stance: tuple[float, float] = (0.0, 1.0),
-                   within_reach: bool = False) -> SteppingDance:  # fmt: skip
+                   within_reach: bool = False,
+                   robot: SteppingRobot = NAO_STEPPING) -> SteppingDance:  # fmt: skip
     """The stepping dance (module docstring).
 
     Args:
@@ -240,43 +251,51 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
         plan: The step plan (default :func:`dancebench.stepping.plan.plan_steps`'s).
         stance: ``(lift_m, bounce)`` of :func:`torso_heights` (default: the dancer's).
         within_reach: The torso under the lean's reach (:data:`LEAN_REACH_MARGIN`).
+        robot: Who dances (default NAO; ``keypose_angles`` and ``points`` are its own).
     """
     begin = time.perf_counter()
-    plan = plan_steps(meter, duration_s, tga.support) if plan is None else plan
-    times, upper_angles = build_trajectory(keypose_angles, meter, duration_s)
-    upper = np.stack([upper_angles[name] for name in JOINT_NAMES], axis=1)
+    model = robot.model
+    plan = plan_steps(meter, duration_s, tga.support, robot) if plan is None else plan
+    if model is NAO:
+        times, upper_angles = build_trajectory(keypose_angles, meter, duration_s)
+    else:
+        times, upper_angles = build_trajectory(keypose_angles, meter, duration_s, robot=model)
+    upper = np.stack([upper_angles[name] if name in upper_angles
+                      else np.full(len(times), model.neutral.get(name, 0.0))
+                      for name in model.joint_names], axis=1)  # fmt: skip
     tracks = swing.foot_tracks(plan, times)
-    reference = swing.zmp_reference(plan, times, tracks)
-    torso_z = torso_heights(points, meter, duration_s, times, *stance)
+    reference = swing.zmp_reference(plan, times, tracks, robot)
+    torso_z = torso_heights(points, meter, duration_s, times, *stance, robot=robot)
     soles = _soles(tracks)
     # the CoM's height over the floor for the cart-table model: standing at the mean height
     standing = whole_body.solve(upper[:1], {k: v[:1] for k, v in soles.items()},
-                                reference[:1], np.full(1, TORSO_HEIGHT))  # fmt: skip
+                                reference[:1], np.full(1, robot.torso_height), model=model)
     com_height = float(whole_body.world_state(standing.q, standing.base_position,
-                                              standing.base_yaw)["com"][0, 2])  # fmt: skip
+                                              standing.base_yaw, model=model)["com"][0, 2])
     dt = 1.0 / DEFAULT_RATE_HZ
     target = preview.track(reference, dt, com_height).position
     support = plan.support_at(times)
     in_air = np.stack([(support & 1) == 0, (support & 2) == 0], axis=1)
-    roll = torso_lean(reference, tracks)
+    roll = torso_lean(reference, tracks, robot=robot)
     # rolled by phi about its origin, the torso lifts one hip by its half spacing x sin(phi):
     # lowered by as much in a double support, that hip stays where upright it would be (a
     # leg near straight can still reach the floor); not in a single support, where that leg
     # swings and a lower torso would bend the stance knee further under the body's weight
     both = _smoothed((support == 3).astype(float), LEAN_SMOOTH_S)
-    torso_z = torso_z - _HIP_HALF_SPACING * np.abs(np.sin(roll)) * both
+    torso_z = torso_z - robot.hip_half_spacing * np.abs(np.sin(roll)) * both
     if within_reach:
-        torso_z = np.minimum(torso_z, TORSO_RANGE[1] - LEAN_REACH_MARGIN
-                             - _HIP_HALF_SPACING * np.abs(np.sin(roll)))  # fmt: skip
-    solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air, torso_roll=roll)
-    com, zmp = executed_zmp(times, solution)
+        torso_z = np.minimum(torso_z, robot.torso_range[1] - LEAN_REACH_MARGIN * robot.scale
+                             - robot.hip_half_spacing * np.abs(np.sin(roll)))  # fmt: skip
+    solution = whole_body.solve(upper, soles, target, torso_z, in_air=in_air, torso_roll=roll,
+                                model=model)  # fmt: skip
+    com, zmp = executed_zmp(times, solution, model)
     for _ in range(FILTER_ROUNDS):
         error = _smoothed(np.nan_to_num(zmp - reference), ERROR_SMOOTH_S)
         target = target - preview.track(error, dt, com_height, start=np.zeros(2)).position
         solution = whole_body.solve(upper, soles, target, torso_z, start=solution,
                                     iterations=UPDATE_ITERATIONS, in_air=in_air,
-                                    torso_roll=roll)  # fmt: skip
-        com, zmp = executed_zmp(times, solution)
+                                    torso_roll=roll, model=model)  # fmt: skip
+        com, zmp = executed_zmp(times, solution, model)
     assert solution.swing_tilt is not None  # whole_body.solve always measures it
     # the engines' world: the torso starts at the origin
     shift = np.append(solution.base_position[0, :2], 0.0)
@@ -284,7 +303,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     return SteppingDance(times, solution.q, solution.base_position - shift, solution.base_yaw,
                          _shifted(plan, shift), tracks, reference - shift[:2],
                          zmp - shift[:2], com - shift, solution.residual,
-                         solution.swing_tilt, time.perf_counter() - begin)  # fmt: skip
+                         solution.swing_tilt, time.perf_counter() - begin, robot)  # fmt: skip
 
 
 def _shifted(plan: StepPlan, shift: np.ndarray) -> StepPlan:

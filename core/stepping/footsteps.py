@@ -15,6 +15,9 @@ never overlap. :func:`clip_step` brings a wanted step into that range: clipped b
 if the soles would still overlap (a foot turned in toward the other), moved outward
 sideways until they are :data:`SOLE_GAP` apart.
 
+Another robot's range is NAO's scaled by leg length (:mod:`dancebench.stepping.robot`): every
+function takes the robot's :class:`~dancebench.stepping.robot.SteppingRobot` (default NAO's).
+
 Metres and radians; poses ``(x, y, yaw)`` in the world's floor plane.
 """
 
@@ -22,24 +25,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.robots.nao.description import SOLE_CORNERS_OF
+from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 
-STEP_X = (-0.04, 0.08)  #: [m] forward range of a step (NAOqi: minStepX, maxStepX)
-STEP_Y = (0.088, 0.16)  #: [m] foot-to-foot sideways range (NAOqi: minStepY, maxStepY)
-STEP_THETA = 0.5  #: [rad] largest turn of a step (NAOqi: maxStepTheta)
+STEP_X = NAO_STEPPING.step_x  #: [m] forward range of a step (NAOqi: minStepX, maxStepX)
+STEP_Y = NAO_STEPPING.step_y  #: [m] foot-to-foot sideways range (NAOqi: minStepY, maxStepY)
+STEP_THETA = NAO_STEPPING.step_theta  #: [rad] largest turn of a step (NAOqi: maxStepTheta)
 SOLE_GAP = 0.010  #: [m] the soles kept at least this far apart (the check asks 5 mm of the feet)
-
-
-def _counter_clockwise(corners) -> np.ndarray:
-    """The four sole corners (heel/toe x inner/outer) as a counter-clockwise outline."""
-    ring = np.array(corners)[[0, 2, 3, 1], :2]
-    area = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - np.roll(ring[:, 0], -1) * ring[:, 1])
-    return ring if area > 0 else ring[::-1].copy()
-
-
-#: Sole outlines (4, 2) [m] around each ankle (its projection on the floor), counter-clockwise
-SOLE_OUTLINE = {side: _counter_clockwise(SOLE_CORNERS_OF[link])
-                for side, link in (("left", "l_ankle"), ("right", "r_ankle"))}  # fmt: skip
+#: NAO's sole outlines (4, 2) [m] around each ankle (its projection on the floor),
+#: counter-clockwise
+SOLE_OUTLINE = NAO_STEPPING.outlines
 
 
 def compose(pose: np.ndarray, step: np.ndarray) -> np.ndarray:
@@ -59,10 +53,10 @@ def relative(pose: np.ndarray, of: np.ndarray) -> np.ndarray:
                      float(np.angle(np.exp(1j * (pose[2] - of[2]))))])  # fmt: skip
 
 
-def outline(pose: np.ndarray, side: str) -> np.ndarray:
+def outline(pose: np.ndarray, side: str, robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:
     """The sole's corners (4, 2) [m] of the ``side`` foot at ``pose`` (x, y, yaw)."""
     c, s = np.cos(pose[2]), np.sin(pose[2])
-    return SOLE_OUTLINE[side] @ np.array([[c, s], [-s, c]]) + np.asarray(pose[:2])
+    return robot.outlines[side] @ np.array([[c, s], [-s, c]]) + np.asarray(pose[:2])
 
 
 def polygon_gap(a: np.ndarray, b: np.ndarray) -> float:
@@ -79,31 +73,35 @@ def polygon_gap(a: np.ndarray, b: np.ndarray) -> float:
     return best
 
 
-def soles_gap(left: np.ndarray, right: np.ndarray) -> float:
+def soles_gap(left: np.ndarray, right: np.ndarray,
+              robot: SteppingRobot = NAO_STEPPING) -> float:  # fmt: skip
     """Separation [m] of the left sole at pose ``left`` and the right one at ``right``."""
-    return polygon_gap(outline(left, "left"), outline(right, "right"))
+    return polygon_gap(outline(left, "left", robot), outline(right, "right", robot))
 
 
-def clip_step(step: np.ndarray, foot: str) -> np.ndarray:
+def clip_step(step: np.ndarray, foot: str, robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:
     """The step (dx, dy, dtheta) of ``foot`` ("left" or "right": the one landing) from the
-    other foot, brought into NAO's range (module docstring)."""
+    other foot, brought into the robot's range (module docstring)."""
     side = 1.0 if foot == "left" else -1.0
-    dx = float(np.clip(step[0], *STEP_X))
-    dy = side * float(np.clip(side * step[1], *STEP_Y))
-    dtheta = float(np.clip(step[2], -STEP_THETA, STEP_THETA))
+    step_y = robot.step_y
+    dx = float(np.clip(step[0], *robot.step_x))
+    dy = side * float(np.clip(side * step[1], *step_y))
+    dtheta = float(np.clip(step[2], -robot.step_theta, robot.step_theta))
     out = np.array([dx, dy, dtheta])
-    while step_gap(out, foot) < SOLE_GAP and side * out[1] < STEP_Y[1]:
-        out[1] = side * min(side * out[1] + 0.002, STEP_Y[1])  # outward, 2 mm at a time
-    if step_gap(out, foot) < SOLE_GAP:  # turned in too far even for the widest step
+    while step_gap(out, foot, robot) < SOLE_GAP and side * out[1] < step_y[1]:
+        out[1] = side * min(side * out[1] + 0.002, step_y[1])  # outward, 2 mm at a time
+    if step_gap(out, foot, robot) < SOLE_GAP:  # turned in too far even for the widest step
         out[2] = 0.5 * out[2] if abs(out[2]) > 1e-3 else 0.0
-        return clip_step(out, foot)
+        return clip_step(out, foot, robot)
     return out
 
 
-def step_gap(step: np.ndarray, foot: str) -> float:
+def step_gap(step: np.ndarray, foot: str, robot: SteppingRobot = NAO_STEPPING) -> float:
     """Separation [m] of the soles after ``foot`` lands ``step`` from the other foot."""
     landed = compose(np.zeros(3), step)
-    return soles_gap(landed, np.zeros(3)) if foot == "left" else soles_gap(np.zeros(3), landed)
+    if foot == "left":
+        return soles_gap(landed, np.zeros(3), robot)
+    return soles_gap(np.zeros(3), landed, robot)
 
 
 __all__ = ["SOLE_GAP", "SOLE_OUTLINE", "STEP_THETA", "STEP_X", "STEP_Y", "clip_step",

@@ -23,16 +23,18 @@ Positions in metres (world frame, z-up), torques in newton metres, times in seco
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from dancebench.common.balance import GRAVITY
 from dancebench.common.rotations import cross
-from dancebench.robots.nao import JOINT_NAMES, joint, joints_above, limits
-from dancebench.robots.nao.description import INERTIALS
-from dancebench.robots.nao.kinematics import link_poses
+from dancebench.robots.kinematics import joints_above, link_poses
+from dancebench.robots.model import RobotModel
+from dancebench.robots.nao.description import MODEL as NAO
 from dancebench.robots.nao.momentum import inertia_matrix
 
-#: Each leg's joints from the hip down, and the links at or below each (its side of the joint)
+#: NAO's legs' joints from the hip down (another robot's: each sole's chain, hip first)
 LEGS = {
     "left": ("LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch", "LAnkleRoll"),
     "right": ("RHipYawPitch", "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch", "RAnkleRoll"),
@@ -41,28 +43,38 @@ LEGS = {
 EFFORT_USE = 0.8
 
 
-def _below(name: str) -> set[str]:
-    """The links the joint ``name`` moves (its child and everything hanging from it)."""
-    return {link for link in INERTIALS if name in joints_above(link)}
-
-
-_BELOW = {name: _below(name) for leg in LEGS.values() for name in leg}
+@cache
+def _legs(model: RobotModel) -> tuple[dict, dict]:
+    """(each leg's joints from the hip down, and per joint the links it moves: its child and
+    everything hanging from it - the links between it and its foot)."""
+    legs: dict[str, tuple[str, ...]]
+    if model.name == NAO.name:
+        legs = dict(LEGS)
+    else:
+        legs = {side: tuple(reversed(joints_above(model, frame.parent)))
+                for side, frame in zip(("left", "right"), model.fixed_frames, strict=True)}
+    below = {name: {link for link in model.inertials if name in joints_above(model, link)}
+             for leg in legs.values() for name in leg}  # fmt: skip
+    return legs, below
 
 
 def stance_torques(times: np.ndarray, q: np.ndarray, rotation: np.ndarray,
-                   position: np.ndarray, stance: np.ndarray) -> dict[str, np.ndarray]:  # fmt: skip
+                   position: np.ndarray, stance: np.ndarray,
+                   model: RobotModel = NAO) -> dict[str, np.ndarray]:  # fmt: skip
     """Torque (T,) [N m] of each stance-leg joint (module docstring), NaN where that leg is
     not the only one on the floor.
 
     Args:
-        times: (T,) [s]; q: joint angles (T, 26) [rad]; rotation, position: the torso's world
-            pose (T, 3, 3), (T, 3) [m]; stance: (T, 2) bool, left and right sole on the floor.
+        times: (T,) [s]; q: joint angles (T, n) [rad] of ``model``; rotation, position: the
+            torso's world pose (T, 3, 3), (T, 3) [m]; stance: (T, 2) bool, left and right sole
+            on the floor.
     """
     times = np.asarray(times, dtype=float)
-    angles = dict(zip(JOINT_NAMES, np.asarray(q).T, strict=True))
-    poses = link_poses(angles)
+    legs, below = _legs(model)
+    angles = dict(zip(model.joint_names, np.asarray(q).T, strict=True))
+    poses = link_poses(model, angles)
     points, rates = {}, {}
-    for link, part in INERTIALS.items():
+    for link, part in model.inertials.items():
         r = rotation @ poses[link][0]
         p = position + np.einsum("tij,tj->ti", rotation, poses[link][1] + poses[link][0]
                                  @ np.asarray(part.com))  # fmt: skip
@@ -75,16 +87,17 @@ def stance_torques(times: np.ndarray, q: np.ndarray, rotation: np.ndarray,
         force = part.mass * (acceleration + np.array([0.0, 0.0, GRAVITY]))
         points[link], rates[link] = p, (force, own)
     out = {}
-    for j, leg in enumerate(LEGS.values()):
+    for j, leg in enumerate(legs.values()):
         alone = stance[:, j] & ~stance[:, 1 - j]
         for name in leg:
-            child = joint(name).child
+            joint = model.joint(name)
+            child = joint.child
             origin = position + np.einsum("tij,tj->ti", rotation, poses[child][1])
-            local = np.asarray(joint(name).axis) / np.linalg.norm(joint(name).axis)
+            local = np.asarray(joint.axis) / np.linalg.norm(joint.axis)
             axis = np.einsum("tij,tjk,k->ti", rotation, poses[child][0], local)
             moment = np.zeros_like(origin)
             for link, (force, own) in rates.items():
-                if link in _BELOW[name]:  # between the joint and the stance foot
+                if link in below[name]:  # between the joint and the stance foot
                     continue
                 moment += cross(points[link] - origin, force) + own
             torque = np.einsum("ti,ti->t", axis, moment)
@@ -92,15 +105,15 @@ def stance_torques(times: np.ndarray, q: np.ndarray, rotation: np.ndarray,
     return out
 
 
-def stance_effort_excess(times, q, rotation, position,
-                         stance) -> tuple[float, str | None, np.ndarray]:  # fmt: skip
+def stance_effort_excess(times, q, rotation, position, stance, model: RobotModel = NAO
+                         ) -> tuple[float, str | None, np.ndarray]:  # fmt: skip
     """Largest ``|tau| / (EFFORT_USE x effort limit) - 1`` over the stance legs' joints and
     single-support samples, the joint it is at (-1 and None without single support), and per
     sample (T,) whether any stance joint is over its budget."""
-    table = limits()
+    table = model.limits()
     worst, where = -1.0, None
     over = np.zeros(len(times), bool)
-    for name, torque in stance_torques(times, q, rotation, position, stance).items():
+    for name, torque in stance_torques(times, q, rotation, position, stance, model).items():
         if not np.isfinite(torque).any():
             continue
         use = np.abs(np.nan_to_num(torque)) / (EFFORT_USE * table[name][3])

@@ -49,28 +49,30 @@ import numpy as np
 
 from dancebench.mocap.support import BOTH, LEFT, NAMES, RIGHT
 from dancebench.retarget.trajectory import keypose_schedule
-from dancebench.robots.nao import joint
 from dancebench.stepping.footsteps import clip_step, compose, relative
+from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 
 SINGLE_SUPPORT_MIN_S = 0.25  #: [s] shortest single support
 DOUBLE_SUPPORT_MIN_S = 0.10  #: [s] shortest double support between two steps
 FIRST_LIFT_S = 1.0  #: [s] no foot leaves the floor before this
 LAST_LAND_S = 0.3  #: [s] the last touchdown is at least this long before the dance ends
 TOUCHDOWN_SLACK_BEATS = 0.5  #: a touchdown at most this part of a beat from the human's
-SWING_HEIGHT = (0.015, 0.040)  #: [m] swing height range the plan uses (within 5-40 mm)
-STANCE_WIDTH = 0.100  #: [m] NAO's feet at the start: side by side, ankles this far apart
+#: [m] NAO's swing height range the plan uses (within 5-40 mm)
+SWING_HEIGHT = NAO_STEPPING.swing_height
+#: [m] NAO's feet at the start: side by side, ankles this far apart (0.1)
+STANCE_WIDTH = NAO_STEPPING.stance_width
 #: [rad] NAO's toe-out of each foot at most. 0: parallel feet. Tried at 0.25 (the dancer's,
 #: clipped): the turned-out heels come within millimetres of each other and three of the four
 #: bundled clips fell back to standing; eq. 16 gained 4 % on the one that stepped.
 TOE_OUT_MAX = 0.0
 #: [m/s] fastest a swing foot moves over the floor (NAO's legs at about half their joint
 #: speed: measured, a 0.12 m swing in 0.18 s drove an ankle 36 % over its velocity limit)
-SWING_SPEED = 0.6
+SWING_SPEED = NAO_STEPPING.swing_speed  # 0.6 m/s
 SWING_TURN_RATE = 3.0  #: [rad/s] fastest a swing foot turns
 #: [m/s] fastest a swing foot rises or comes down (measured: a 23 mm lift in 0.125 s drove a
 #: bent knee 6 % over its velocity limit)
-SWING_LIFT_SPEED = 0.2
-NAO_LEG_M = -joint("LKneePitch").origin[2] - joint("LAnklePitch").origin[2]  #: [m] hip-ankle
+SWING_LIFT_SPEED = NAO_STEPPING.swing_lift_speed  # 0.2 m/s
+NAO_LEG_M = NAO_STEPPING.leg_m  #: [m] hip-ankle
 _BIT = {"left": LEFT, "right": RIGHT}
 
 
@@ -194,7 +196,8 @@ def support_changes(support: np.ndarray) -> int:
     return int(np.sum(changed & LEFT > 0) + np.sum(changed & RIGHT > 0))
 
 
-def nao_target(metrical, foot: str, metrical_class: int) -> tuple[np.ndarray, float]:
+def nao_target(metrical, foot: str, metrical_class: int,
+               robot: SteppingRobot = NAO_STEPPING) -> tuple[np.ndarray, float]:  # fmt: skip
     """Where NAO's ``foot`` lands at ``metrical_class``: the human's mean landing pose of that
     foot there in the pelvis' frame (:class:`dancebench.keyposes.support.MetricalSupport`),
     scaled to NAO - forward by leg length, sideways the excess over half the hip width by leg
@@ -203,14 +206,17 @@ def nao_target(metrical, foot: str, metrical_class: int) -> tuple[np.ndarray, fl
     ``((x, y, yaw), height)`` [m, m, rad], [m]. A foot the human never lands: NAO's stance.
 
     Targets in one home frame, not steps from the other foot: a bar's steps repeat, and small
-    errors of steps chained foot to foot would add up to a walk or a spin."""
+    errors of steps chained foot to foot would add up to a walk or a spin. Another
+    ``robot``: the same, at its leg length and stance."""
     side = 1.0 if foot == "left" else -1.0
     found = metrical.step(foot, metrical_class)
     if found is None or metrical.leg_length_m <= 0:
-        return np.append(stance(metrical)[foot][:2], stance(metrical)[foot][2]), SWING_HEIGHT[0]
-    scale = NAO_LEG_M / metrical.leg_length_m
+        home = stance(metrical, robot)[foot]
+        return np.append(home[:2], home[2]), robot.swing_height[0]
+    scale = robot.leg_m / metrical.leg_length_m
     x, y, yaw = found.pelvis_pose
-    lateral = side * (0.5 * STANCE_WIDTH + (side * y - 0.5 * metrical.hip_width_m) * scale)
+    lateral = side * (0.5 * robot.stance_width
+                      + (side * y - 0.5 * metrical.hip_width_m) * scale)  # fmt: skip
     return np.array([x * scale, lateral, yaw + toe_out(metrical, foot)]), found.height_m * scale
 
 
@@ -224,22 +230,26 @@ def toe_out(metrical, foot: str) -> float:
     return side * float(np.clip(side * value, 0.0, TOE_OUT_MAX))
 
 
-def stance(metrical) -> dict[str, np.ndarray]:
-    """NAO's feet (x, y, yaw) at the start, in its home frame: side by side
-    :data:`STANCE_WIDTH` apart, turned out as the dancer's (:func:`toe_out`)."""
-    return {foot: np.array([0.0, side * 0.5 * STANCE_WIDTH, toe_out(metrical, foot)])
+def stance(metrical, robot: SteppingRobot = NAO_STEPPING) -> dict[str, np.ndarray]:
+    """The robot's feet (x, y, yaw) at the start, in its home frame: side by side
+    :data:`STANCE_WIDTH` apart (another robot: its neutral pose's), turned out as the
+    dancer's (:func:`toe_out`)."""
+    width = robot.stance_width
+    return {foot: np.array([0.0, side * 0.5 * width, toe_out(metrical, foot)])
             for foot, side in (("left", 1.0), ("right", -1.0))}  # fmt: skip
 
 
-def swing_height(wanted: float, lift_s: float, land_s: float) -> float:
+def swing_height(wanted: float, lift_s: float, land_s: float,
+                 robot: SteppingRobot = NAO_STEPPING) -> float:  # fmt: skip
     """[m] ``wanted`` within :data:`SWING_HEIGHT`, and low enough for the swing's rise and
     fall (:func:`dancebench.stepping.swing.swing_profile`: its speed peaks at 1.54 height /
     ramp) to stay within :data:`SWING_LIFT_SPEED`; never under the range's floor."""
     from dancebench.stepping.swing import SWING_RAMP_S
 
     ramp = min(SWING_RAMP_S, 0.5 * (land_s - lift_s))
-    fastest = SWING_LIFT_SPEED * ramp / 1.54
-    return float(max(SWING_HEIGHT[0], min(np.clip(wanted, *SWING_HEIGHT), fastest)))
+    fastest = robot.swing_lift_speed * ramp / 1.54
+    low, high = robot.swing_height
+    return float(max(low, min(np.clip(wanted, low, high), fastest)))
 
 
 def travel_time(lift_s: float, land_s: float) -> float:
@@ -251,28 +261,29 @@ def travel_time(lift_s: float, land_s: float) -> float:
 
 
 def reachable_step(wanted: np.ndarray, foot: str, begin: np.ndarray, other: np.ndarray,
-                   travel_s: float) -> np.ndarray:  # fmt: skip
+                   travel_s: float, robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:  # fmt: skip
     """``wanted`` (dx, dy, dtheta) from the ``other`` foot's pose, clipped to NAO's footstep
     range, and shortened toward the foot's pose ``begin`` so that its minimum-jerk swing
     over ``travel_s`` [s] peaks (at 1.875 times the mean) at no more than
     :data:`SWING_SPEED` and :data:`SWING_TURN_RATE` (the legs' joints then stay well within
     their velocity limits)."""
-    step = clip_step(wanted, foot)
+    step = clip_step(wanted, foot, robot)
     for _ in range(4):
         end = compose(other, step)
         distance = float(np.linalg.norm(end[:2] - begin[:2]))
         turn = abs(float(np.angle(np.exp(1j * (end[2] - begin[2])))))
         peak = 1.875 / max(travel_s, 1e-9)
-        shrink = min(1.0, SWING_SPEED / max(peak * distance, 1e-12),
+        shrink = min(1.0, robot.swing_speed / max(peak * distance, 1e-12),
                      SWING_TURN_RATE / max(peak * turn, 1e-12))  # fmt: skip
         if shrink >= 1.0 - 1e-9:
             break
         moved = begin + shrink * (end - begin)
-        step = clip_step(relative(moved, other), foot)
+        step = clip_step(relative(moved, other), foot, robot)
     return step
 
 
-def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
+def plan_steps(meter, duration_s: float, metrical,
+               robot: SteppingRobot = NAO_STEPPING) -> StepPlan:  # fmt: skip
     """The step plan of the module docstring.
 
     Args:
@@ -280,6 +291,7 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
         duration_s: The dance's length [s].
         metrical: The human's support per class
             (:class:`dancebench.keyposes.support.MetricalSupport`).
+        robot: Whose footstep range, stance and swing (default NAO's).
     """
     times, classes, _ = keypose_schedule(meter, duration_s)
     inside = (times >= 0.0) & (times <= duration_s + 1e-9)
@@ -287,7 +299,7 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
     support = np.asarray(metrical.support, dtype=int)[classes]
     grid, _, _ = keypose_schedule(meter, duration_s, "half")
     beat = 60.0 / meter.bpm
-    feet = stance(metrical)
+    feet = stance(metrical, robot)
     start = {foot: tuple(float(v) for v in pose) for foot, pose in feet.items()}
     flights = human_flights(times, support)
     steps: list[dict] = []
@@ -323,14 +335,14 @@ def plan_steps(meter, duration_s: float, metrical) -> StepPlan:
     for s in steps:
         foot, other = s["foot"], ("right" if s["foot"] == "left" else "left")
         at = classes[int(np.argmin(np.abs(times - s["land_s"])))]  # the touchdown's class
-        target, height = nao_target(metrical, foot, int(at))
+        target, height = nao_target(metrical, foot, int(at), robot)
         begin = feet[foot].copy()
         step = reachable_step(relative(target, feet[other]), foot, begin, feet[other],
-                              travel_time(s["lift_s"], s["land_s"]))  # fmt: skip
+                              travel_time(s["lift_s"], s["land_s"]), robot)  # fmt: skip
         feet[foot] = compose(feet[other], step)
         planned.append(PlannedStep(
             foot, s["lift_s"], s["land_s"], float(step[0]), float(step[1]), float(step[2]),
-            swing_height(height, s["lift_s"], s["land_s"]), pose_tuple(begin),
+            swing_height(height, s["lift_s"], s["land_s"], robot), pose_tuple(begin),
             pose_tuple(feet[foot]), pose_tuple(feet[other]), s["human_lands"],
             pose_tuple(target),
         ))  # fmt: skip

@@ -33,6 +33,13 @@ this order, until one passes:
 
 ``fallbacks`` records what the dance danced gave up, in order (for a dance that stands:
 everything tried, then ``standing``). Times in seconds, angles in radians.
+
+Another robot (``robot``): its upper body is its solved key-poses'
+(:mod:`dancebench.humanoid.solve`: limits, motor steps and clearance held there, against its
+standing legs), so there is no arm solve and no *arms clear*; steps 1-4 as NAO's with its
+numbers (:mod:`dancebench.stepping.robot`; the taller stances' raise scaled by leg length), the
+calmer arms toward its neutral pose; 5. stands as its standing dance (``standing``, given by
+the caller).
 """
 
 from __future__ import annotations
@@ -49,13 +56,15 @@ from dancebench.stepping.check import SteppingCheck, check_stepping
 from dancebench.stepping.dance import SteppingDance, stepping_dance
 from dancebench.stepping.footsteps import clip_step, compose
 from dancebench.stepping.plan import StepPlan, plan_steps, pose_tuple
+from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 from dancebench.stepping.upper_body import ARM_LINKS, dance_arms
 from dancebench.stepping.upper_body import CLEARANCE as ARM_CLEARANCE
 
 if TYPE_CHECKING:
     from dancebench.refine.dance import DanceRefinement
 
-SAFE_WIDTH = 0.10  #: [m] the narrowest foot-to-foot step of the narrower plan
+#: [m] NAO's narrowest foot-to-foot step of the narrower plan (0.1)
+SAFE_WIDTH = NAO_STEPPING.safe_width
 CALMER = (0.7, 0.4)  #: factors the arms keep of their motion from the rest arms
 FIRST_DROPS = 3  #: steps dropped one by one before the arms are calmed
 MAX_DROPS = 6  #: steps dropped in all before the dance stands
@@ -65,9 +74,6 @@ WIDER_CLEARANCE = (0.020, 0.030)
 #: the taller stances tried, in turn, before standing: (the torso's mean raised [m], share of
 #: the dancer's bounce kept) (:func:`dancebench.stepping.dance.torso_heights`)
 TALLER = ((0.008, 0.5), (0.015, 0.3))
-_REST_ARMS = {"LShoulderPitch": 1.45, "LShoulderRoll": 0.25, "LElbowYaw": -1.2,
-              "LElbowRoll": -0.45, "RShoulderPitch": 1.45, "RShoulderRoll": -0.25,
-              "RElbowYaw": 1.2, "RElbowRoll": 0.45}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -81,8 +87,12 @@ class SteppingRefinement:
         first_check: The check of the first attempt.
         arms: Joint -> (n,) [rad], the key-poses whose arms the dance plays.
         fallbacks: What was given up, in order ("narrower steps", "calmer arms 0.7", ...).
-        standing: The :class:`dancebench.refine.dance.DanceRefinement` when it stands.
+        standing: The :class:`dancebench.refine.dance.DanceRefinement` when it stands (another
+            robot: what its ``standing`` gave).
         seconds: Wall time [s].
+        unreachable: Why no stepping dance was tried (None when one was): the ZMP margin
+            asked is beyond what one of the robot's soles can hold
+            (:func:`dancebench.stepping.check.single_support_reach`).
     """
 
     dance: SteppingDance | None
@@ -92,22 +102,32 @@ class SteppingRefinement:
     fallbacks: tuple[str, ...]
     standing: DanceRefinement | None
     seconds: float
+    unreachable: str | None = None
+
+    def first_failures(self) -> list[str]:
+        """What the first check found (or why none was made), as short phrases."""
+        if self.first_check is None:
+            return [] if self.unreachable is None else [self.unreachable]
+        return self.first_check.failures()
 
 
 def _check(dance: SteppingDance) -> SteppingCheck:
-    return check_stepping(dance.times, dance.q, dance.plan, dance.tracks, dance.zmp_reference)
+    return check_stepping(dance.times, dance.q, dance.plan, dance.tracks, dance.zmp_reference,
+                          dance.robot)  # fmt: skip
 
 
-def narrower(plan: StepPlan) -> StepPlan:
-    """``plan`` with every turn halved and every step at least :data:`SAFE_WIDTH` wide,
-    replayed from the start (each step from the other foot's new pose)."""
+def narrower(plan: StepPlan, robot: SteppingRobot = NAO_STEPPING) -> StepPlan:
+    """``plan`` with every turn halved and every step at least :data:`SAFE_WIDTH` wide
+    (another robot: its stance's width), replayed from the start (each step from the other
+    foot's new pose)."""
+    safe = robot.safe_width
     feet = {f: np.asarray(p, dtype=float) for f, p in plan.start.items()}
     steps = []
     for s in plan.steps:
         other = "right" if s.foot == "left" else "left"
         side = 1.0 if s.foot == "left" else -1.0
-        step = clip_step(np.array([s.dx_m, side * max(side * s.dy_m, SAFE_WIDTH),
-                                   0.5 * s.dtheta_rad]), s.foot)  # fmt: skip
+        step = clip_step(np.array([s.dx_m, side * max(side * s.dy_m, safe),
+                                   0.5 * s.dtheta_rad]), s.foot, robot)  # fmt: skip
         begin = feet[s.foot].copy()
         feet[s.foot] = compose(feet[other], step)
         steps.append(replace(s, dx_m=float(step[0]), dy_m=float(step[1]),
@@ -132,11 +152,13 @@ def without_step(plan: StepPlan, index: int) -> StepPlan:
     return replace(plan, steps=tuple(steps), held=plan.held + 2)
 
 
-def calmer(arms: dict, factor: float) -> dict:
-    """The arms of ``arms`` moved toward NAO's rest arms, keeping ``factor`` of their motion."""
+def calmer(arms: dict, factor: float, robot: SteppingRobot = NAO_STEPPING) -> dict:
+    """The arms of ``arms`` moved toward the robot's rest arms (NAO's hanging arms, another
+    robot's neutral upper body), keeping ``factor`` of their motion."""
     out = {k: np.asarray(v, dtype=float).copy() for k, v in arms.items()}
-    for name, rest in _REST_ARMS.items():
-        out[name] = rest + factor * (out[name] - rest)
+    for name, rest in robot.rest_arms.items():
+        if name in out:
+            out[name] = rest + factor * (out[name] - rest)
     return out
 
 
@@ -181,6 +203,7 @@ def _less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
     none is left (``make(arms, plan)`` dances one)."""
     fallbacks = ["narrower steps"]
     trial_arms, drops = arms, 0
+    robot = dance.robot
 
     def drop_steps(limit: int) -> None:
         nonlocal dance, check, drops
@@ -192,7 +215,7 @@ def _less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
             check = _check(dance)
             drops += 1
 
-    dance = make(arms, narrower(plan))
+    dance = make(arms, narrower(plan, robot))
     check = _check(dance)
     # a trouble local to a few steps (a stance knee or hip over its torque at one step) costs
     # those steps, not every key-pose's arms
@@ -201,7 +224,7 @@ def _less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDance,
         if passes(dance, check):
             break
         fallbacks.append(f"calmer arms {factor:g}")
-        trial_arms = calmer(arms, factor)
+        trial_arms = calmer(arms, factor, robot)
         dance = make(trial_arms, dance.plan)
         check = _check(dance)
     drop_steps(MAX_DROPS)
@@ -218,27 +241,42 @@ def _passing_or_less_asked(make, arms: dict, plan: StepPlan, dance: SteppingDanc
     return _less_asked(make, arms, plan, dance, check)
 
 
-def refine_stepping(retargeted: dict, keyposes, tga, meter,
-                    duration_s: float) -> SteppingRefinement:  # fmt: skip
+def refine_stepping(retargeted: dict, keyposes, tga, meter, duration_s: float,
+                    robot: SteppingRobot = NAO_STEPPING,
+                    standing=None) -> SteppingRefinement:  # fmt: skip
     """The refined dance with feet (module docstring).
 
     Args:
-        retargeted: Joint -> (n,) [rad], the eq. 16-optimal retargeting of the key-poses.
+        retargeted: Joint -> (n,) [rad], the eq. 16-optimal retargeting of the key-poses
+            (another robot: its solved key-poses, whose upper body is danced as it is).
         keyposes: The adapted key-poses (their ``points``: eq. 16's reference).
         tga: The TGA representation with its ``support``.
         meter, duration_s: The beat grid and the dance's length [s].
+        robot: Who dances (default NAO).
+        standing: Another robot's standing dance, called without arguments where no
+            stepping dance passes (NAO's is :func:`dancebench.refine.dance.refine_dance`).
     """
     begin = time.perf_counter()
+    nao = robot is NAO_STEPPING
+    from dancebench.stepping.check import single_support_reach, zmp_margin
+
+    if zmp_margin(robot) > single_support_reach(robot):
+        # no single support can pass the check: the robot stands, and says why
+        why = (f"single support: the ZMP margin asked, {1e3 * zmp_margin(robot):.0f} mm, is "
+               f"beyond the {1e3 * single_support_reach(robot):.0f} mm that one sole holds")
+        return SteppingRefinement(None, None, None, retargeted, ("standing",),
+                                  None if standing is None else standing(),
+                                  time.perf_counter() - begin, why)  # fmt: skip
     spacing = keypose_spacing(meter, duration_s)
-    plan = plan_steps(meter, duration_s, tga.support)
+    plan = plan_steps(meter, duration_s, tga.support, robot)
 
     def make(arms_: dict, plan_: StepPlan, stance=(0.0, 1.0), reach=False) -> SteppingDance:
         return stepping_dance(arms_, keyposes.points, tga, meter, duration_s, plan=plan_,
-                              stance=stance, within_reach=reach)  # fmt: skip
+                              stance=stance, within_reach=reach, robot=robot)  # fmt: skip
 
     # the arm solve depends on its clearance aim only: each aim is solved once
     arms_aiming = cache(lambda clearance: dance_arms(retargeted, keyposes.points, spacing,
-                                                     clearance))  # fmt: skip
+                                                     clearance) if nao else retargeted)
 
     def cleared_dance(reach: bool):
         """The plan danced (0. in the module docstring), its arms cleared where needed."""
@@ -246,7 +284,7 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
         dance = make(arms, plan, reach=reach)
         check = first = _check(dance)
         cleared: list[str] = []
-        for clearance in WIDER_CLEARANCE:
+        for clearance in WIDER_CLEARANCE if nao else ():
             if passes(dance, check) or not arm_too_close(check):
                 break
             cleared.append(f"arms clear {1e3 * clearance:.0f} mm")
@@ -262,9 +300,10 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     attempt = _passing_or_less_asked(make, arms, plan, dance, check)
     tried = list(attempt.fallbacks)
     best = attempt if passes(attempt.dance, attempt.check) else None
-    for lift, bounce in TALLER:
+    for nao_lift, bounce in TALLER:
         if best is not None and len(best.dance.plan.steps) == len(plan.steps):
             break  # no step held: nothing for a taller stance to win back
+        lift = nao_lift * robot.scale  # NAO's, scaled by leg length
         name = f"taller stance +{1e3 * lift:.0f} mm, bounce {bounce:g}"
         tried.append(name)
         tall = partial(make, stance=(lift, bounce))
@@ -277,9 +316,10 @@ def refine_stepping(retargeted: dict, keyposes, tga, meter,
     if best is None:
         from dancebench.refine.dance import refine_dance
 
-        standing = refine_dance(retargeted, keyposes.points, meter, duration_s)
+        stood = (refine_dance(retargeted, keyposes.points, meter, duration_s) if nao
+                 else None if standing is None else standing())  # fmt: skip
         return SteppingRefinement(None, None, first, arms, (*cleared, *tried, "standing"),
-                                  standing, time.perf_counter() - begin)  # fmt: skip
+                                  stood, time.perf_counter() - begin)  # fmt: skip
     return SteppingRefinement(best.dance, best.check, first, best.arms,
                               (*cleared, *best.fallbacks), None,
                               time.perf_counter() - begin)  # fmt: skip
@@ -292,8 +332,10 @@ def danced_keyposes(dance: SteppingDance, target: dict, meter, duration_s: float
     (n_classes,) [rad]) of the instant closest to that mean (for stick figures)."""
     from dancebench.retarget.similarity import GROUPS, similarity
     from dancebench.retarget.trajectory import keypose_schedule
-    from dancebench.robots.nao import JOINT_NAMES
+    from dancebench.robots.labels import robot_points as model_points
     from dancebench.robots.nao.labels import robot_points
+
+    names = dance.robot.model.joint_names
 
     times, classes, n = keypose_schedule(meter, duration_s)
     inside = (times >= 0.0) & (times <= dance.times[-1] + 1e-9)
@@ -302,13 +344,15 @@ def danced_keyposes(dance: SteppingDance, target: dict, meter, duration_s: float
                 len(dance.times) - 1)  # fmt: skip
     q = dance.q[k]
     reference = {label: np.asarray(points)[classes] for label, points in target.items()}
-    scores = similarity(reference, robot_points(dict(zip(JOINT_NAMES, q.T, strict=True))))
+    played = dict(zip(names, q.T, strict=True))
+    scores = similarity(reference, robot_points(played) if dance.robot is NAO_STEPPING
+                        else model_points(dance.robot.model, played))  # fmt: skip
     mean = {g: np.array([scores[g][classes == c].mean() if (classes == c).any() else np.nan
                          for c in range(n)]) for g in GROUPS}  # fmt: skip
     pick = [int(np.flatnonzero(classes == c)[np.argmin(np.abs(
         scores["total"][classes == c] - mean["total"][c]))]) if (classes == c).any() else 0
             for c in range(n)]  # fmt: skip
-    angles = {name: q[pick, j].copy() for j, name in enumerate(JOINT_NAMES)}
+    angles = {name: q[pick, j].copy() for j, name in enumerate(names)}
     return mean, angles
 
 
@@ -319,9 +363,11 @@ def stepping_trajectory(dance: SteppingDance, keypose_angles: dict):
     from dancebench.retarget.trajectory import DEFAULT_RATE_HZ, DanceTrajectory
 
     angles = {name: v.copy() for name, v in dance.angles.items()}
+    model = dance.robot.model
     return DanceTrajectory(times=dance.times, angles=angles, keypose_angles=keypose_angles,
                            limit_violations=(),
-                           velocity_violations=tuple(velocity_violations(dance.times, angles)),
+                           velocity_violations=tuple(velocity_violations(dance.times, angles,
+                                                                         robot=model)),
                            rate_hz=DEFAULT_RATE_HZ)  # fmt: skip
 
 

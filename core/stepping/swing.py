@@ -31,10 +31,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.stepping.footsteps import SOLE_OUTLINE, compose
+from dancebench.stepping.footsteps import compose
+from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 
-ZMP_FORWARD = 0.02  #: [m] the ZMP point of a support foot, ahead of its ankle
-ZMP_INWARD = 0.007  #: [m] ... and inboard of the ankle's line, toward the other foot
+ZMP_FORWARD = NAO_STEPPING.zmp_forward  #: [m] NAO's ZMP point of a support foot, ahead of its ankle
+ZMP_INWARD = NAO_STEPPING.zmp_inward  #: [m] ... and inboard of the ankle's line (7 mm)
 SHIFT_S = 0.30  #: [s] a weight transfer's longest duration (shorter double supports: all)
 SWING_RAMP_S = 0.15  #: [s] a swing foot rises and comes down over this (at most half the swing)
 
@@ -87,13 +88,16 @@ def foot_tracks(plan, times: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def zmp_point(pose: np.ndarray, foot: str) -> np.ndarray:
-    """The ZMP point (2,) [m] of the ``foot`` ("left", "right") supporting at ``pose``."""
-    inward = -ZMP_INWARD if foot == "left" else ZMP_INWARD
-    return compose(np.asarray(pose, dtype=float), np.array([ZMP_FORWARD, inward, 0.0]))[:2]
+def zmp_point(pose: np.ndarray, foot: str, robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:
+    """The ZMP point (2,) [m] of the ``foot`` ("left", "right") supporting at ``pose``
+    (another robot's: where NAO's is on its sole, :mod:`dancebench.stepping.robot`)."""
+    inward = -robot.zmp_inward if foot == "left" else robot.zmp_inward
+    return compose(np.asarray(pose, dtype=float),
+                   np.array([robot.zmp_forward, inward, 0.0]))[:2]  # fmt: skip
 
 
-def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
+def zmp_reference(plan, times: np.ndarray, tracks: dict,
+                  robot: SteppingRobot = NAO_STEPPING) -> np.ndarray:  # fmt: skip
     """The ZMP reference (T, 2) [m] of the module docstring, at ``times`` (T,) [s], given the
     feet's :func:`foot_tracks`."""
     times = np.asarray(times, dtype=float)
@@ -101,7 +105,7 @@ def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
 
     def point(foot, t):
         k = int(np.clip(np.searchsorted(times, t), 0, len(times) - 1))
-        return zmp_point(poses[foot][k], foot)
+        return zmp_point(poses[foot][k], foot, robot)
 
     def middle(t):
         return 0.5 * (point("left", t) + point("right", t))
@@ -133,7 +137,8 @@ def zmp_reference(plan, times: np.ndarray, tracks: dict) -> np.ndarray:
     return out
 
 
-def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
+def support_polygons(plan, times: np.ndarray, tracks: dict,
+                     robot: SteppingRobot = NAO_STEPPING) -> list[np.ndarray]:  # fmt: skip
     """The planned support polygon (convex hull of the soles in support) at each time."""
     from dancebench.common.balance import support_polygons as hulls
 
@@ -142,7 +147,7 @@ def support_polygons(plan, times: np.ndarray, tracks: dict) -> list[np.ndarray]:
     for j, foot in enumerate(("left", "right")):
         poses = tracks[foot][:, [0, 1, 3]]
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        local = SOLE_OUTLINE[foot]
+        local = robot.outlines[foot]
         corners[:, j, :, 0] = poses[:, :1] + c[:, None] * local[:, 0] - s[:, None] * local[:, 1]
         corners[:, j, :, 1] = poses[:, 1:2] + s[:, None] * local[:, 0] + c[:, None] * local[:, 1]
     contact = np.stack([(support & 1) > 0, (support & 2) > 0], axis=1)
