@@ -45,7 +45,6 @@ from dancebench.humanoid.solve import TURNING_SHARE
 from dancebench.robots import kinematics
 from dancebench.robots.model import RobotModel
 from dancebench.robots.nao.description import MODEL as NAO
-from dancebench.robots.nao.kinematics import link_poses, sole_corners
 from dancebench.stepping.robot import NAO_STEPPING, SteppingRobot
 
 ON_FLOOR = 0.001  #: [m] a sole this close to the floor is on it
@@ -103,11 +102,8 @@ def single_support_reach(robot: SteppingRobot = NAO_STEPPING) -> float:
 def floating_base(q: np.ndarray, model: RobotModel = NAO) -> FloatingBase:
     """The torso's world pose over a motion (T, n) [rad] of ``model`` (module docstring)."""
     angles = dict(zip(model.joint_names, np.asarray(q).T, strict=True))
-    if model is NAO:
-        poses, corners_torso = link_poses(angles), sole_corners(angles)
-    else:
-        poses = kinematics.link_poses(model, angles)
-        corners_torso = kinematics.sole_corners(model, angles)
+    poses = kinematics.link_poses(model, angles)
+    corners_torso = kinematics.sole_corners(model, angles)
     ankles = {frame.name: frame.parent for frame in model.fixed_frames}
     sole = {f: poses[ankles[f]] for f in FEET}  # the sole's rotation is its ankle's
     sink = ON_FLOOR if model is NAO else SINK
@@ -167,17 +163,14 @@ def _motion(times: np.ndarray, q: np.ndarray, model: RobotModel):
     base = floating_base(q, model)
     com, momentum = com_and_angular_momentum(
         times, dict(zip(model.joint_names, q.T, strict=True)), None,
-        base=(base.rotation, base.position), model=None if model is NAO else model)  # fmt: skip
+        base=(base.rotation, base.position), model=model)  # fmt: skip
     if len(times) > 2:
         acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
         rate = np.gradient(momentum, times, axis=0)
     else:
         acceleration = rate = np.zeros_like(com)
-    if model is NAO:
-        zmp = multibody_zmp(com, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION)
-    else:
-        zmp = multibody_zmp(com, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION,
-                            mass=model.total_mass)  # fmt: skip
+    zmp = multibody_zmp(com, acceleration, rate, balance.GRAVITY, balance.CONTACT_FRACTION,
+                        mass=model.total_mass)  # fmt: skip
     return base, com, acceleration, rate, zmp
 
 
@@ -298,7 +291,7 @@ def check_stepping(times: np.ndarray, q: np.ndarray, plan=None, tracks=None,
     required = zmp_margin(robot)
     turning = turning_share(base, com, acceleration, rate, model)
     # the soles on the floor: flat, and still within each contact
-    poses = link_poses(angles) if nao else kinematics.link_poses(model, angles)
+    poses = kinematics.link_poses(model, angles)
     ankles = {frame.name: frame.parent for frame in model.fixed_frames}
     tilt, travel = 0.0, 0.0
     for j, f in enumerate(FEET):

@@ -150,11 +150,9 @@ def whole_body_zmp(times, q, base_position, base_yaw, base_roll=None,
     angles = dict(zip(model.joint_names, q.T, strict=True))
     com, momentum = com_and_angular_momentum(
         times, angles, None, base=(whole_body.base_rotations(base_yaw, base_roll), base_position),
-        model=None if model is NAO else model)  # fmt: skip
+        model=model)  # fmt: skip
     acceleration = np.gradient(np.gradient(com, times, axis=0), times, axis=0)
     rate = np.gradient(momentum, times, axis=0)
-    if model is NAO:
-        return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION)
     return com, multibody_zmp(com, acceleration, rate, GRAVITY, CONTACT_FRACTION,
                               mass=model.total_mass)  # fmt: skip
 
@@ -256,10 +254,7 @@ def stepping_dance(keypose_angles: dict, points: dict, tga, meter, duration_s: f
     begin = time.perf_counter()
     model = robot.model
     plan = plan_steps(meter, duration_s, tga.support, robot) if plan is None else plan
-    if model is NAO:
-        times, upper_angles = build_trajectory(keypose_angles, meter, duration_s)
-    else:
-        times, upper_angles = build_trajectory(keypose_angles, meter, duration_s, robot=model)
+    times, upper_angles = build_trajectory(keypose_angles, meter, duration_s, robot=model)
     upper = np.stack([upper_angles[name] if name in upper_angles
                       else np.full(len(times), model.neutral.get(name, 0.0))
                       for name in model.joint_names], axis=1)  # fmt: skip
